@@ -1,0 +1,51 @@
+"""The Python API behind the commands: read, write, extract, apply, transfer."""
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from .atomic import atomic_output
+from .clip import Clip
+from .errors import InputError, UsdemoError
+from .plugins import get_host
+
+
+def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any) -> Clip:
+    """Read ``path`` with the reader named ``reader`` or the one for its extension.
+
+    ``options`` are the standard read options of :mod:`usdemo.records` (units, drop_end_sites,
+    skeleton, warn) and any the reader documents.
+    """
+    p = Path(path)
+    spec = get_host().by_extension("reader", p, reader)
+    if not p.exists():
+        raise InputError("no such file", path=p)
+    if p.is_dir():
+        raise InputError("is a directory, expected a file", path=p)
+    try:
+        return spec.read(p, options)
+    except UsdemoError as exc:
+        if exc.path is None:
+            exc.path = os.fspath(p)
+        raise
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read: {exc}", path=p) from exc
+
+
+def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *,
+               force: bool = False, inputs: Iterable[str | os.PathLike] = (), **options: Any) -> Path:
+    """Write ``clip`` to ``path`` atomically with the writer named ``writer`` or the one for its extension.
+
+    Refuses to overwrite an input, or an existing file unless ``force``. Returns the path.
+    """
+    out = Path(path)
+    spec = get_host().by_extension("writer", out, writer)
+    with atomic_output(out, inputs=inputs, force=force) as tmp:
+        spec.write(clip, tmp, options)
+    return out
+
+
+def _options(params: Mapping[str, Any] | None) -> dict[str, Any]:
+    return dict(params or {})

@@ -1,0 +1,68 @@
+"""Atomic output: write to a temporary file beside the target, then rename over it.
+
+Nothing half-written is ever left at the output path, and an input is never overwritten.
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from .errors import OutputError
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
+                      force: bool = False) -> Path:
+    """Refuse an output that equals an input, or that exists when ``force`` is false."""
+    out = Path(path)
+    for inp in inputs:
+        if _same_file(out, Path(inp)):
+            raise OutputError(f"output {out} is also an input; usdemo never overwrites its inputs")
+    if out.exists() and not force:
+        raise OutputError(f"output {out} exists; pass --force to replace it")
+    if out.is_dir():
+        raise OutputError(f"output {out} is a directory")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
+                  force: bool = False) -> Iterator[Path]:
+    """Yield a temporary path with the same suffix as ``path``; rename it to ``path`` on success.
+
+    On any exception (KeyboardInterrupt included) the temporary file is removed and ``path``
+    is left as it was. The suffix is kept so that writers that pick a format from the
+    extension (USD's .usda/.usdc) behave as for the final name.
+    """
+    out = check_output_path(path, inputs=inputs, force=force)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix + ".tmp"
+                                    if out.suffix == "" else out.suffix, dir=out.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()

@@ -1,0 +1,60 @@
+"""The ``usdemo`` command: argparse subcommands, one module each in this package.
+
+Each command module defines ``add_parser(subparsers)`` (which sets ``func`` to its ``run``) and
+``run(args) -> int``. Exit codes: 0 success; 1 an error in input, options or output (printed as
+``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted.
+Commands that check (``usdemo check``) return 1 when the check fails.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import traceback
+import warnings
+from collections.abc import Sequence
+
+from .. import __version__
+from ..errors import UsdemoError
+
+#: Subcommand modules, in the order ``usdemo --help`` lists them.
+COMMANDS = ["plugins"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="usdemo",
+        description="Give character animation an emotion: extract an emotion component from a "
+                    "neutral/emotional pair of clips and add it to any motion, as UsdSkel layers.")
+    parser.add_argument("--version", action="version", version=f"usdemo {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+    return parser
+
+
+def _warn_to_stderr(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+    print(f"usdemo: warning: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    args.argv = argv
+    old_show = warnings.showwarning
+    warnings.showwarning = _warn_to_stderr
+    try:
+        return int(args.func(args) or 0)
+    except UsdemoError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"usdemo: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("usdemo: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        warnings.showwarning = old_show

@@ -1,0 +1,292 @@
+"""The common clip model every reader produces and every estimator and writer consumes.
+
+Conventions, stated once for the whole package:
+- Joints are in ancestral order: ``parents[j] < j``; a root has parent ``-1``.
+- Lengths are in the clip's own unit; ``meters_per_unit`` says what that unit is
+  (0.01 for centimetres). ``up_axis`` is ``"Y"`` or ``"Z"``.
+- Rotations are unit quaternions ``(x, y, z, w)`` (see :mod:`usdemo.rotations`), continuous
+  over frames (consecutive quaternions of a joint have a non-negative dot product).
+- Transforms are joint-local: a joint's world transform is its parent's world transform
+  times ``T(translation) R(rotation) S(scale)``; a point p of the joint's space maps to
+  ``parent_world(t + R (s * p))``.
+- ``fps`` is frames (time codes) per second; frame ``f`` is at time ``f / fps`` seconds.
+No Euler angles live here: they never leave the BVH reader.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import rotations as rot
+from .errors import UsdemoError
+
+UP_AXES = ("Y", "Z")
+
+
+def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
+        want = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
+        raise UsdemoError(f"{name} has shape {arr.shape}, expected {want}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise UsdemoError(f"{name} holds a non-finite value at index {tuple(int(i) for i in bad)}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4) -> None:
+    n = np.linalg.norm(q, axis=-1)
+    bad = np.abs(n - 1.0) > tol
+    if np.any(bad):
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise UsdemoError(f"{name} at index {idx} is not a unit quaternion (norm {n[idx]:.6g})")
+
+
+@dataclass(frozen=True, eq=False)
+class Skeleton:
+    """A joint hierarchy and its rest pose.
+
+    joints: (J,) unique joint names (short names, e.g. ``"LeftUpLeg"``), ancestral order.
+    parents: (J,) int, index of each joint's parent, -1 for a root; ``parents[j] < j``.
+    rest_translations: (J, 3) joint-local rest offsets, in the clip's unit.
+    rest_rotations: (J, 4) joint-local rest rotations, (x, y, z, w).
+    bind_transforms: optional (J, 4, 4) world-space bind matrices, USD row-vector convention.
+    joint_paths: optional (J,) USD joint paths (``"Hips/Spine"``); derived from names if absent.
+    """
+
+    joints: tuple[str, ...]
+    parents: np.ndarray
+    rest_translations: np.ndarray
+    rest_rotations: np.ndarray
+    bind_transforms: np.ndarray | None = None
+    joint_paths: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        joints = tuple(str(j) for j in self.joints)
+        object.__setattr__(self, "joints", joints)
+        n = len(joints)
+        if n == 0:
+            raise UsdemoError("a skeleton needs at least one joint")
+        seen: set[str] = set()
+        for j in joints:
+            if j in seen:
+                raise UsdemoError(f"duplicate joint name {j!r}")
+            seen.add(j)
+        parents = _frozen_array(self.parents, np.int64, (n,), "parents")
+        if np.any(parents >= np.arange(n)) or np.any(parents < -1):
+            j = int(np.argmax((parents >= np.arange(n)) | (parents < -1)))
+            raise UsdemoError(
+                f"joint {joints[j]!r} has parent index {parents[j]}; parents must come before "
+                "their children (ancestral order)")
+        object.__setattr__(self, "parents", parents)
+        object.__setattr__(self, "rest_translations",
+                           _frozen_array(self.rest_translations, np.float64, (n, 3), "rest_translations"))
+        rr = _frozen_array(self.rest_rotations, np.float64, (n, 4), "rest_rotations")
+        _check_unit(rr, "rest_rotations")
+        object.__setattr__(self, "rest_rotations", rr)
+        if self.bind_transforms is not None:
+            object.__setattr__(self, "bind_transforms",
+                               _frozen_array(self.bind_transforms, np.float64, (n, 4, 4), "bind_transforms"))
+        if self.joint_paths is not None:
+            paths = tuple(str(p) for p in self.joint_paths)
+            if len(paths) != n:
+                raise UsdemoError(f"joint_paths has {len(paths)} entries, expected {n}")
+            object.__setattr__(self, "joint_paths", paths)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    def index(self, name: str) -> int:
+        """Index of joint ``name``; a UsdemoError naming the joints if absent."""
+        try:
+            return self.joints.index(name)
+        except ValueError:
+            raise UsdemoError(f"no joint {name!r} in skeleton ({', '.join(self.joints[:8])}"
+                              f"{', ...' if self.n_joints > 8 else ''})") from None
+
+    def children(self) -> list[list[int]]:
+        """For each joint, the indices of its children in order."""
+        out: list[list[int]] = [[] for _ in self.joints]
+        for j, p in enumerate(self.parents):
+            if p >= 0:
+                out[int(p)].append(j)
+        return out
+
+    def paths(self) -> tuple[str, ...]:
+        """USD joint paths: ``joint_paths`` if set, else names joined along the hierarchy."""
+        if self.joint_paths is not None:
+            return self.joint_paths
+        out: list[str] = []
+        for j, p in enumerate(self.parents):
+            out.append(self.joints[j] if p < 0 else out[int(p)] + "/" + self.joints[j])
+        return tuple(out)
+
+    def rest_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (J, 3) and rotations (J, 4) of the rest pose."""
+        from .kinematics import forward_kinematics
+        pos, q = forward_kinematics(self.parents, self.rest_translations[None], self.rest_rotations[None])
+        return pos[0], q[0]
+
+    def height(self) -> float:
+        """Extent of the rest pose's joint positions (largest bounding-box side), clip units."""
+        pos, _ = self.rest_world()
+        ext = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 0.0
+        return ext if ext > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class ClipSource:
+    """Where a clip came from: ``path`` (as given), ``format`` (reader name), ``sha256``."""
+
+    path: str | None = None
+    format: str | None = None
+    sha256: str | None = None
+    producer: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """An animation of a skeleton: per-frame joint-local transforms.
+
+    translations: (F, J, 3) joint-local translations, clip units.
+    rotations: (F, J, 4) unit quaternions (x, y, z, w), continuous over frames.
+    scales: optional (F, J, 3); ``None`` means 1.
+    fps: frames per second (> 0).
+    meters_per_unit: size of the clip unit in metres (0.01 = cm).
+    up_axis: "Y" or "Z".
+    source: provenance of the data.
+    metadata: reader-specific extras (e.g. ``"bvh_channels"``, ``"original_names"``); plain
+      JSON-able values only, so that writers and the component file can record them.
+    """
+
+    skeleton: Skeleton
+    translations: np.ndarray
+    rotations: np.ndarray
+    fps: float
+    scales: np.ndarray | None = None
+    meters_per_unit: float = 0.01
+    up_axis: str = "Y"
+    source: ClipSource = field(default_factory=ClipSource)
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        j = self.skeleton.n_joints
+        t = _frozen_array(self.translations, np.float64, (None, j, 3), "translations")
+        f = t.shape[0]
+        if f < 1:
+            raise UsdemoError("a clip needs at least one frame")
+        q = np.asarray(self.rotations, dtype=np.float64)
+        q = _frozen_array(q, np.float64, (f, j, 4), "rotations")
+        _check_unit(q, "rotations")
+        object.__setattr__(self, "translations", t)
+        object.__setattr__(self, "rotations", q)
+        if self.scales is not None:
+            object.__setattr__(self, "scales", _frozen_array(self.scales, np.float64, (f, j, 3), "scales"))
+        if not (math.isfinite(self.fps) and self.fps > 0):
+            raise UsdemoError(f"fps must be a positive finite number, got {self.fps!r}")
+        if not (math.isfinite(self.meters_per_unit) and self.meters_per_unit > 0):
+            raise UsdemoError(f"meters_per_unit must be positive, got {self.meters_per_unit!r}")
+        up = str(self.up_axis).upper()
+        if up not in UP_AXES:
+            raise UsdemoError(f"up_axis must be one of {UP_AXES}, got {self.up_axis!r}")
+        object.__setattr__(self, "up_axis", up)
+        object.__setattr__(self, "fps", float(self.fps))
+        object.__setattr__(self, "meters_per_unit", float(self.meters_per_unit))
+        object.__setattr__(self, "metadata", dict(self.metadata))
+
+    # -- sizes ---------------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return int(self.translations.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        return self.skeleton.n_joints
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return self.skeleton.joints
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last frame."""
+        return (self.n_frames - 1) / self.fps
+
+    # -- derived -------------------------------------------------------------------------
+    def scales_or_ones(self) -> np.ndarray:
+        """(F, J, 3) scales, ones where none are stored."""
+        if self.scales is not None:
+            return self.scales
+        return np.ones_like(self.translations)
+
+    def world(self) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics of every frame: world positions (F, J, 3) and rotations (F, J, 4).
+
+        Scales are applied to child offsets (non-uniform scale with rotation is approximated
+        by scaling the child's translation in the parent's frame, as UsdSkel does for the
+        joint origins).
+        """
+        from .kinematics import forward_kinematics
+        return forward_kinematics(self.skeleton.parents, self.translations, self.rotations,
+                                  self.scales)
+
+    def replace(self, **changes: Any) -> "Clip":
+        """A copy with fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def resample(self, n_frames: int, fps: float | None = None) -> "Clip":
+        """The same motion over ``n_frames`` frames spanning the same first-to-last interval.
+
+        Rotations are slerped, translations and scales interpolated linearly. ``fps`` defaults
+        to the current one (so the duration changes with the frame count: the motion is
+        retimed); pass ``fps`` to keep the duration instead.
+        """
+        n_frames = int(n_frames)
+        if n_frames < 1:
+            raise UsdemoError(f"cannot resample to {n_frames} frames")
+        src = np.linspace(0.0, self.n_frames - 1, n_frames)
+        return self.sample_at(src, fps=self.fps if fps is None else fps)
+
+    def sample_at(self, frames: np.ndarray, fps: float | None = None) -> "Clip":
+        """A clip whose frames are this clip evaluated at fractional frame positions ``frames`` (N,)."""
+        frames = np.clip(np.asarray(frames, dtype=np.float64), 0.0, self.n_frames - 1)
+        i0 = np.floor(frames).astype(np.int64)
+        i0 = np.minimum(i0, self.n_frames - 1)
+        i1 = np.minimum(i0 + 1, self.n_frames - 1)
+        w = (frames - i0)[:, None]
+        t = self.translations[i0] * (1 - w[..., None]) + self.translations[i1] * w[..., None]
+        q = rot.slerp(self.rotations[i0], self.rotations[i1], np.broadcast_to(w, (len(frames), self.n_joints)))
+        q = rot.make_continuous(q, axis=0)
+        s = None
+        if self.scales is not None:
+            s = self.scales[i0] * (1 - w[..., None]) + self.scales[i1] * w[..., None]
+        return self.replace(translations=t, rotations=q, scales=s,
+                            fps=self.fps if fps is None else fps)
+
+    def with_joints(self, names: Sequence[str]) -> "Clip":
+        """Only the named joints (which must be closed under ancestry, i.e. keep each parent)."""
+        idx = [self.skeleton.index(n) for n in names]
+        order = sorted(idx)
+        remap = {old: new for new, old in enumerate(order)}
+        parents = []
+        for old in order:
+            p = int(self.skeleton.parents[old])
+            if p >= 0 and p not in remap:
+                raise UsdemoError(f"joint {self.joints[old]!r} kept without its parent {self.joints[p]!r}")
+            parents.append(remap[p] if p >= 0 else -1)
+        sk = self.skeleton
+        skel = Skeleton(
+            joints=tuple(sk.joints[i] for i in order), parents=np.array(parents),
+            rest_translations=sk.rest_translations[order], rest_rotations=sk.rest_rotations[order],
+            bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[order],
+            joint_paths=None if sk.joint_paths is None else tuple(sk.joint_paths[i] for i in order))
+        return self.replace(skeleton=skel, translations=self.translations[:, order],
+                            rotations=self.rotations[:, order],
+                            scales=None if self.scales is None else self.scales[:, order])

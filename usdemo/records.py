@@ -1,0 +1,112 @@
+"""The records plugins return from their hooks: frozen dataclasses, validated on creation.
+
+A reader turns a file into a :class:`~usdemo.clip.Clip`; a writer turns a Clip into a file;
+an estimator extracts an :class:`~usdemo.emotion.EmotionComponent` from a neutral/emotional
+pair and applies one to a target clip.
+
+Standard option keys (plugins ignore those they do not understand):
+
+read options
+  ``units``: ``"cm"`` (default), ``"m"``, ``"mm"`` or ``"inch"``, for formats with no unit (BVH);
+  ``drop_end_sites``: bool, BVH End Sites are dropped instead of becoming leaf joints;
+  ``skeleton``: USD prim path of the Skeleton to read when a stage has several;
+  ``warn``: callable(str) the reader reports recoverable problems through.
+write options
+  ``provenance``: dict recorded in the layer's customLayerData (see :mod:`usdemo.provenance`);
+  ``over``: path of an asset the output layer sublayers instead of holding the skeleton;
+  ``warn``: as above.
+estimator params
+  a ``dict[str, str | float | int | bool]``; each estimator documents its keys and defaults.
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from .errors import PluginError
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from .clip import Clip
+    from .emotion import EmotionComponent
+
+_NAME = re.compile(r"^[a-z0-9][a-z0-9._-]*$")
+
+
+def _check_name(kind: str, name: str) -> None:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise PluginError(f"{kind} name {name!r} must be lower-case letters, digits, '.', '_' or '-'")
+
+
+def _check_extensions(kind: str, name: str, extensions: tuple[str, ...]) -> tuple[str, ...]:
+    exts = tuple(str(e).lower() for e in extensions)
+    for e in exts:
+        if not e.startswith(".") or len(e) < 2:
+            raise PluginError(f"{kind} {name!r}: extension {e!r} must start with a dot, e.g. '.bvh'")
+    return exts
+
+
+@dataclass(frozen=True)
+class ReaderSpec:
+    """A reader: ``read(path, options) -> Clip`` for files ending in one of ``extensions``."""
+
+    name: str
+    extensions: tuple[str, ...]
+    read: Callable[["Path", Mapping[str, Any]], "Clip"]
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        _check_name("reader", self.name)
+        object.__setattr__(self, "extensions", _check_extensions("reader", self.name, tuple(self.extensions)))
+        if not callable(self.read):
+            raise PluginError(f"reader {self.name!r}: read must be callable")
+
+
+@dataclass(frozen=True)
+class WriterSpec:
+    """A writer: ``write(clip, path, options)`` for outputs ending in one of ``extensions``.
+
+    ``path`` is a temporary file with the final suffix; the host renames it when write returns.
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    write: Callable[["Clip", "Path", Mapping[str, Any]], None]
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        _check_name("writer", self.name)
+        object.__setattr__(self, "extensions", _check_extensions("writer", self.name, tuple(self.extensions)))
+        if not callable(self.write):
+            raise PluginError(f"writer {self.name!r}: write must be callable")
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """An emotion-component estimator.
+
+    estimate(neutral, emotional, params) -> EmotionComponent
+        neutral and emotional are Clips of one action with the same joint names (the host
+        matches joints before calling).
+    apply(component, target, intensity, params) -> Clip
+        the target with the component added; intensity 0 must return the target unchanged,
+        1 the estimator's full effect.
+    default_params: the parameter names the estimator accepts, with their defaults.
+    version: recorded in every component; ``apply`` refuses components of another estimator.
+    """
+
+    name: str
+    description: str
+    estimate: Callable[["Clip", "Clip", Mapping[str, Any]], "EmotionComponent"]
+    apply: Callable[["EmotionComponent", "Clip", float, Mapping[str, Any]], "Clip"]
+    version: str = "1"
+    default_params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_name("estimator", self.name)
+        if not callable(self.estimate) or not callable(self.apply):
+            raise PluginError(f"estimator {self.name!r}: estimate and apply must be callable")
+        object.__setattr__(self, "default_params", dict(self.default_params))

@@ -1,0 +1,145 @@
+"""Quaternion helpers on top of ``scipy.spatial.transform.Rotation``.
+
+Conventions (the whole package uses them):
+- quaternions are scalar-last ``(x, y, z, w)`` arrays of shape ``(..., 4)``, as scipy and
+  numpy views of ``Vt.QuatfArray`` give them (USD's text format writes w first);
+- rotations act on column vectors, ``v' = R v``; ``compose(a, b)`` is ``a * b`` (apply b first);
+- Euler orders are scipy's: uppercase = intrinsic, so BVH ``Zrotation Xrotation Yrotation`` is
+  ``from_euler("ZXY", [z, x, y], degrees=True)``.
+All functions are vectorised over leading axes; none loops over frames in Python.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def _flat(q: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+    # scipy's Cython kernels refuse read-only buffers (frozen clip arrays, broadcast views)
+    q = np.array(q, dtype=np.float64)
+    return q.reshape(-1, 4), q.shape[:-1]
+
+
+def as_rotation(q: np.ndarray) -> Rotation:
+    """A flat scipy ``Rotation`` of ``(..., 4)`` quaternions (leading axes flattened)."""
+    flat, _ = _flat(q)
+    return Rotation.from_quat(flat)
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Quaternion product ``a * b`` (apply ``b`` first), broadcast over leading axes."""
+    a, b = (np.array(x) for x in np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float)))
+    shape = a.shape[:-1]
+    out = (as_rotation(a) * as_rotation(b)).as_quat(canonical=False)
+    return out.reshape(shape + (4,))
+
+
+def inverse(q: np.ndarray) -> np.ndarray:
+    """Inverse (conjugate) of unit quaternions, shape kept."""
+    q = np.asarray(q, dtype=np.float64)
+    out = q.copy()
+    out[..., :3] *= -1.0
+    return out
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by quaternions ``q`` (..., 4), broadcast over leading axes."""
+    q = np.asarray(q, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+    qb = np.array(np.broadcast_to(q, shape + (4,))).reshape(-1, 4)
+    vb = np.array(np.broadcast_to(v, shape + (3,))).reshape(-1, 3)
+    return Rotation.from_quat(qb).apply(vb).reshape(shape + (3,))
+
+
+def from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
+    """Quaternions from intrinsic Euler angles in degrees; ``angles_deg`` (..., 3) in ``order``."""
+    a = np.array(angles_deg, dtype=np.float64)
+    shape = a.shape[:-1]
+    return Rotation.from_euler(order.upper(), a.reshape(-1, 3), degrees=True).as_quat().reshape(shape + (4,))
+
+
+def to_euler(order: str, q: np.ndarray) -> np.ndarray:
+    """Intrinsic Euler angles in degrees (..., 3) in ``order``, from quaternions (..., 4)."""
+    flat, shape = _flat(q)
+    return Rotation.from_quat(flat).as_euler(order.upper(), degrees=True).reshape(shape + (3,))
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions; a zero quaternion becomes the identity."""
+    q = np.asarray(q, dtype=np.float64)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    out = np.where(n > 0, q / np.where(n > 0, n, 1.0), IDENTITY)
+    return out
+
+
+def make_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Flip quaternion signs along ``axis`` (frames) so consecutive ones have a non-negative dot.
+
+    q and -q are the same rotation; statistics and interpolation need a continuous sign.
+    The first frame keeps its sign (w >= 0 is never forced).
+    """
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+    if q.shape[0] < 2:
+        return np.moveaxis(q.copy(), 0, axis)
+    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    step = np.where(dots < 0, -1.0, 1.0)
+    sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
+    return np.moveaxis(q * sign[..., None], 0, axis)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation from ``q0`` to ``q1`` at fractions ``t`` (broadcast, (...,)).
+
+    Takes the short way (q1 is sign-aligned to q0).
+    """
+    q0 = np.asarray(q0, float)
+    q1 = np.asarray(q1, float)
+    t = np.asarray(t, float)
+    q0, q1 = np.broadcast_arrays(q0, q1)
+    shape = np.broadcast_shapes(q0.shape[:-1], t.shape)
+    q0 = np.array(np.broadcast_to(q0, shape + (4,)))
+    q1 = np.array(np.broadcast_to(q1, shape + (4,)))
+    t = np.array(np.broadcast_to(t, shape))
+    r0 = as_rotation(q0)
+    delta = (r0.inv() * as_rotation(q1)).as_rotvec()
+    out = (r0 * Rotation.from_rotvec(delta * t.reshape(-1, 1))).as_quat(canonical=False)
+    out = out.reshape(shape + (4,))
+    # keep the sign of q0's hemisphere so that results stay continuous with the inputs
+    flip = np.sum(out * q0, axis=-1) < 0
+    out[flip] *= -1.0
+    return out
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Geodesic angle in radians between rotations ``a`` and ``b`` (..., 4) -> (...,)."""
+    d = np.abs(np.sum(normalize(a) * normalize(b), axis=-1))
+    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+
+
+def mean_rotation(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Chordal L2 mean of rotations along ``axis`` (scipy's ``Rotation.mean``), sign-robust."""
+    q = np.moveaxis(np.asarray(q, float), axis, 0)
+    n = q.shape[0]
+    rest = q.shape[1:-1]
+    flat = q.reshape(n, -1, 4)
+    # Markley's method: principal eigenvector of sum q q^T, vectorised over the other axes.
+    m = np.einsum("nki,nkj->kij", flat, flat)
+    _, vecs = np.linalg.eigh(m)
+    mean = vecs[..., -1]
+    return normalize(mean).reshape(rest + (4,))
+
+
+def to_matrix(q: np.ndarray) -> np.ndarray:
+    """3x3 rotation matrices (..., 3, 3), column-vector convention."""
+    flat, shape = _flat(q)
+    return Rotation.from_quat(flat).as_matrix().reshape(shape + (3, 3))
+
+
+def from_matrix(m: np.ndarray) -> np.ndarray:
+    """Quaternions from 3x3 rotation matrices (..., 3, 3), column-vector convention."""
+    m = np.asarray(m, float)
+    shape = m.shape[:-2]
+    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
