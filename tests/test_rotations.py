@@ -1,0 +1,52 @@
+"""Quaternion helpers: conventions, continuity, slerp, means."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from usdemo import rotations as rot
+
+
+def test_bvh_euler_order_is_intrinsic():
+    # BVH "Zrotation Xrotation Yrotation" = Rz * Rx * Ry applied to column vectors
+    z, x, y = 30.0, 20.0, 10.0
+    q = rot.from_euler("ZXY", np.array([z, x, y]))
+    m = (Rotation.from_euler("z", z, degrees=True) * Rotation.from_euler("x", x, degrees=True)
+         * Rotation.from_euler("y", y, degrees=True)).as_matrix()
+    np.testing.assert_allclose(rot.to_matrix(q), m, atol=1e-12)
+    np.testing.assert_allclose(rot.to_euler("ZXY", q), [z, x, y], atol=1e-9)
+
+
+def test_make_continuous_removes_sign_flips_without_forcing_w():
+    rng = np.random.default_rng(0)
+    base = Rotation.from_rotvec(np.linspace(0, 3, 50)[:, None] * [0, 0, 1]).as_quat()
+    flips = rng.choice([-1.0, 1.0], size=50)
+    flips[0] = -1.0
+    q = rot.make_continuous(base * flips[:, None])
+    assert np.all(np.sum(q[1:] * q[:-1], axis=-1) > 0)
+    np.testing.assert_allclose(q[0], -base[0])  # first frame keeps its (negative-w) sign
+    np.testing.assert_allclose(rot.angle_between(q, base), 0, atol=1e-7)
+
+
+def test_slerp_midpoint_and_endpoints():
+    q0 = Rotation.from_rotvec([0, 0, 0.2]).as_quat()
+    q1 = -Rotation.from_rotvec([0, 0, 1.0]).as_quat()  # opposite sign: short way still taken
+    t = np.array([0.0, 0.5, 1.0])
+    out = rot.slerp(q0, q1, t)
+    np.testing.assert_allclose(Rotation.from_quat(out).magnitude(), [0.2, 0.6, 1.0], atol=1e-12)
+
+
+def test_compose_inverse_rotate():
+    a = Rotation.random(5, random_state=1).as_quat()
+    b = Rotation.random(5, random_state=2).as_quat()
+    ab = rot.compose(a, b)
+    np.testing.assert_allclose(rot.angle_between(rot.compose(rot.inverse(a), ab), b), 0, atol=1e-6)
+    v = np.array([1.0, 2.0, 3.0])
+    np.testing.assert_allclose(rot.rotate(ab, v), Rotation.from_quat(a).apply(Rotation.from_quat(b).apply(v)))
+
+
+def test_mean_rotation_is_sign_robust():
+    q = Rotation.from_rotvec(np.array([[0, 0, 0.1], [0, 0, 0.3]])).as_quat()
+    q[1] *= -1
+    m = rot.mean_rotation(q)
+    assert abs(Rotation.from_quat(m).magnitude() - 0.2) < 1e-6
