@@ -47,3 +47,7 @@ class PluginError(UsdemoError):
 
 class OutputError(UsdemoError):
     """An output cannot be written where asked (exists, equals an input, ...)."""
+
+
+class UsdemoWarning(UserWarning):
+    """A recoverable problem worth telling the user (the CLI prints ``usdemo: warning: ...``)."""
