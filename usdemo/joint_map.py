@@ -1,0 +1,345 @@
+"""Joint matching between clips of different files and skeletons.
+
+The neutral (B), emotional (E) and target (T) clips may name their joints differently. A
+match pairs joints of a *source* name list with joints of a *destination* list, in three
+passes, each only among the joints the previous passes left unmatched:
+
+1. an explicit mapping (``--joint-map map.json``), if given;
+2. exact names;
+3. a loose key: the part after the last namespace separator (``:``, ``|`` or ``/``, so
+   ``mixamorig:LeftUpLeg`` and the USD path ``Hips/LeftUpLeg`` give ``LeftUpLeg``), lower-cased,
+   with ``_``, ``-``, ``.`` and spaces removed: ``LeftUpLeg`` ~ ``left_up_leg`` ~
+   ``mixamorig:LeftUpLeg``. A loose key is used only when it is unique on both sides, so two
+   joints that differ only in case or separators never match by guess.
+
+Nothing fancier (no synonyms such as ``Thigh`` ~ ``UpLeg``, no ``L``/``Left`` rules): a wrong
+guess would silently put one limb's emotion on another; use a mapping file instead.
+
+Mapping file (JSON, UTF-8). Either a flat object, which maps component joint names (that is,
+the neutral clip's names) to target joint names::
+
+    {"Hips": "mixamorig:Hips", "LeftUpLeg": "mixamorig:LeftUpLeg"}
+
+or an object per role, for when the emotional clip is named differently too::
+
+    {"emotional": {"Hips": "hip"}, "target": {"Hips": "mixamorig:Hips"}}
+
+Keys are always the neutral (component) names. An entry whose key is not a joint of the
+source is ignored (one map can serve several skeletons); an entry whose key is a joint but
+whose value is not a joint of the destination is an error, as is a value used twice.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import rotations as rot
+from .clip import Clip, Skeleton
+from .errors import InputError, UsdemoError
+
+ROLES = ("emotional", "target")
+_NAMESPACE = re.compile(r"^.*[:|/]")
+_SEPARATORS = re.compile(r"[\s_.\-]+")
+
+
+def loose_key(name: str) -> str:
+    """The case- and separator-insensitive key of a joint name, namespace prefix stripped."""
+    return _SEPARATORS.sub("", _NAMESPACE.sub("", name)).lower()
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """An explicit mapping, per role: ``{"emotional": {neutral: emotional}, "target": {...}}``.
+
+    ``path`` is the file it came from (for error messages), if any.
+    """
+
+    roles: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
+    path: str | None = None
+
+    def for_role(self, role: str) -> dict[str, str]:
+        return dict(self.roles.get(role, {}))
+
+    @classmethod
+    def from_mapping(cls, data: object, path: str | os.PathLike | None = None) -> "JointMap":
+        """Validate a decoded mapping (flat or per role, see the module docstring)."""
+        where = os.fspath(path) if path is not None else None
+        if isinstance(data, JointMap):
+            return data
+        if not isinstance(data, Mapping):
+            raise InputError(f"a joint map must be a JSON object, got {type(data).__name__}", path=where)
+        if data and all(isinstance(v, Mapping) for v in data.values()):
+            unknown = [k for k in data if k not in ROLES]
+            if unknown:
+                raise InputError(f"unknown joint-map role {unknown[0]!r}; expected "
+                                 f"{' or '.join(ROLES)} (or a flat object of joint names)", path=where)
+            roles = {r: _check_names(data[r], f"{r!r} map", where) for r in data}
+        else:
+            roles = {"target": _check_names(data, "joint map", where)}
+        return cls(roles=roles, path=where)
+
+
+def _check_names(m: object, what: str, where: str | None) -> dict[str, str]:
+    if not isinstance(m, Mapping):
+        raise InputError(f"the {what} must be an object of joint names", path=where)
+    out: dict[str, str] = {}
+    for k, v in m.items():
+        if not isinstance(k, str) or not isinstance(v, str):
+            raise InputError(f"the {what} maps {k!r} to {v!r}; names must be strings", path=where)
+        out[k] = v
+    return out
+
+
+def load_joint_map(path: str | os.PathLike) -> JointMap:
+    """Read a mapping file; InputError with line and column on malformed JSON."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such joint-map file", path=p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read joint map: {exc}", path=p) from exc
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON: {exc.msg}", path=p, line=exc.lineno, column=exc.colno) from None
+    return JointMap.from_mapping(data, p)
+
+
+def as_joint_map(value: JointMap | Mapping | str | os.PathLike | None) -> JointMap | None:
+    """A JointMap from a JointMap, a mapping, a file path, or None."""
+    if value is None or isinstance(value, JointMap):
+        return value
+    if isinstance(value, Mapping):
+        return JointMap.from_mapping(value)
+    return load_joint_map(value)
+
+
+@dataclass(frozen=True)
+class Match:
+    """Pairs of joints: ``src[i]`` ~ ``dst[i]`` (indices), in source order.
+
+    ``how[i]`` is ``"map"``, ``"exact"`` or ``"loose"``; ``src_names``/``dst_names`` are the
+    full name lists matched; the unmatched joints of each side are listed.
+    """
+
+    src: tuple[int, ...]
+    dst: tuple[int, ...]
+    how: tuple[str, ...]
+    src_names: tuple[str, ...]
+    dst_names: tuple[str, ...]
+
+    @property
+    def pairs(self) -> list[tuple[str, str]]:
+        return [(self.src_names[s], self.dst_names[d]) for s, d in zip(self.src, self.dst)]
+
+    @property
+    def unmatched_src(self) -> list[str]:
+        used = set(self.src)
+        return [n for i, n in enumerate(self.src_names) if i not in used]
+
+    @property
+    def unmatched_dst(self) -> list[str]:
+        used = set(self.dst)
+        return [n for i, n in enumerate(self.dst_names) if i not in used]
+
+    @property
+    def renamed(self) -> dict[str, str]:
+        """Destination name -> source name, for the pairs whose names differ."""
+        return {d: s for s, d in self.pairs if s != d}
+
+
+def match_joints(src: Sequence[str], dst: Sequence[str], mapping: Mapping[str, str] | None = None, *,
+                 map_path: str | None = None, dst_role: str = "target") -> Match:
+    """Match joint names ``src`` to ``dst`` (see the module docstring for the passes).
+
+    ``mapping``: explicit source -> destination names. Raises InputError (naming ``map_path``)
+    when a mapped joint is missing from ``dst`` or two source joints map to one destination.
+    """
+    src = tuple(src)
+    dst = tuple(dst)
+    dst_index = {n: i for i, n in enumerate(dst)}
+    pairs: dict[int, tuple[int, str]] = {}
+    taken: dict[int, int] = {}
+    for s_name, d_name in (mapping or {}).items():
+        if s_name not in src:
+            continue
+        if d_name not in dst_index:
+            raise InputError(f"the joint map sends {s_name!r} to {d_name!r}, but the {dst_role} clip "
+                             f"has no joint {d_name!r}", path=map_path)
+        d = dst_index[d_name]
+        if d in taken:
+            raise InputError(f"the joint map sends both {src[taken[d]]!r} and {s_name!r} to "
+                             f"{d_name!r}", path=map_path)
+        s = src.index(s_name)
+        pairs[s] = (d, "map")
+        taken[d] = s
+    for s, name in enumerate(src):
+        if s not in pairs and name in dst_index and dst_index[name] not in taken:
+            pairs[s] = (dst_index[name], "exact")
+            taken[dst_index[name]] = s
+
+    def unique_keys(names: Sequence[str], skip: set[int] | dict[int, object]) -> dict[str, int]:
+        count: dict[str, int] = {}
+        where: dict[str, int] = {}
+        for i, n in enumerate(names):
+            k = loose_key(n)
+            count[k] = count.get(k, 0) + 1
+            where[k] = i
+        # keys shared by two joints of one side are ambiguous even if one is already matched
+        return {k: where[k] for k, c in count.items() if c == 1 and k and where[k] not in skip}
+
+    src_keys = unique_keys(src, pairs)
+    dst_keys = unique_keys(dst, taken)
+    for k, s in src_keys.items():
+        if k in dst_keys:
+            pairs[s] = (dst_keys[k], "loose")
+    order = sorted(pairs)
+    return Match(src=tuple(order), dst=tuple(pairs[s][0] for s in order),
+                 how=tuple(pairs[s][1] for s in order), src_names=src, dst_names=dst)
+
+
+def reduced_skeleton_parents(parents: np.ndarray, keep: Sequence[int]) -> np.ndarray:
+    """Parents within ``keep`` (indices, ancestral order): each kept joint's nearest kept ancestor.
+
+    Returns (K,) indices into ``keep``, -1 where no ancestor is kept.
+    """
+    pos = {j: i for i, j in enumerate(keep)}
+    out = np.full(len(keep), -1, dtype=np.int64)
+    for i, j in enumerate(keep):
+        p = int(parents[j])
+        while p >= 0 and p not in pos:
+            p = int(parents[p])
+        out[i] = pos[p] if p >= 0 else -1
+    return out
+
+
+def subset_clip(clip: Clip, indices: Sequence[int], names: Sequence[str] | None = None) -> Clip:
+    """The clip restricted to joints ``indices`` (ancestral order kept), renamed to ``names``.
+
+    A kept joint whose parent is dropped is re-parented to its nearest kept ancestor, its local
+    transform recomputed from the world pose (rest pose and every frame), so the kept joints
+    move exactly as before in world space. Without dropped ancestors the arrays are copied
+    as they are (scales included).
+    """
+    indices = [int(i) for i in indices]
+    if sorted(indices) != indices or len(set(indices)) != len(indices):
+        raise UsdemoError("subset_clip needs increasing joint indices (ancestral order)")
+    sk = clip.skeleton
+    names = tuple(names) if names is not None else tuple(sk.joints[i] for i in indices)
+    new_parents = reduced_skeleton_parents(sk.parents, indices)
+    folded = [k for k, j in enumerate(indices)
+              if int(sk.parents[j]) >= 0 and (new_parents[k] < 0 or indices[new_parents[k]] != int(sk.parents[j]))]
+    t = clip.translations[:, indices]
+    q = clip.rotations[:, indices]
+    s = None if clip.scales is None else clip.scales[:, indices]
+    rest_t = sk.rest_translations[indices]
+    rest_q = sk.rest_rotations[indices]
+    if folded:
+        t, q, s = np.array(t), np.array(q), None if s is None else np.array(s)
+        rest_t, rest_q = np.array(rest_t), np.array(rest_q)
+        wpos, wq = clip.world()
+        rpos, rq = sk.rest_world()
+        world_s = clip.scales_or_ones()
+        for k in folded:
+            j = indices[k]
+            a = new_parents[k]
+            if a < 0:  # the new root carries its world transform
+                t[:, k], q[:, k] = wpos[:, j], wq[:, j]
+                rest_t[k], rest_q[k] = rpos[j], rq[j]
+                continue
+            ja = indices[a]
+            inv = rot.inverse(wq[:, ja])
+            t[:, k] = rot.rotate(inv, wpos[:, j] - wpos[:, ja]) / world_s[:, ja]
+            q[:, k] = rot.compose(inv, wq[:, j])
+            rest_t[k] = rot.rotate(rot.inverse(rq[ja]), rpos[j] - rpos[ja])
+            rest_q[k] = rot.compose(rot.inverse(rq[ja]), rq[j])
+        q = rot.make_continuous(q, axis=0)
+    skel = Skeleton(joints=names, parents=new_parents, rest_translations=rest_t, rest_rotations=rest_q,
+                    bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[indices])
+    meta = dict(clip.metadata)
+    if any(a != b for a, b in zip(names, (sk.joints[i] for i in indices))):
+        meta["renamed_joints"] = {n: sk.joints[i] for n, i in zip(names, indices) if n != sk.joints[i]}
+    return clip.replace(skeleton=skel, translations=t, rotations=q, scales=s, metadata=meta)
+
+
+def _describe(names: Sequence[str], limit: int = 12) -> str:
+    shown = ", ".join(names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None) -> tuple[Clip, Clip, Match]:
+    """Neutral and emotional restricted to their common joints, named and ordered as the neutral's.
+
+    Raises InputError when they share no joint, or when the shared joints form different
+    hierarchies (a joint whose nearest shared ancestor differs between the two).
+    """
+    mapping = joint_map.for_role("emotional") if joint_map else None
+    m = match_joints(neutral.joints, emotional.joints, mapping,
+                     map_path=joint_map.path if joint_map else None, dst_role="emotional")
+    if not m.src:
+        raise InputError(
+            "the neutral and emotional clips have no joint in common (neutral: "
+            f"{_describe(neutral.joints, 6)}; emotional: {_describe(emotional.joints, 6)}); "
+            "give a joint map with --joint-map", path=emotional.source.path)
+    # the emotional joints, in the neutral's (ancestral) order, must still be ancestral for E
+    n_par = reduced_skeleton_parents(neutral.skeleton.parents, list(m.src))
+    e_order = np.argsort(m.dst, kind="stable")
+    e_sorted = [m.dst[i] for i in e_order]
+    e_par_sorted = reduced_skeleton_parents(emotional.skeleton.parents, e_sorted)
+    # parent of each matched pair in E, expressed as an index into the pair list
+    e_pos_to_pair = {int(p): i for p, i in zip(range(len(e_sorted)), e_order)}
+    e_par = np.full(len(m.src), -1, dtype=np.int64)
+    for pos, pair in e_pos_to_pair.items():
+        pp = e_par_sorted[pos]
+        e_par[pair] = e_pos_to_pair[int(pp)] if pp >= 0 else -1
+    bad = np.nonzero(n_par != e_par)[0]
+    if len(bad):
+        k = int(bad[0])
+        name = m.src_names[m.src[k]]
+        pn = m.src_names[m.src[n_par[k]]] if n_par[k] >= 0 else "none"
+        pe = m.dst_names[m.dst[e_par[k]]] if e_par[k] >= 0 else "none"
+        raise InputError(f"joint {name!r} hangs under {pn!r} in the neutral clip but under {pe!r} in "
+                         "the emotional one; the shared joints must form one hierarchy",
+                         path=emotional.source.path)
+    names = [m.src_names[s] for s in m.src]
+    n_sub = subset_clip(neutral, list(m.src)) if len(m.src) < neutral.n_joints else neutral
+    if list(m.dst) == list(range(emotional.n_joints)) and names == list(emotional.joints):
+        e_sub = emotional
+    else:
+        e_sub = _reorder(subset_clip(emotional, e_sorted), e_order, names, n_par)
+    return n_sub, e_sub, m
+
+
+def _reorder(clip: Clip, order: np.ndarray, names: Sequence[str], parents: np.ndarray) -> Clip:
+    """``clip`` (joints in its own order) rearranged so that new joint i is old ``inverse(order)``..."""
+    # clip's joint p holds pair order[p]; we need pair i at position i
+    perm = np.empty(len(order), dtype=np.int64)
+    perm[np.asarray(order)] = np.arange(len(order))
+    sk = clip.skeleton
+    skel = Skeleton(joints=tuple(names), parents=parents, rest_translations=sk.rest_translations[perm],
+                    rest_rotations=sk.rest_rotations[perm],
+                    bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[perm])
+    meta = dict(clip.metadata)
+    return clip.replace(skeleton=skel, translations=clip.translations[:, perm],
+                        rotations=clip.rotations[:, perm],
+                        scales=None if clip.scales is None else clip.scales[:, perm], metadata=meta)
+
+
+def match_target(component_joints: Sequence[str], target: Clip, joint_map: JointMap | None = None) -> Match:
+    """Match a component's joints (neutral names) to a target clip's; InputError if none match."""
+    mapping = joint_map.for_role("target") if joint_map else None
+    m = match_joints(component_joints, target.joints, mapping,
+                     map_path=joint_map.path if joint_map else None, dst_role="target")
+    if not m.src:
+        raise InputError(
+            "the emotion component and the target clip have no joint in common (component: "
+            f"{_describe(list(component_joints), 6)}; target: {_describe(target.joints, 6)}); "
+            "give a joint map with --joint-map", path=target.source.path)
+    return m
