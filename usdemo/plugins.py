@@ -27,6 +27,7 @@ from .records import EstimatorSpec, ReaderSpec, WriterSpec
 
 #: Built-in plugins, registered before any entry point under these names.
 BUILTIN_PLUGINS: dict[str, str] = {
+    "usdskel-writer": "usdemo.builtin.usdskel_writer",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),

@@ -1,0 +1,135 @@
+"""Small pxr helpers shared by the UsdSkel writer, the validator and ``usdemo inspect``.
+
+- customData/customLayerData: USD dictionaries cannot hold a list of dictionaries (usda has no
+  syntax for it), so :func:`to_usd_dict` stores such a list as a dictionary keyed ``"0"``,
+  ``"1"``, ... and :func:`from_usd_dict` turns it back into a list.
+- matrices: USD's are row-vector (``p' = p M``): the rotation block is scipy's matrix
+  transposed and the translation is the last row.
+- opening stages with errors a user can read (file, line, column).
+"""
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Tf, Usd, Vt
+
+from .. import rotations as rot
+from ..errors import InputError
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def to_usd_value(v: Any) -> Any:
+    """A JSON-like value as something a USD dictionary can hold and usda can write."""
+    if isinstance(v, Mapping):
+        return to_usd_dict(v)
+    if isinstance(v, (list, tuple)):
+        items = list(v)
+        if all(isinstance(x, str) for x in items):
+            return Vt.StringArray(items)
+        if all(isinstance(x, (bool, np.bool_)) for x in items):
+            return Vt.BoolArray([bool(x) for x in items])
+        if all(_is_int(x) for x in items) and all(-2**31 <= int(x) < 2**31 for x in items):
+            return Vt.IntArray([int(x) for x in items])
+        if all(isinstance(x, (int, float, np.integer, np.floating))
+               and not isinstance(x, (bool, np.bool_)) for x in items):
+            return Vt.DoubleArray([float(x) for x in items])
+        return {str(i): to_usd_value(x) for i, x in enumerate(items)}
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if _is_int(v):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    if v is None:
+        return ""
+    return str(v)
+
+
+def to_usd_dict(d: Mapping[str, Any]) -> dict[str, Any]:
+    """A JSON-like dict as a USD dictionary (``None`` values are dropped)."""
+    return {str(k): to_usd_value(v) for k, v in d.items() if v is not None}
+
+
+def from_usd_value(v: Any) -> Any:
+    """The inverse of :func:`to_usd_value` (arrays become lists, index-keyed dicts lists)."""
+    if isinstance(v, Mapping):
+        keys = list(v.keys())
+        if keys and all(k.isdigit() for k in keys) and sorted(int(k) for k in keys) == list(range(len(keys))):
+            return [from_usd_value(v[str(i)]) for i in range(len(keys))]
+        return {k: from_usd_value(x) for k, x in v.items()}
+    if hasattr(v, "__len__") and not isinstance(v, str):
+        return [from_usd_value(x) for x in v]
+    return v
+
+
+def from_usd_dict(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: from_usd_value(x) for k, x in d.items()}
+
+
+def trs_matrices(translations: np.ndarray, rotations: np.ndarray,
+                 scales: np.ndarray | None = None) -> np.ndarray:
+    """USD row-vector 4x4 matrices (..., 4, 4) of ``T(t) R(q) S(s)`` (column-vector order).
+
+    translations (..., 3), rotations (..., 4) xyzw, scales (..., 3) or None.
+    """
+    t = np.asarray(translations, dtype=np.float64)
+    m = np.zeros(t.shape[:-1] + (4, 4))
+    r = np.swapaxes(rot.to_matrix(rotations), -1, -2)  # row-vector: transpose
+    if scales is not None:
+        r = r * np.asarray(scales, dtype=np.float64)[..., :, None]
+    m[..., :3, :3] = r
+    m[..., 3, :3] = t
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def matrix_array(m: np.ndarray) -> Vt.Matrix4dArray:
+    """(N, 4, 4) float64 -> Vt.Matrix4dArray (bulk)."""
+    return Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(m, dtype=np.float64))
+
+
+def as_numpy(value: Any, dtype: Any = np.float64) -> np.ndarray:
+    """A Vt array (or a list of Gf values) as a numpy array of ``dtype``."""
+    return np.array(value, dtype=dtype)
+
+
+_TF_ERROR = re.compile(r"Error in '[^']*'(?: at line \d+ in file [^:]*)? : '(.*?)'\s*$", re.S | re.M)
+_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+_\d+__pxrReserved__::")
+_LOCATION = re.compile(r"^(?P<path>.*?):(?P<line>\d+):(?P<col>\d+):\s*(?P<msg>.*)$", re.S)
+
+
+def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
+    """(message, line, column) of a ``Tf.ErrorException``: the first USD error, without the
+    C++ function names; line and column when the text parser reported them."""
+    raw = str(exc)
+    parts = [m.group(1).strip() for m in _TF_ERROR.finditer(raw)]
+    msg = parts[0] if parts else raw.strip()
+    loc = _LOCATION.match(msg)
+    if loc:
+        return _NAMESPACE.sub("", loc.group("msg")), int(loc.group("line")), int(loc.group("col"))
+    return _NAMESPACE.sub("", msg), None, None
+
+
+def open_stage(path: str | os.PathLike) -> Usd.Stage:
+    """Open a USD stage; a missing or unreadable file is an InputError naming file and line."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file", path=p)
+    if p.is_dir():
+        raise InputError("is a directory, expected a USD file", path=p)
+    try:
+        stage = Usd.Stage.Open(os.fspath(p))
+    except Tf.ErrorException as exc:
+        msg, line, col = tf_error_text(exc)
+        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
+    if stage is None:
+        raise InputError("not a readable USD layer", path=p)
+    return stage
