@@ -49,3 +49,8 @@ def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *
 
 def _options(params: Mapping[str, Any] | None) -> dict[str, Any]:
     return dict(params or {})
+
+
+# Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component_file).
+from .component_file import load_component, save_component  # noqa: E402
+from .emotion_transfer import apply, extract, transfer  # noqa: E402

@@ -1,0 +1,303 @@
+"""Extract an emotion component, apply it, or both, through whichever estimator plugin is named.
+
+Everything estimator-independent lives here: parameter validation, joint matching between
+clips of different skeletons, the minimum-length checks, the intensity check, and filling in
+the component's provenance (params, sources). The estimator plugin only ever sees clips whose
+joints it can use directly:
+
+- ``estimate(neutral, emotional, params)`` gets the two clips restricted to their common
+  joints, in the neutral's order and with the neutral's names;
+- ``apply(component, target, intensity, params)`` gets the full target and a component
+  re-keyed to the target's joint names (only the joints that matched); target joints the
+  component lacks must keep their motion.
+
+Joint names in a component are the neutral clip's. Intensity 0 returns the target itself
+(exactly, whatever the estimator would do); joints without a component are reported in one
+:class:`~usdemo.errors.UsdemoWarning`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+import warnings
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import sha256_file
+from .clip import Clip
+from .emotion import EmotionComponent
+from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
+from .joint_map import JointMap, as_joint_map, match_pair, match_target
+from .plugins import get_host
+from .records import EstimatorSpec
+
+DEFAULT_ESTIMATOR = "variance-bbox"
+#: The method measures frame-to-frame rotations and their spread: two frames give one sample.
+MIN_FRAMES = 3
+
+_TRUE = {"true", "yes", "on"}
+_FALSE = {"false", "no", "off"}
+_INT = re.compile(r"^[+-]?\d+$")
+
+
+# -- parameters -------------------------------------------------------------------------------
+def parse_value(text: str) -> bool | int | float | str:
+    """``"3"`` -> 3, ``"1e-3"`` -> 0.001, ``"true"``/``"no"`` -> bool, anything else a string."""
+    t = text.strip()
+    low = t.lower()
+    if low in _TRUE:
+        return True
+    if low in _FALSE:
+        return False
+    if _INT.match(t):
+        return int(t)
+    try:
+        v = float(t)
+    except ValueError:
+        return text
+    return v
+
+
+def parse_params(items: Iterable[str] | None) -> dict[str, Any]:
+    """``["KEY=VALUE", ...]`` (from ``--param``) -> dict with numbers and bools parsed."""
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise UsdemoError(f"--param {key} is given twice")
+        out[key] = parse_value(value)
+    return out
+
+
+def _coerce(key: str, value: Any, default: Any, estimator: str) -> Any:
+    def bad(expected: str) -> UsdemoError:
+        return UsdemoError(f"estimator {estimator!r} parameter {key!r} expects {expected}, got {value!r}")
+
+    if default is None:
+        return value
+    if isinstance(default, bool):
+        if isinstance(value, bool):
+            return value
+        raise bad("true or false")
+    if isinstance(default, int):
+        if isinstance(value, bool):
+            raise bad("an integer")
+        if isinstance(value, int):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise bad("an integer")
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad("a number")
+        if not math.isfinite(value):
+            raise bad("a finite number")
+        return float(value)
+    if isinstance(default, str):
+        return value if isinstance(value, str) else str(value)
+    return value
+
+
+def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
+                   base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``spec.default_params`` updated by ``base`` (a component's) then ``params``, validated.
+
+    An unknown key is an error listing the known ones; values are coerced to the default's
+    type (an int where a float is expected is fine, a word where a number is expected is not).
+    """
+    defaults = dict(spec.default_params)
+    out = dict(defaults)
+    for source in (base or {}), (params or {}):
+        for key, value in source.items():
+            if key not in defaults:
+                known = ", ".join(sorted(defaults)) or "none"
+                raise UsdemoError(f"estimator {spec.name!r} has no parameter {key!r} (known: {known})")
+            out[key] = _coerce(key, value, defaults[key], spec.name)
+    return out
+
+
+def check_intensity(intensity: Any) -> float:
+    """``intensity`` as a finite float (strings are parsed); UsdemoError otherwise."""
+    value = intensity
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise UsdemoError(f"intensity must be a number, got {intensity!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise UsdemoError(f"intensity must be a number, got {intensity!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    return value
+
+
+# -- helpers ----------------------------------------------------------------------------------
+def _estimator(name: str) -> EstimatorSpec:
+    return get_host().by_name("estimator", name)
+
+
+def _check_length(clip: Clip, role: str) -> None:
+    if clip.n_frames < MIN_FRAMES:
+        raise InputError(f"the {role} clip has {clip.n_frames} frame{'s' if clip.n_frames != 1 else ''}; "
+                         f"the emotion transfer needs at least {MIN_FRAMES}", path=clip.source.path)
+
+
+def _source_entry(clip: Clip, role: str) -> dict[str, str]:
+    entry = {"role": role}
+    src = clip.source
+    if src.path:
+        entry["path"] = os.fspath(src.path)
+    sha = src.sha256
+    if not sha and src.path and Path(src.path).is_file():
+        sha = sha256_file(src.path)
+    if sha:
+        entry["sha256"] = sha
+    if src.format:
+        entry["format"] = src.format
+    return entry
+
+
+def _list(names: Iterable[str], limit: int = 20) -> str:
+    names = list(names)
+    shown = ", ".join(names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+def _major(version: str) -> str:
+    m = re.match(r"\s*(\d+)", str(version))
+    return m.group(1) if m else str(version).strip()
+
+
+# -- the three operations ---------------------------------------------------------------------
+def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
+            params: Mapping[str, Any] | None = None,
+            joint_map: JointMap | Mapping | str | os.PathLike | None = None) -> EmotionComponent:
+    """The emotion component of ``emotional`` relative to ``neutral`` (same action, any skeletons).
+
+    ``params`` are validated against the estimator's ``default_params`` and merged over them;
+    the component records the merged params and the two clips as its sources. ``joint_map``:
+    a JointMap, a mapping or a mapping-file path (see :mod:`usdemo.joint_map`).
+    """
+    spec = _estimator(estimator)
+    merged = resolve_params(spec, params)
+    jm = as_joint_map(joint_map)
+    _check_length(neutral, "neutral")
+    _check_length(emotional, "emotional")
+    n_sub, e_sub, match = match_pair(neutral, emotional, jm)
+    missing = [(role, names) for role, names in (("neutral", match.unmatched_src),
+                                                ("emotional", match.unmatched_dst)) if names]
+    if missing:
+        warnings.warn("joints with no counterpart get no emotion component: " + "; ".join(
+            f"{role}: {_list(names)}" for role, names in missing), UsdemoWarning, stacklevel=2)
+    component = spec.estimate(n_sub, e_sub, merged)
+    if not isinstance(component, EmotionComponent):
+        raise PluginError(f"estimator {spec.name!r} returned {type(component).__name__} from estimate(), "
+                          "expected an EmotionComponent")
+    if component.estimator != spec.name:
+        raise PluginError(f"estimator {spec.name!r} returned a component labelled {component.estimator!r}")
+    changes: dict[str, Any] = {"params": {**merged, **component.params}}
+    if not component.sources:
+        changes["sources"] = [_source_entry(neutral, "neutral"), _source_entry(emotional, "emotional")]
+    return dataclasses.replace(component, **changes)
+
+
+def _rekey(component: EmotionComponent, src: tuple[int, ...], names: list[str]) -> EmotionComponent:
+    """The component restricted to joints ``src`` (indices) and renamed to ``names``."""
+    idx = np.asarray(src, dtype=np.int64)
+    rename = {component.joints[i]: n for i, n in zip(src, names)}
+    fallbacks = []
+    for fb in component.fallbacks:
+        joint = fb.get("joint")
+        if joint is None or joint in rename:
+            fallbacks.append({**fb, "joint": rename[joint]} if joint is not None else dict(fb))
+    return dataclasses.replace(component, joints=tuple(names),
+                               values={k: v[idx] for k, v in component.values.items()},
+                               fallbacks=fallbacks)
+
+
+def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
+          params: Mapping[str, Any] | None = None,
+          joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
+          estimator: str | None = None) -> Clip:
+    """``target`` with ``component`` added at ``intensity`` (0: the target, 1: the full effect).
+
+    The estimator is the one that made the component; ``estimator``, if given, must agree.
+    Its params are the component's, updated by ``params``. A component whose estimator
+    version has another major number than the installed estimator's is refused.
+    """
+    intensity = check_intensity(intensity)
+    if not isinstance(component, EmotionComponent):
+        raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
+    if estimator is not None and estimator != component.estimator:
+        raise UsdemoError(f"the component was made by estimator {component.estimator!r}, not {estimator!r}; "
+                          "apply uses the component's own estimator (drop --estimator)")
+    try:
+        spec = _estimator(component.estimator)
+    except PluginError as exc:
+        raise PluginError(f"the component was made by estimator {component.estimator!r}, which is not "
+                          f"available: {exc.message}") from None
+    if _major(component.estimator_version) != _major(spec.version):
+        raise UsdemoError(f"the component was made by {spec.name} version {component.estimator_version}, "
+                          f"but version {spec.version} is installed; extract it again")
+    merged = resolve_params(spec, params, base=component.params)
+    _check_length(target, "target")
+    jm = as_joint_map(joint_map)
+    match = match_target(component.joints, target, jm)
+    if match.unmatched_dst:
+        warnings.warn(f"target joints with no emotion component keep their motion: "
+                      f"{_list(match.unmatched_dst)}", UsdemoWarning, stacklevel=2)
+    if intensity == 0.0:
+        return target
+    keyed = _rekey(component, match.src, [match.dst_names[d] for d in match.dst])
+    keyed = dataclasses.replace(keyed, params=merged)
+    out = spec.apply(keyed, target, intensity, merged)
+    if not isinstance(out, Clip):
+        raise PluginError(f"estimator {spec.name!r} returned {type(out).__name__} from apply(), expected a Clip")
+    if out.joints != target.joints:
+        raise PluginError(f"estimator {spec.name!r} returned a clip with other joints than the target's")
+    return out
+
+
+def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFAULT_ESTIMATOR,
+             params: Mapping[str, Any] | None = None, intensity: float = 1.0,
+             joint_map: JointMap | Mapping | str | os.PathLike | None = None
+             ) -> tuple[Clip, EmotionComponent]:
+    """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
+    intensity = check_intensity(intensity)
+    jm = as_joint_map(joint_map)
+    _check_length(target, "target")
+    component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
+    return apply(component, target, intensity=intensity, joint_map=jm), component
+
+
+def component_summary(component: EmotionComponent, *, path: str | os.PathLike | None = None,
+                      include_values: bool = False) -> dict[str, Any]:
+    """What an output layer records about the component it was made with (JSON-able).
+
+    ``path``: the component file (its SHA-256 is recorded with it); ``include_values`` embeds
+    the per-joint values instead (for ``transfer`` without ``--component-out``).
+    """
+    out: dict[str, Any] = {"estimator": component.estimator, "estimatorVersion": component.estimator_version,
+                           "frameRatio": component.frame_ratio,
+                           "sources": [dict(s) for s in component.sources]}
+    if component.fallbacks:
+        out["fallbacks"] = [dict(f) for f in component.fallbacks]
+    if path is not None:
+        out["path"] = os.fspath(path)
+        out["sha256"] = sha256_file(path)
+    if include_values:
+        out["joints"] = list(component.joints)
+        out["values"] = {k: v.ravel().tolist() for k, v in component.values.items()}
+        shapes = {k: list(v.shape) for k, v in component.values.items() if v.ndim > 1}
+        if shapes:
+            out["shapes"] = shapes
+    return out
