@@ -18,7 +18,7 @@ from .. import __version__
 from ..errors import UsdemoError
 
 #: Subcommand modules, in the order ``usdemo --help`` lists them.
-COMMANDS = ["plugins"]
+COMMANDS = ["plugins", "convert", "inspect", "check"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Tf, Usd, Vt
+from pxr import Sdf, Tf, Usd, Vt
 
 from .. import rotations as rot
 from ..errors import InputError
@@ -133,3 +133,29 @@ def open_stage(path: str | os.PathLike) -> Usd.Stage:
     if stage is None:
         raise InputError("not a readable USD layer", path=p)
     return stage
+
+
+_LAYER_KEYS = ("defaultPrim", "upAxis", "metersPerUnit", "timeCodesPerSecond", "framesPerSecond",
+               "startTimeCode", "endTimeCode")
+
+
+def layer_info(path: str | os.PathLike) -> dict[str, Any]:
+    """Root-layer metadata of a USD file: each of :data:`_LAYER_KEYS` (None where not authored)
+    and ``usdemo`` (the provenance in customLayerData, if any)."""
+    p = Path(path)
+    try:
+        layer = Sdf.Layer.FindOrOpen(os.fspath(p))
+    except Tf.ErrorException as exc:
+        msg, line, col = tf_error_text(exc)
+        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
+    if layer is None:
+        raise InputError("not a readable USD layer", path=p)
+    root = layer.pseudoRoot
+    out: dict[str, Any] = {}
+    for key in _LAYER_KEYS:
+        value = root.GetInfo(key) if root.HasInfo(key) else None
+        out[key] = value if value is None or isinstance(value, (int, float)) else str(value)
+    custom = layer.customLayerData
+    if "usdemo" in custom:
+        out["usdemo"] = from_usd_value(custom["usdemo"])
+    return out

@@ -1,0 +1,140 @@
+"""Argparse helpers every usdemo command shares: reading inputs, writing outputs, provenance.
+
+A command that reads clips and writes one uses them like this::
+
+    def add_parser(sub):
+        p = sub.add_parser("mycmd", help="...")
+        p.add_argument("input")
+        common.add_read_options(p)           # --reader --units --drop-end-sites --skeleton
+        common.add_write_options(p)          # -o/--output --writer --force [--over]
+        p.set_defaults(func=run)
+
+    def run(args):
+        common.check_output(args, inputs=[args.input])   # refuse early, before any reading
+        clip = common.read_input(args, args.input)
+        common.write_output(args, clip, inputs=[(args.input, "source")])
+        return 0
+
+Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them as one line.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .. import api
+from ..atomic import check_output_path
+from ..clip import Clip
+from ..errors import UsdemoError
+from ..provenance import make_provenance, source_entry
+
+UNITS = ("cm", "m", "mm", "inch")
+
+
+def warn(message: str) -> None:
+    """The ``warn`` read/write option of every command: one line on stderr."""
+    print(f"usdemo: warning: {message}", file=sys.stderr)
+
+
+def over_available() -> bool:
+    """True if override layers (engineer D's :mod:`usdemo.usd.overlay`) are installed."""
+    try:
+        return importlib.util.find_spec("usdemo.usd.overlay") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+# -- arguments ------------------------------------------------------------------------------
+
+def add_read_options(p: argparse.ArgumentParser, *, skeleton: bool = True) -> None:
+    """--reader NAME, --units, --drop-end-sites and (unless ``skeleton=False``) --skeleton."""
+    g = p.add_argument_group("reading")
+    g.add_argument("--reader", metavar="NAME",
+                   help="reader to use instead of the one for the file's extension (see 'usdemo plugins')")
+    g.add_argument("--units", choices=UNITS,
+                   help="length unit of files that do not say (BVH; default cm)")
+    g.add_argument("--drop-end-sites", action="store_true",
+                   help="drop BVH End Sites instead of keeping them as leaf joints")
+    if skeleton:
+        g.add_argument("--skeleton", metavar="PRIM_PATH",
+                       help="USD prim path of the Skeleton to read when a stage has several")
+
+
+def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: bool = True) -> None:
+    """-o/--output OUT (unless ``output=False``), --writer NAME, --force and, when override
+    layers are available and ``over`` is true, --over."""
+    g = p.add_argument_group("writing")
+    if output:
+        g.add_argument("-o", "--output", required=True, metavar="OUT",
+                       help="output file; its extension picks the writer (.usda, .usdc, .usd)")
+    g.add_argument("--writer", metavar="NAME",
+                   help="writer to use instead of the one for the output's extension")
+    g.add_argument("--force", action="store_true", help="replace the output if it exists")
+    if over and over_available():
+        g.add_argument("--over", action="store_true",
+                       help="write an override layer that sublayers the input USD asset and authors "
+                            "only the animation (the asset is not modified)")
+
+
+def read_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The standard read options (:mod:`usdemo.records`) from parsed arguments."""
+    opts: dict[str, Any] = {"warn": warn}
+    if getattr(args, "units", None):
+        opts["units"] = args.units
+    if getattr(args, "drop_end_sites", False):
+        opts["drop_end_sites"] = True
+    if getattr(args, "skeleton", None):
+        opts["skeleton"] = args.skeleton
+    return opts
+
+
+# -- reading and writing --------------------------------------------------------------------
+
+def read_input(args: argparse.Namespace, path: str | os.PathLike, **extra: Any) -> Clip:
+    """Read one input clip with the command's --reader and read options (``extra`` added)."""
+    return api.read_clip(path, getattr(args, "reader", None), **{**read_options(args), **extra})
+
+
+def check_output(args: argparse.Namespace, output: str | os.PathLike | None = None, *,
+                 inputs: Iterable[str | os.PathLike] = ()) -> Path:
+    """Refuse the output early (equal to an input; exists without --force; no writer for it),
+    before any input is read. Returns the output path."""
+    out = Path(output if output is not None else args.output)
+    from ..plugins import get_host
+    get_host().by_extension("writer", out, getattr(args, "writer", None))
+    return check_output_path(out, inputs=inputs, force=getattr(args, "force", False))
+
+
+def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
+               **extra: Any) -> dict[str, Any]:
+    """The provenance dict for an output: version, command line, each input's path and SHA-256
+    (``inputs`` are ``(path, role)`` pairs), and ``extra`` (e.g. estimator, params)."""
+    sources = [source_entry(p, role) for p, role in inputs]
+    return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
+
+
+def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike | None = None, *,
+                 inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
+                 over_asset: str | os.PathLike | None = None,
+                 provenance_extra: dict[str, Any] | None = None, **options: Any) -> Path:
+    """Write ``clip`` atomically to ``output`` (default ``args.output``) with --writer/--force.
+
+    ``inputs``: (path, role) pairs, recorded with their SHA-256 and never overwritten.
+    ``over_asset``: with --over, the asset the override layer sublayers (default: the first
+    input). ``options`` go to the writer as they are.
+    """
+    out = Path(output if output is not None else args.output)
+    opts: dict[str, Any] = {"warn": warn, **options}
+    opts["provenance"] = provenance(args, inputs, **(provenance_extra or {}))
+    if getattr(args, "over", False):
+        asset = over_asset if over_asset is not None else (inputs[0][0] if inputs else None)
+        if asset is None:
+            raise UsdemoError("--over needs a USD asset to override")
+        opts["over"] = os.fspath(asset)
+    return api.write_clip(clip, out, getattr(args, "writer", None), force=getattr(args, "force", False),
+                          inputs=[p for p, _ in inputs], **opts)

@@ -1,0 +1,210 @@
+"""``usdemo inspect FILE [--json]``: what a file holds, for a person or (``--json``) a script.
+
+Dispatch: each kind of file has an :class:`Inspector` (a predicate on the path, a function
+that summarises the file as a JSON-able dict, and one that renders that dict as text). The
+inspectors in :data:`INSPECTORS` are tried in order and the first whose ``matches`` is true
+wins; the clip inspector (any file a reader can read) is the fallback. Another module adds
+its own in one of two ways:
+
+- at import time: ``usdemo.cli.inspect.register_inspector(Inspector(...))``;
+- lazily: an entry ``name -> "module:ATTRIBUTE"`` in :data:`INSPECTOR_PATHS` (the attribute
+  is an Inspector), imported only when ``usdemo inspect`` runs. Emotion component files
+  (``*.emotion.usda``) are meant to be handled this way.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import rotations as rot
+from ..clip import Clip
+from ..errors import InputError
+from . import common
+
+USD_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
+
+
+@dataclass(frozen=True)
+class Inspector:
+    """``matches(path) -> bool``; ``summarize(path, args) -> dict`` (JSON-able);
+    ``render(summary) -> str`` (text for people)."""
+
+    name: str
+    matches: Callable[[Path], bool]
+    summarize: Callable[[Path, argparse.Namespace], dict[str, Any]]
+    render: Callable[[dict[str, Any]], str]
+
+
+#: Inspectors tried before the clip inspector, in order.
+INSPECTORS: list[Inspector] = []
+
+#: Lazily imported inspectors: name -> "module:ATTRIBUTE" (tried after INSPECTORS, in order).
+INSPECTOR_PATHS: dict[str, str] = {
+}
+
+
+def register_inspector(inspector: Inspector, *, first: bool = True) -> None:
+    """Add ``inspector`` (replacing one of the same name), tried first unless ``first=False``."""
+    INSPECTORS[:] = [i for i in INSPECTORS if i.name != inspector.name]
+    if first:
+        INSPECTORS.insert(0, inspector)
+    else:
+        INSPECTORS.append(inspector)
+
+
+def _candidates() -> list[Inspector]:
+    out = list(INSPECTORS)
+    for name, target in INSPECTOR_PATHS.items():
+        if any(i.name == name for i in out):
+            continue
+        module, _, attr = target.partition(":")
+        out.append(getattr(importlib.import_module(module), attr))
+    out.append(CLIP_INSPECTOR)
+    return out
+
+
+def select(path: Path) -> Inspector:
+    """The inspector for ``path``: the first that matches; the clip inspector otherwise."""
+    for insp in _candidates():
+        if insp.matches(path):
+            return insp
+    return CLIP_INSPECTOR
+
+
+# -- the clip inspector ---------------------------------------------------------------------
+
+def joint_summary(clip: Clip) -> list[dict[str, Any]]:
+    """Per joint: parent, rotation about the rest (min/max degrees over frames), spread (largest
+    angle from the joint's mean rotation, degrees), translation range (clip units) and whether
+    translation / scale is animated (changes by more than 1e-5 of the skeleton height)."""
+    sk = clip.skeleton
+    about_rest = np.degrees(rot.angle_between(clip.rotations, sk.rest_rotations[None]))  # (F, J)
+    mean = rot.mean_rotation(clip.rotations, axis=0)  # (J, 4)
+    spread = np.degrees(rot.angle_between(clip.rotations, mean[None])).max(axis=0)
+    tol = 1e-5 * sk.height()
+    t_range = np.ptp(clip.translations, axis=0).max(axis=1)  # (J,)
+    s_range = np.ptp(clip.scales, axis=0).max(axis=1) if clip.scales is not None else np.zeros(clip.n_joints)
+    paths = sk.paths()
+    out = []
+    for j, name in enumerate(sk.joints):
+        p = int(sk.parents[j])
+        out.append({
+            "name": name, "parent": sk.joints[p] if p >= 0 else None, "path": paths[j],
+            "rotation_about_rest_deg": [round(float(about_rest[:, j].min()), 4),
+                                        round(float(about_rest[:, j].max()), 4)],
+            "rotation_spread_deg": round(float(spread[j]), 4),
+            "translation_animated": bool(t_range[j] > tol),
+            "translation_range": round(float(t_range[j]), 6),
+            "scale_animated": bool(s_range[j] > 1e-6),
+        })
+    return out
+
+
+def usd_stage_info(path: Path) -> dict[str, Any]:
+    from ..usd.stage_util import layer_info
+    return layer_info(path)
+
+
+def summarize_clip(path: Path, args: argparse.Namespace) -> dict[str, Any]:
+    clip = common.read_input(args, path)
+    out: dict[str, Any] = {
+        "kind": "clip", "path": str(path), "format": clip.source.format,
+        "frames": clip.n_frames, "fps": clip.fps, "duration_s": clip.duration,
+        "meters_per_unit": clip.meters_per_unit, "up_axis": clip.up_axis,
+        "n_joints": clip.n_joints, "height": sk_height(clip),
+        "joints": joint_summary(clip),
+    }
+    if path.suffix.lower() in USD_EXTENSIONS:
+        out["usd"] = usd_stage_info(path)
+    meta = {k: v for k, v in clip.metadata.items() if k not in ("bvh_channels", "original_names")}
+    if meta:
+        out["metadata"] = meta
+    return out
+
+
+def sk_height(clip: Clip) -> float:
+    return round(float(clip.skeleton.height()), 6)
+
+
+def _table(headers: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths)).rstrip()]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    return lines
+
+
+def render_clip(s: dict[str, Any]) -> str:
+    lines = [f"{s['path']}  ({s.get('format') or 'clip'})",
+             f"  frames    {s['frames']} at {s['fps']:g} fps ({s['duration_s']:.3f} s)",
+             f"  units     metersPerUnit {s['meters_per_unit']:g}, up axis {s['up_axis']}",
+             f"  skeleton  {s['n_joints']} joints, rest height {s['height']:g}"]
+    usd = s.get("usd")
+    if usd:
+        def show(key: str) -> str:
+            v = usd.get(key)
+            return "unset" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
+        lines.append(f"  USD stage timeCodesPerSecond {show('timeCodesPerSecond')}, framesPerSecond "
+                     f"{show('framesPerSecond')}, start {show('startTimeCode')}, end {show('endTimeCode')}, "
+                     f"defaultPrim {show('defaultPrim')}")
+        prov = usd.get("usdemo")
+        if isinstance(prov, dict):
+            lines.append(f"  written by usdemo {prov.get('version', '?')}: {prov.get('command', '')}")
+    timing = (s.get("metadata") or {}).get("usd_timing")
+    if isinstance(timing, dict):
+        lines.append("  timing    " + ", ".join(f"{k} {v}" for k, v in timing.items()))
+    rows = []
+    for j in s["joints"]:
+        lo, hi = j["rotation_about_rest_deg"]
+        tr = f"animated (range {j['translation_range']:.4g})" if j["translation_animated"] else "static"
+        if j["scale_animated"]:
+            tr += ", scale animated"
+        rows.append([j["name"], j["parent"] or "-", f"{lo:.1f} .. {hi:.1f}", f"{j['rotation_spread_deg']:.1f}", tr])
+    lines.append("")
+    lines += ["  " + line for line in _table(
+        ["joint", "parent", "rotation about rest (deg)", "spread (deg)", "translation"], rows)]
+    return "\n".join(lines)
+
+
+CLIP_INSPECTOR = Inspector("clip", lambda path: True, summarize_clip, render_clip)
+
+
+# -- the command ----------------------------------------------------------------------------
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "inspect", help="describe a clip file (skeleton, frames, timing, channels)",
+        description="Describe FILE: the skeleton (joints and parents), frames, fps, duration, units, "
+                    "up axis, and per joint how far it rotates from the rest pose and whether it "
+                    "translates; for a USD file also the stage's timing metadata.")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    common.add_read_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    path = Path(args.file)
+    if not path.exists():
+        raise InputError("no such file", path=path)
+    insp = select(path)
+    summary = insp.summarize(path, args)
+    if args.json:
+        print(json.dumps(summary, indent=2, default=_json_default))
+    else:
+        print(insp.render(summary))
+    return 0
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    return str(o)
