@@ -1,0 +1,236 @@
+"""Metrics on synthetic clips with known answers."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from usdemo import rotations as rot
+from usdemo.clip import Clip, Skeleton
+from usdemo.metrics import alignment, common, distance, plausibility, style, timing  # noqa: F401
+
+# name, parent, offset (metres, Y up, facing +Z: left is +X)
+BIPED = [
+    ("Hips", -1, (0.0, 0.0, 0.0)),
+    ("Spine", 0, (0.0, 0.2, 0.0)),
+    ("Neck", 1, (0.0, 0.3, 0.0)),
+    ("Head", 2, (0.0, 0.15, 0.0)),
+    ("UpperArm_L", 1, (0.2, 0.25, 0.0)),
+    ("LowerArm_L", 4, (0.0, -0.3, 0.0)),
+    ("UpperArm_R", 1, (-0.2, 0.25, 0.0)),
+    ("LowerArm_R", 6, (0.0, -0.3, 0.0)),
+    ("UpperLeg_L", 0, (0.1, 0.0, 0.0)),
+    ("LowerLeg_L", 8, (0.0, -0.45, 0.0)),
+    ("Foot_L", 9, (0.0, -0.4, 0.0)),
+    ("Toes_L", 10, (0.0, -0.05, 0.12)),
+    ("UpperLeg_R", 0, (-0.1, 0.0, 0.0)),
+    ("LowerLeg_R", 12, (0.0, -0.45, 0.0)),
+    ("Foot_R", 13, (0.0, -0.4, 0.0)),
+    ("Toes_R", 14, (0.0, -0.05, 0.12)),
+]
+HIP_HEIGHT = 0.9
+
+
+def _about(angle, axis):
+    """Quaternions (..., 4) of rotations by ``angle`` (..., radians) about coordinate axis ``axis``."""
+    q = np.zeros(np.shape(angle) + (4,))
+    q[..., axis] = np.sin(np.asarray(angle) / 2)
+    q[..., 3] = np.cos(np.asarray(angle) / 2)
+    return q
+
+
+def biped(n=90, fps=30.0, swing_deg=25.0, period=1.0, lean_deg=0.0, speed=0.0, scale=1.0,
+          mpu=1.0, yaw_deg=0.0, phase=0.0) -> Clip:
+    """A stick biped swinging legs and arms about X with ``period`` seconds per cycle.
+
+    ``scale`` scales every bone (and the hip height) in metres; ``mpu`` is the clip unit in metres;
+    ``speed`` m/s moves the hips along the facing; ``yaw_deg`` turns the whole clip about Y.
+    """
+    names = [b[0] for b in BIPED]
+    parents = np.array([b[1] for b in BIPED])
+    off = np.array([b[2] for b in BIPED]) * scale / mpu
+    J = len(BIPED)
+    t = np.arange(n) / fps
+    ph = 2 * np.pi * t / period + phase
+    ang = np.zeros((n, J))
+    a = math.radians(swing_deg)
+    ang[:, 8] = a * np.sin(ph)
+    ang[:, 12] = -a * np.sin(ph)
+    ang[:, 9] = -0.5 * a * (1 - np.cos(ph))
+    ang[:, 13] = -0.5 * a * (1 + np.cos(ph))
+    ang[:, 4] = -0.8 * a * np.sin(ph)
+    ang[:, 6] = 0.8 * a * np.sin(ph)
+    ang[:, 0] = math.radians(lean_deg)  # the whole body tilts forward about the hips
+    q = _about(ang, 0)
+    yaw = _about(np.full(n, math.radians(yaw_deg)), 1)
+    q[:, 0] = rot.compose(yaw, q[:, 0])
+    q = rot.make_continuous(q, axis=0)
+    tr = np.broadcast_to(off, (n, J, 3)).copy()
+    fwd = rot.rotate(yaw[0], np.array([0.0, 0.0, 1.0]))
+    tr[:, 0] = (np.array([0.0, HIP_HEIGHT * scale, 0.0]) + np.outer(speed * t, fwd)) / mpu
+    skel = Skeleton(joints=tuple(names), parents=parents, rest_translations=off,
+                    rest_rotations=np.tile(rot.IDENTITY, (J, 1)))
+    return Clip(skeleton=skel, translations=tr, rotations=q, fps=fps, meters_per_unit=mpu)
+
+
+def test_landmarks_found_by_name_and_structure():
+    b = common.body(biped())
+    names = biped().joints
+    assert names[b.pelvis] == "Hips" and names[b.head] == "Head"
+    assert (names[b.hip_l], names[b.hip_r]) == ("UpperLeg_L", "UpperLeg_R")
+    assert {names[f] for f in b.feet} == {"Foot_L", "Toes_L", "Foot_R", "Toes_R"}
+    assert b.sided
+    assert common.side_of("LHipJoint") == "L" and common.side_of("LowerBack") is None
+    assert common.side_of("RightFoot") == "R" and common.side_of("mixamorig:LeftArm") == "L"
+
+
+def test_clip_against_itself_is_zero_everywhere():
+    c = biped(lean_deg=7.0, speed=1.2)
+    d = distance.style_distance(c, c)
+    assert d.d == 0.0 and all(v == 0.0 for v in d.as_dict().values())
+    assert np.nanmax(style.posture_distance(c, c)) < 1e-6
+    al = alignment.align(c, c)
+    assert al.position_error < 1e-9 and al.rotation_error < 1e-6
+    assert np.array_equal(al.path[:, 0], al.path[:, 1])
+    assert distance.gap_closed(distance.style_distance(c, c).d, 1.0) == 1.0
+
+
+def test_known_lean_gives_that_angle():
+    for lean in (0.0, 12.0, -8.0):
+        got = math.degrees(style.mean_trunk_lean(biped(lean_deg=lean)))
+        assert got == pytest.approx(lean, abs=1e-6)
+    # independent of the facing direction, the unit and the up axis's horizontal frame
+    got = math.degrees(style.mean_trunk_lean(biped(lean_deg=10.0, yaw_deg=130.0, mpu=0.01)))
+    assert got == pytest.approx(10.0, abs=1e-6)
+
+
+def test_known_foot_slide_gives_that_speed():
+    still = biped(swing_deg=0.0, speed=0.0)
+    assert plausibility.foot_skating(still) == pytest.approx(0.0, abs=1e-9)
+    slide = biped(swing_deg=0.0, speed=0.75, mpu=0.01)  # centimetres: the answer is still m/s
+    assert plausibility.foot_skating(slide) == pytest.approx(0.75, rel=1e-6)
+
+
+def test_ground_penetration_depth():
+    c = biped(swing_deg=0.0)
+    tr = np.array(c.translations)
+    tr[:, 0, 1] -= 0.04  # the hips (and so the whole body) 4 cm lower
+    sunk = c.replace(translations=tr)
+    mean, worst = plausibility.ground_penetration(sunk)
+    assert mean == pytest.approx(0.04, abs=1e-9) and worst == pytest.approx(0.04, abs=1e-9)
+    assert plausibility.ground_penetration(c) == (0.0, 0.0)
+
+
+def test_bone_length_deviation_against_reference():
+    c = biped()
+    assert plausibility.bone_length_deviation(c) == pytest.approx((0.0, 0.0), abs=1e-12)
+    big = biped(scale=1.1)
+    dev_m, dev_rel = plausibility.bone_length_deviation(big, reference=c)
+    assert dev_rel == pytest.approx(0.1, rel=1e-6)
+    assert dev_m > 0.0
+
+
+def test_sigma_matches_the_swing():
+    # a joint vector swinging a*sin(w t) turns by about a*w/fps*|cos| per frame: RMS a*w/fps/sqrt(2)
+    fps, a, period = 120.0, math.radians(20.0), 1.0
+    c = biped(n=int(4 * fps), fps=fps, swing_deg=20.0, period=period)
+    leg = c.skeleton.index("UpperLeg_L")
+    expect = a * 2 * np.pi / period / math.sqrt(2)
+    assert style.sigma_per_second(c)[leg] == pytest.approx(expect, rel=2e-3)
+    assert style.sigma_per_frame(c)[leg] == pytest.approx(expect / fps, rel=2e-3)
+    # leaves without a bone child have no sigma
+    assert np.isnan(style.sigma_per_frame(c)[c.skeleton.index("Head")])
+
+
+def test_axis_box_of_a_hinge_is_narrow_and_a_cone_is_wide():
+    c = biped(n=120)
+    box = style.axis_box_widths(c)
+    leg = c.skeleton.index("UpperLeg_L")
+    assert box[leg, 0] < 1e-6 and box[leg, 1] < 1e-6  # one fixed axis
+    # a circular (conical) swing of the thigh sweeps its axis all around: wide box
+    n = 120
+    ph = 2 * np.pi * np.arange(n) / 30.0
+    q = np.array(c.rotations)
+    cone = np.stack([0.3 * np.sin(ph), np.zeros(n), 0.3 * np.cos(ph)], axis=-1)
+    q[:, leg] = rot.as_rotation(np.tile(rot.IDENTITY, (n, 1))).from_rotvec(cone).as_quat()
+    wide = style.axis_box_widths(c.replace(rotations=rot.make_continuous(q, axis=0)))
+    assert wide[leg, 0] > 0.3 or wide[leg, 1] > 0.3
+
+
+def test_distance_grows_with_the_difference_and_ignores_bone_lengths():
+    base = biped()
+    assert distance.style_distance(base, biped(scale=1.2, mpu=0.01)).d < 1e-6
+    small = distance.style_distance(base, biped(swing_deg=30.0)).d
+    large = distance.style_distance(base, biped(swing_deg=45.0)).d
+    assert 0 < small < large
+    lean = distance.style_distance(base, biped(lean_deg=5.0))
+    assert lean.lean == pytest.approx(1.0, rel=1e-6)
+    # travel direction is not style
+    assert distance.style_distance(base, biped(yaw_deg=90.0)).d < 1e-6
+
+
+def test_gap_closed_and_noise_floor():
+    t, g1, g2 = biped(swing_deg=40.0), biped(swing_deg=20.0), biped(swing_deg=21.0)
+    half = biped(swing_deg=28.0)
+    d_tg = distance.mean_distance(t, [g1, g2]).d
+    assert distance.gap_closed(distance.mean_distance(t, [g1, g2]).d, d_tg) == 0.0
+    gc = distance.gap_closed(distance.mean_distance(half, [g1, g2]).d, d_tg)
+    assert 0.2 < gc < 0.9
+    floor = distance.noise_floor([g1, g2])
+    assert floor == pytest.approx(distance.style_distance(g1, g2).d)
+    assert 0 < floor < d_tg
+    assert math.isnan(distance.noise_floor([g1]))
+    assert math.isnan(distance.gap_closed(0.3, 0.0))
+
+
+def test_gait_period_from_autocorrelation():
+    for period in (0.8, 1.1):
+        c = biped(n=150, period=period, speed=1.0)
+        assert timing.gait_period(c) == pytest.approx(period, abs=0.5 / c.fps)
+    # one in-place cycle (a loop) is its own period; a fragment is not periodic
+    loop = biped(n=30, period=1.0)
+    assert timing.gait_period(loop) == pytest.approx(1.0)
+    assert math.isnan(timing.gait_period(biped(n=12, period=1.0)))
+
+
+def test_root_speed_in_metres_per_second():
+    assert timing.root_speed(biped(speed=1.5, mpu=0.01)) == pytest.approx(1.5, rel=1e-6)
+
+
+def test_dtw_aligns_a_time_stretched_copy():
+    c = biped(n=90, speed=1.0)
+    slow = c.resample(135)  # the same motion 1.5x slower
+    al = alignment.align(slow, c)
+    assert al.position_error < 0.01  # metres; within interpolation of a sampled motion
+    # without warping (frames paired by index after resampling to the same length) it is far worse
+    naive = np.linalg.norm(common.heading_frame_positions(slow)[:90]
+                           - common.heading_frame_positions(c), axis=-1).mean()
+    assert naive > 10 * al.position_error
+    # the path is monotone and spans both clips
+    assert tuple(al.path[0]) == (0, 0) and tuple(al.path[-1]) == (134, 89)
+    assert np.all(np.diff(al.path, axis=0) >= 0)
+
+
+def test_dtw_matches_a_brute_force_recursion():
+    rng = np.random.default_rng(0)
+    cost = rng.random((7, 9))
+    _, total = alignment.dtw(cost)
+    acc = np.full((8, 10), np.inf)
+    acc[0, 0] = 0.0
+    for i in range(1, 8):
+        for j in range(1, 10):
+            acc[i, j] = cost[i - 1, j - 1] + min(acc[i - 1, j - 1], acc[i - 1, j], acc[i, j - 1])
+    assert total == pytest.approx(acc[-1, -1])
+
+
+def test_jerk_is_zero_for_constant_velocity_and_positive_for_motion():
+    assert plausibility.jerk(biped(swing_deg=0.0, speed=1.0)) == pytest.approx(0.0, abs=1e-6)
+    assert plausibility.jerk(biped()) > 0.0
+
+
+def test_metrics_use_only_shared_joints():
+    c = biped()
+    fewer = c.with_joints([n for n in c.joints if n not in ("LowerArm_L", "LowerArm_R")])
+    assert distance.style_distance(c, fewer).d < 1e-9
+    assert alignment.align(c, fewer).position_error < 1e-9

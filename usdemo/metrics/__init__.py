@@ -1,0 +1,20 @@
+"""Quality metrics on Clips: numpy and scipy only, each module documents its formulas.
+
+- :mod:`.style`: per-joint sigma (rad/frame, rad/s), axis-box widths, mean posture, trunk lean;
+- :mod:`.timing`: duration, gait period (autocorrelation), root speed;
+- :mod:`.alignment`: DTW on root-relative positions, joint position and rotation errors after it;
+- :mod:`.plausibility`: foot skating, ground penetration, bone length deviation, jerk;
+- :mod:`.distance`: the style distance d(X, G), the noise floor and the share of the gap closed;
+- :mod:`.common`: joint matching by name, metres, up axis, landmarks, heading frame.
+"""
+from __future__ import annotations
+
+from .alignment import Alignment, align, dtw
+from .distance import StyleDistance, gap_closed, mean_distance, noise_floor, style_distance
+from .plausibility import Plausibility
+from .style import StyleStats, style_stats
+from .timing import gait_period, root_speed
+
+__all__ = ["Alignment", "Plausibility", "StyleDistance", "StyleStats", "align", "dtw", "gait_period",
+           "gap_closed", "mean_distance", "noise_floor", "root_speed",
+           "style_distance", "style_stats"]
