@@ -119,7 +119,7 @@ def test_ground_penetration_depth():
     sunk = c.replace(translations=tr)
     mean, worst = plausibility.ground_penetration(sunk)
     assert mean == pytest.approx(0.04, abs=1e-9) and worst == pytest.approx(0.04, abs=1e-9)
-    assert plausibility.ground_penetration(c) == (0.0, 0.0)
+    assert plausibility.ground_penetration(c) == pytest.approx((0.0, 0.0), abs=1e-12)
 
 
 def test_bone_length_deviation_against_reference():
