@@ -1,0 +1,114 @@
+"""Opening a USD file for reading: every failure an InputError naming the file.
+
+- a missing file, a directory, a broken layer (text parser errors carry line and column), a
+  .usdz holding no layer: InputError from the Tf error USD raises;
+- a reference, payload or sublayer that does not resolve: InputError naming the prim that
+  introduces it and the asset path (the stage would silently miss part of the scene);
+- USD's own diagnostics (it prints warnings to the C-level stderr) are captured while the
+  stage opens and handed to ``warn`` one line each, so the command line prints one
+  ``usdemo: ...`` line per problem and no C++ noise.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from pxr import Sdf, Tf, Usd
+
+from ..errors import InputError
+
+_DIAG = re.compile(r"^(?:Warning|Coding Error|Runtime Error|Error): in \S+ at line \d+ of \S+ -- (.*)$")
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 while the block runs.
+
+    Yields a list that holds the captured lines once the block has finished. Python's own
+    ``sys.stderr`` is flushed first so nothing of ours is swallowed.
+    """
+    lines: list[str] = []
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stderr (embedded, some runners)
+        yield lines
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), fd)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+
+
+def usd_diagnostics(lines: list[str]) -> list[str]:
+    """The messages of USD diagnostic lines, without the C++ function and file."""
+    out = []
+    for line in lines:
+        m = _DIAG.match(line.strip())
+        if m:
+            out.append(m.group(1).strip())
+        elif line.strip():
+            out.append(line.strip())
+    return out
+
+
+def tf_message(exc: BaseException) -> tuple[str, int | None, int | None]:
+    """(message, line, column) of a Tf.ErrorException (the parser's location when given)."""
+    from .stage_util import tf_error_text
+    return tf_error_text(exc)
+
+
+def _refresh_cached_layer(path: Path) -> None:
+    # Sdf keeps layers that are still referenced somewhere in memory; a file rewritten on disk
+    # since then must not be read stale.
+    layer = Sdf.Layer.Find(os.fspath(path))
+    if layer is not None and not layer.dirty:
+        layer.Reload()
+
+
+def open_stage_for_reading(path: str | os.PathLike,
+                           warn: Callable[[str], None] | None = None) -> Usd.Stage:
+    """The composed stage of ``path`` (everything loaded), or an InputError saying why not."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file", path=p)
+    if p.is_dir():
+        raise InputError("is a directory, expected a USD file", path=p)
+    with captured_stderr() as noise:
+        try:
+            _refresh_cached_layer(p)
+            stage = Usd.Stage.Open(os.fspath(p), Usd.Stage.LoadAll)
+        except Tf.ErrorException as exc:
+            stage = None
+            error = exc
+        else:
+            error = None
+    if error is not None:
+        msg, line, col = tf_message(error)
+        if p.suffix.lower() == ".usdz" and msg.startswith("Failed to open layer"):
+            msg = "the .usdz package holds no USD layer USD can open (its first file must be .usda/.usdc/.usd)"
+        raise InputError(f"cannot open as USD: {msg}", path=p, line=line, column=col)
+    if stage is None:
+        raise InputError("cannot open as USD", path=p)
+    errors = stage.GetCompositionErrors()
+    if errors:
+        first = errors[0]
+        more = f" (and {len(errors) - 1} more composition error(s))" if len(errors) > 1 else ""
+        site = getattr(getattr(first, "rootSite", None), "path", None)
+        where = f" at prim <{site}>" if site is not None and str(site) not in ("", "/") else ""
+        raise InputError(f"composition error{where}: {first}{more}", path=p)
+    if warn is not None:
+        for msg in usd_diagnostics(noise):
+            warn(f"{p}: USD: {msg}")
+    return stage

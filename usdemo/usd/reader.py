@@ -1,0 +1,223 @@
+"""The UsdSkel reader: a Skeleton and the SkelAnimation it plays -> a :class:`~usdemo.clip.Clip`.
+
+Reads .usda, .usdc, .usd and .usdz. The steps, each in its own module:
+
+1. open the stage (:mod:`.opening`: broken layers, unresolved references -> InputError);
+2. find the skeletons and the animation each plays through its bindings (:mod:`.bindings`;
+   ``skel:animationSource`` on the Skeleton or inherited inside its SkelRoot, resolved by
+   ``UsdSkel.Cache``); pick the one named by the ``skeleton`` read option when there are several;
+3. decide the frame grid from the authored sample times (:mod:`.timing`);
+4. read translations/rotations/scales on that grid (:mod:`.samples`) and map them from the
+   animation's joint order to the Skeleton's with ``UsdSkel.AnimMapper``; joints the animation
+   does not cover keep the Skeleton's rest transform at every frame.
+
+The clip is in the Skeleton's joint order (UsdSkel requires it ancestral). Joint names are the
+short names of the joint paths (:func:`usdemo.usd.names.short_names`), or the original names a
+usdemo writer stored in the Skeleton's customData; ``Skeleton.joint_paths`` keeps the paths
+exactly as authored. Units are the stage's: ``meters_per_unit`` and ``up_axis`` come from the
+stage metadata (USD's fallbacks 0.01 and Y when unauthored).
+
+clip.metadata gets (all JSON-able):
+  ``usd_layer``: the root layer's real path; ``usd_skeleton``, ``usd_animation``,
+  ``usd_skel_root``: prim paths; ``usd_skeletons``: every Skeleton on the stage;
+  ``usd_timing``: the facts of :func:`usdemo.usd.timing.decide_grid` plus how each attribute
+  was read; ``usd_rest_filled_joints``: joints the animation does not cover;
+  ``usd_skeleton_to_world``: the Skeleton prim's 4x4 world matrix (row-vector) at the first
+  frame, only when it is not the identity.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Usd, UsdGeom, UsdSkel, Vt
+
+from .. import rotations as rot
+from ..atomic import sha256_file
+from ..clip import Clip, ClipSource, Skeleton
+from ..errors import InputError, UsdemoError, UsdemoWarning
+from . import names
+from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose
+from .opening import open_stage_for_reading
+from .samples import sample_array
+from .timing import FrameGrid, decide_grid
+
+FORMAT = "usdskel"
+
+
+def _warner(options: Mapping[str, Any]) -> Callable[[str], None]:
+    warn = options.get("warn")
+    if callable(warn):
+        return warn
+    return lambda msg: warnings.warn(msg, UsdemoWarning, stacklevel=4)
+
+
+def stage_units(stage: Usd.Stage) -> tuple[float, str]:
+    """(metersPerUnit, upAxis) of the stage, USD's fallbacks where unauthored."""
+    return float(UsdGeom.GetStageMetersPerUnit(stage)), str(UsdGeom.GetStageUpAxis(stage))
+
+
+def joint_names(binding: SkelBinding, paths: tuple[str, ...]) -> tuple[str, ...]:
+    """Clip joint names: the originals a usdemo writer kept in customData, else short names."""
+    data = binding.skeleton.GetPrim().GetCustomDataByKey(
+        f"{names.CUSTOM_DATA_KEY}:{names.ORIGINAL_NAMES_KEY}")
+    if data is not None:
+        original = [str(x) for x in data]
+        if len(original) == len(paths) and len(set(original)) == len(original):
+            return tuple(original)
+    return tuple(names.short_names(paths))
+
+
+def animation_index_map(anim: UsdSkel.Animation, skel_joints: Vt.TokenArray) -> np.ndarray:
+    """(J,) index into the animation's joint arrays for each Skeleton joint, -1 where the
+    animation does not cover it (UsdSkel.AnimMapper's mapping, computed once)."""
+    anim_joints = anim.GetJointsAttr().Get()
+    mapper = UsdSkel.AnimMapper(anim_joints, skel_joints)
+    n_anim = len(anim_joints)
+    if mapper.IsIdentity():
+        return np.arange(n_anim, dtype=np.int64)
+    target = Vt.IntArray(len(skel_joints), -1)
+    mapped = mapper.Remap(Vt.IntArray(list(range(n_anim))), target, 1, -1)
+    return np.asarray(mapped if mapped is not None else target, dtype=np.int64)
+
+
+def authored_times(anim: UsdSkel.Animation) -> list[np.ndarray]:
+    """Authored sample times (time codes) of translations, rotations and scales (each (n_i,))."""
+    return [np.asarray(a.GetTimeSamples(), dtype=np.float64)
+            for a in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr())]
+
+
+def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, str]]:
+    """The animation's own arrays at ``times``: translations (F, A, 3), rotations (F, A, 4)
+    xyzw, scales (F, A, 3), float64, in the animation's joint order; and how each was read."""
+    n = len(anim.GetJointsAttr().Get())
+    how: dict[str, str] = {}
+    t, how["translations"] = sample_array(anim.GetTranslationsAttr(), times, n)
+    q, how["rotations"] = sample_array(anim.GetRotationsAttr(), times, n)
+    s, how["scales"] = sample_array(anim.GetScalesAttr(), times, n)
+    q = q.astype(np.float64)
+    norms = np.linalg.norm(q, axis=-1)
+    if np.any(norms < 1e-6):
+        f, j = (int(i) for i in np.argwhere(norms < 1e-6)[0])
+        raise InputError(f"attribute <{anim.GetRotationsAttr().GetPath()}> holds a zero quaternion "
+                         f"for joint {j} at time code {times[f]:g}")
+    return t.astype(np.float64), q / norms[..., None], s.astype(np.float64), how
+
+
+def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """(F, J, k): animation values (F, A, k) put in Skeleton order; uncovered joints get rest (J, k)."""
+    f = anim_values.shape[0]
+    out = np.empty((f,) + rest.shape)
+    covered = index >= 0
+    out[:, covered] = anim_values[:, index[covered]]
+    out[:, ~covered] = rest[~covered]
+    return out
+
+
+def _world_matrix(binding: SkelBinding, time: float) -> list[list[float]] | None:
+    m = np.array(UsdGeom.Xformable(binding.skeleton.GetPrim()).ComputeLocalToWorldTransform(time))
+    if np.allclose(m, np.eye(4), atol=1e-12):
+        return None
+    return m.tolist()
+
+
+def _producer(stage: Usd.Stage) -> str | None:
+    data = stage.GetRootLayer().customLayerData or {}
+    usdemo = data.get("usdemo")
+    if isinstance(usdemo, Mapping) and usdemo.get("version"):
+        return f"usdemo {usdemo['version']}"
+    creator = data.get("creator")
+    return str(creator) if creator else None
+
+
+def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSource,
+                      warn: Callable[[str], None], grid: FrameGrid | None = None,
+                      extra_metadata: Mapping[str, Any] | None = None) -> Clip:
+    """The Clip of ``binding``'s animation on ``grid`` (decided from the authored times if None)."""
+    anim = binding.animation
+    assert anim is not None and binding.query is not None
+    paths = binding.joint_paths()
+    rest_t, rest_q, rest_s, bind = rest_pose(binding, warn)
+    if grid is None:
+        grid = decide_grid(authored_times(anim),
+                           time_codes_per_second=stage.GetTimeCodesPerSecond(),
+                           frames_per_second=stage.GetFramesPerSecond(),
+                           start_time_code=stage.GetStartTimeCode() if stage.HasAuthoredTimeCodeRange() else None,
+                           end_time_code=stage.GetEndTimeCode() if stage.HasAuthoredTimeCodeRange() else None)
+    t_anim, q_anim, s_anim, how = sample_animation(anim, grid.times)
+    index = animation_index_map(anim, binding.skeleton.GetJointsAttr().Get())
+    anim_joints = [str(j) for j in anim.GetJointsAttr().Get()]
+    unknown = sorted(set(anim_joints) - set(paths))
+    if unknown:
+        warn(f"SkelAnimation <{anim.GetPrim().GetPath()}> animates {len(unknown)} joint(s) the "
+             f"Skeleton <{binding.path}> does not have, ignored: {', '.join(unknown[:5])}"
+             f"{', ...' if len(unknown) > 5 else ''}")
+    translations = to_skeleton_order(index, t_anim, rest_t)
+    rotations = rot.make_continuous(to_skeleton_order(index, q_anim, rest_q), axis=0)
+    scales = to_skeleton_order(index, s_anim, rest_s)
+    if np.all(scales == 1.0):
+        scales = None
+    mpu, up = stage_units(stage)
+    joints = joint_names(binding, paths)
+    skeleton = Skeleton(joints=joints, parents=binding.parents(), rest_translations=rest_t,
+                        rest_rotations=rest_q, bind_transforms=bind, joint_paths=paths)
+    facts = dict(grid.facts)
+    facts["read"] = how
+    facts["meters_per_unit_authored"] = stage.HasAuthoredMetadata("metersPerUnit")
+    facts["up_axis_authored"] = stage.HasAuthoredMetadata("upAxis")
+    metadata: dict[str, Any] = {
+        "usd_layer": stage.GetRootLayer().realPath or stage.GetRootLayer().identifier,
+        "usd_skeleton": binding.path,
+        "usd_animation": str(anim.GetPrim().GetPath()),
+        "usd_skel_root": str(binding.root.GetPrim().GetPath()) if binding.root else None,
+        "usd_timing": facts,
+        "usd_rest_filled_joints": [joints[j] for j in np.flatnonzero(index < 0)],
+    }
+    metadata.update(extra_metadata or {})
+    world = _world_matrix(binding, float(grid.times[0]))
+    if world is not None:
+        metadata["usd_skeleton_to_world"] = world
+    return Clip(skeleton=skeleton, translations=translations, rotations=rotations, scales=scales,
+                fps=grid.fps, meters_per_unit=mpu, up_axis=up, source=source, metadata=metadata)
+
+
+def _timing_warnings(clip: Clip, warn: Callable[[str], None]) -> None:
+    facts = clip.metadata["usd_timing"]
+    if facts.get("rates_disagree"):
+        warn(f"framesPerSecond {facts['frames_per_second']:g} and timeCodesPerSecond "
+             f"{facts['time_codes_per_second']:g} disagree: usdemo times frames by "
+             f"timeCodesPerSecond ({clip.n_frames} frames at {clip.fps:g} fps)")
+    if facts.get("grid") == "regular" and facts.get("keys_between_frames"):
+        warn(f"{facts['keys_between_frames']} key(s) fall between stage frames; the clip samples "
+             f"what USD interpolates at each of its {clip.n_frames} frames")
+
+
+def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = None) -> Clip:
+    """Read the joint animation of a USD file as a Clip (see the module docstring).
+
+    options: ``skeleton`` (prim path of the Skeleton, or of a SkelRoot holding one, when the
+    stage has several), ``warn`` (callable(str) for recoverable problems; default: a
+    :class:`~usdemo.errors.UsdemoWarning`).
+    """
+    options = dict(options or {})
+    warn = _warner(options)
+    p = Path(path)
+    stage = open_stage_for_reading(p, warn)
+    try:
+        bindings = find_skeletons(stage)
+        binding = choose_skeleton(bindings, options.get("skeleton"))
+        source = ClipSource(path=os.fspath(path), format=FORMAT, sha256=sha256_file(p),
+                            producer=_producer(stage))
+        clip = clip_from_binding(stage, binding, source=source, warn=warn,
+                                 extra_metadata={"usd_skeletons": [b.path for b in bindings]})
+    except UsdemoError as exc:
+        if exc.path is None:
+            exc.path = os.fspath(p)
+        raise
+    _timing_warnings(clip, warn)
+    return clip
