@@ -28,6 +28,7 @@ from .records import EstimatorSpec, ReaderSpec, WriterSpec
 #: Built-in plugins, registered before any entry point under these names.
 BUILTIN_PLUGINS: dict[str, str] = {
     "usdskel-writer": "usdemo.builtin.usdskel_writer",
+    "usdskel-reader": "usdemo.builtin.usdskel_reader",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),
