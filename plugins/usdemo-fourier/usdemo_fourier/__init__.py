@@ -1,0 +1,27 @@
+"""usdemo-fourier: the Fourier-series emotion estimator of Unuma, Anjyo and Takeuchi (1995).
+
+A usdemo plugin distribution, registered through the ``usdemo`` entry-point group (see this
+folder's pyproject.toml). It provides one estimator, ``fourier``::
+
+    usdemo transfer walk.bvh tired_walk.bvh run.bvh --estimator fourier -o tired_run.usda
+
+The method and the component's values are described in :mod:`usdemo_fourier.estimator`.
+Only usdemo's public API is imported, so this package is a template for estimator plugins.
+"""
+from __future__ import annotations
+
+import usdemo
+from usdemo.records import EstimatorSpec
+
+from .estimator import DEFAULT_PARAMS, NAME, VERSION, apply, estimate
+
+__version__ = "0.1.0"
+
+DESCRIPTION = ("Unuma, Anjyo & Takeuchi 1995: per-joint Fourier series over whole cycles; "
+               "coefficient differences and frequency ratio (periodic motion only)")
+
+
+@usdemo.hookimpl
+def usdemo_estimators():
+    return [EstimatorSpec(name=NAME, description=DESCRIPTION, estimate=estimate, apply=apply,
+                          version=VERSION, default_params=DEFAULT_PARAMS)]

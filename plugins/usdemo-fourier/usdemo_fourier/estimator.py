@@ -1,0 +1,220 @@
+"""The Fourier emotion component of Unuma, Anjyo and Takeuchi (SIGGRAPH 1995), on UsdSkel clips.
+
+estimate(neutral B, emotional E):
+  1. find each clip's cycle (:mod:`.period`); a clip that does not repeat is refused;
+  2. fit per joint a Fourier series of K harmonics over whole cycles (:mod:`.series`) to the
+     rotation (as a rotation vector about the joint's mean rotation) and to the translation
+     (plus a linear travel term);
+  3. bring both to one phase origin (the peak of the fundamental of the channel that swings
+     most in B) and subtract: the emotion component is E's coefficients minus B's, the change
+     of mean rotation (posture) and the ratio of the fundamental frequencies (cadence).
+apply(component, target T, intensity s):
+  T's own series are fitted the same way and the scaled difference added to them; the result
+  is resynthesised for T's frame count with T's period divided by ratio**s, and T's residual
+  (what its series do not explain: the start and end of a take, a turn) is kept, so that
+  s = 0 gives T back to float precision.
+
+Component values (first axis J, the component's joints):
+  ``delta_posture`` (J, 3)           rotation vector of mean_E * mean_B^-1 (parent frame), rad;
+  ``delta_coeffs`` (J, K+1, 2, 3)    rotation series E - B, aligned phase: row 0 (constant, 0),
+                                     row k (cos, sin) of harmonic k; rad, joint frame;
+  ``delta_translation_coeffs`` (J, K+1, 2, 3)  the same for translations, clip units of B
+                                     (row 0 slot 1, the travel velocity, is 0: see speed_ratio);
+  ``speed_ratio`` (J,)               |travel velocity of E| / |of B| (1 where either is ~0);
+  ``animated_translation`` (J,)      1 where B's or E's translation of the joint varies, else 0;
+                                     only those joints get translation changes.
+``frame_ratio`` is the period ratio P_E / P_B (seconds); ``extra`` records the periods, the
+periodicity scores, the frequency ratio, the phase reference and the unit.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from usdemo import rotations as rot
+from usdemo.clip import Clip
+from usdemo.emotion import EmotionComponent
+from usdemo.errors import UsdemoError
+
+from . import series, tangent
+from .period import Cycle, detect_cycle
+
+NAME = "fourier"
+VERSION = "1"
+
+DEFAULT_PARAMS: dict[str, Any] = {
+    "harmonics": 5,          # K; the constant term is extra
+    "cycles": 0,             # cycles fitted, centred in the clip; 0 = every whole cycle
+    "min_periodicity": 0.6,  # lowest autocorrelation peak accepted as a repeating cycle
+    "min_period": 0.25,      # seconds, the cycle search range
+    "max_period": 4.0,
+}
+
+# a translation that moves less than this fraction of the skeleton's height is not animated
+_STILL = 1e-6
+# a travel speed below this fraction of the skeleton's height per second is standing still
+_SLOW = 1e-2
+
+
+def _params(params: Mapping[str, Any] | None) -> dict[str, Any]:
+    out = dict(DEFAULT_PARAMS)
+    for key, value in (params or {}).items():
+        if key not in DEFAULT_PARAMS:
+            continue  # other estimators' keys are ignored, as the records module says
+        default = DEFAULT_PARAMS[key]
+        try:
+            if isinstance(value, bool):
+                raise ValueError
+            conv = int(value) if isinstance(default, int) else float(value)
+            if isinstance(default, int) and float(value) != conv:
+                raise ValueError
+        except (TypeError, ValueError):
+            kind = "an integer" if isinstance(default, int) else "a number"
+            raise UsdemoError(f"fourier parameter {key}={value!r} must be {kind}") from None
+        out[key] = conv
+    if out["harmonics"] < 1:
+        raise UsdemoError(f"fourier parameter harmonics={out['harmonics']} must be at least 1")
+    if out["cycles"] < 0:
+        raise UsdemoError(f"fourier parameter cycles={out['cycles']} must be 0 (all) or more")
+    if not 0 < out["min_period"] < out["max_period"]:
+        raise UsdemoError("fourier parameters need 0 < min_period < max_period (seconds), got "
+                          f"{out['min_period']:g} and {out['max_period']:g}")
+    if not -1 <= out["min_periodicity"] <= 1:
+        raise UsdemoError("fourier parameter min_periodicity must lie in [-1, 1], got "
+                          f"{out['min_periodicity']:g}")
+    return out
+
+
+def _fit(clip: Clip, p: Mapping[str, Any], harmonics: int) -> series.SeriesFit:
+    cycle: Cycle = detect_cycle(clip, min_period=p["min_period"], max_period=p["max_period"],
+                                min_periodicity=p["min_periodicity"])
+    if 2 * harmonics >= cycle.period:
+        raise UsdemoError(
+            f"fourier parameter harmonics={harmonics} is too many for a cycle of "
+            f"{cycle.period:.1f} frames (at most {int(np.ceil(cycle.period / 2)) - 1} fit below "
+            "the Nyquist frequency)", path=clip.source.path)
+    return series.fit(clip, cycle, harmonics, p["cycles"])
+
+
+def _animated(clip: Clip) -> np.ndarray:
+    """(J,) bool: the joint's translation varies over the clip."""
+    return np.ptp(clip.translations, axis=0).max(axis=-1) > _STILL * clip.skeleton.height()
+
+
+def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
+    """(J, 3) rotation vectors of mean_to * mean_from^-1, the short way round."""
+    d = rot.compose(mean_to, rot.inverse(mean_from))
+    d = np.where(d[..., 3:] < 0, -d, d)
+    return tangent.log(d)
+
+
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
+    """The Fourier emotion component of the pair (see the module docstring)."""
+    p = _params(params)
+    if neutral.joints != emotional.joints:
+        raise UsdemoError("the fourier estimator needs the neutral and emotional clips to have the "
+                          "same joints in the same order (match them first)")
+    k = p["harmonics"]
+    fb = _fit(neutral, p, k)
+    fe = _fit(emotional, p, k)
+    ref = series.reference_channel(fb.rot_coeffs)
+    ab = series.aligned(fb.rot_coeffs, series.phase_of(fb.rot_coeffs, ref))
+    ae = series.aligned(fe.rot_coeffs, series.phase_of(fe.rot_coeffs, ref))
+
+    unit = emotional.meters_per_unit / neutral.meters_per_unit   # E's units -> B's
+    tb = series.aligned(fb.trans_coeffs, series.phase_of(fb.rot_coeffs, ref))
+    te = series.aligned(fe.trans_coeffs, series.phase_of(fe.rot_coeffs, ref)) * unit
+    animated = _animated(neutral) | _animated(emotional)
+    dt = np.where(animated[:, None, None, None], te - tb, 0.0)
+    dt[:, 0, 1] = 0.0
+
+    # travel speed per second, in B's units
+    vb = np.linalg.norm(tb[:, 0, 1], axis=-1) * neutral.fps
+    ve = np.linalg.norm(te[:, 0, 1], axis=-1) * emotional.fps
+    slow = _SLOW * neutral.skeleton.height()
+    moving = animated & (vb > slow) & (ve > slow)
+    speed_ratio = np.where(moving, ve / np.where(moving, vb, 1.0), 1.0)
+    fallbacks = [{"joint": neutral.joints[j], "quantity": "speed_ratio",
+                  "reason": f"travel speed below {slow:.3g} units/s in the neutral or emotional clip "
+                            "(an in-place cycle): ratio 1 used"}
+                 for j in np.flatnonzero(animated & ~moving)]
+
+    period_b = fb.cycle.seconds(neutral.fps)
+    period_e = fe.cycle.seconds(emotional.fps)
+    extra = {
+        "frequency_ratio": period_b / period_e,
+        "period_neutral_s": period_b, "period_emotional_s": period_e,
+        "periodicity_neutral": fb.cycle.score, "periodicity_emotional": fe.cycle.score,
+        "cycles_neutral": (fb.window[1] - 1 - fb.window[0]) / fb.cycle.period,
+        "cycles_emotional": (fe.window[1] - 1 - fe.window[0]) / fe.cycle.period,
+        "phase_joint": neutral.joints[ref[0]], "phase_axis": ref[1],
+        "harmonics": k, "meters_per_unit": neutral.meters_per_unit,
+    }
+    return EmotionComponent(
+        estimator=NAME, estimator_version=VERSION, joints=neutral.joints,
+        values={"delta_posture": _posture_delta(fb.mean, fe.mean),
+                "delta_coeffs": ae - ab,
+                "delta_translation_coeffs": dt,
+                "speed_ratio": speed_ratio,
+                "animated_translation": animated.astype(np.float64)},
+        frame_ratio=period_e / period_b, params=p, fallbacks=fallbacks, extra=extra)
+
+
+def apply(component: EmotionComponent, target: Clip, intensity: float,
+          params: Mapping[str, Any]) -> Clip:
+    """``target`` with ``intensity`` times the component added (see the module docstring).
+
+    Joints of the component missing from the target are ignored; target joints the component
+    does not name are left as they are. The output has the target's frame count and fps.
+    """
+    if component.estimator != NAME:
+        raise UsdemoError(f"a {component.estimator!r} component cannot be applied by the fourier "
+                          "estimator; use --estimator " + component.estimator)
+    p = _params({**component.params, **dict(params or {})})
+    s = float(intensity)
+    dc = component.value("delta_coeffs")
+    k = dc.shape[1] - 1
+    comp_idx, tgt_idx = [], []
+    for ci, name in enumerate(component.joints):
+        if name in target.joints:
+            comp_idx.append(ci)
+            tgt_idx.append(target.joints.index(name))
+    if not tgt_idx:
+        raise UsdemoError("the target shares no joint with the fourier component "
+                          f"(component joints: {', '.join(component.joints[:6])}, ...)",
+                          path=target.source.path)
+    ref_name = str(component.extra.get("phase_joint"))
+    if ref_name not in target.joints:
+        raise UsdemoError(f"the target has no joint {ref_name!r}, the fourier component's phase "
+                          "reference", path=target.source.path)
+    ref = (target.joints.index(ref_name), int(component.extra.get("phase_axis", 0)))
+    ci, ti = np.array(comp_idx), np.array(tgt_idx)
+
+    ft = _fit(target, p, k)
+    phi = series.phase_of(ft.rot_coeffs, ref)
+    ratio = float(component.extra.get("frequency_ratio", 1.0)) ** s
+    frames = np.arange(target.n_frames, dtype=np.float64)
+    u_t = ft.omega * frames - phi
+    u_o = ft.omega * ratio * frames - phi
+
+    at = series.aligned(ft.rot_coeffs, phi)[ti]
+    ao = at + s * dc[ci]
+    tangent_o = ft.rot_tangent[:, ti] + series.synthesize(ao, u_o) - series.synthesize(at, u_t)
+    mean_o = rot.compose(tangent.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
+    q = np.array(target.rotations)
+    q[:, ti] = rot.compose(mean_o[None], tangent.exp(tangent_o))
+    q = rot.make_continuous(rot.normalize(q), axis=0)
+
+    t = np.array(target.translations)
+    moved = component.value("animated_translation")[ci] > 0.5
+    if np.any(moved):
+        cm, tm = ci[moved], ti[moved]
+        unit = float(component.extra.get("meters_per_unit", target.meters_per_unit)) / target.meters_per_unit
+        tt = series.aligned(ft.trans_coeffs, phi)[tm]
+        to = tt + s * unit * component.value("delta_translation_coeffs")[cm]
+        to[:, 0, 1] = tt[:, 0, 1] * component.value("speed_ratio")[cm, None] ** s
+        t[:, tm] += series.synthesize(to, u_o, frames) - series.synthesize(tt, u_t, frames)
+    return target.replace(rotations=q, translations=t)
+

@@ -1,0 +1,112 @@
+"""Finding the cycle of a periodic clip: the lag at which the whole pose repeats best.
+
+The signal is every joint's rotation vector about its mean rotation (:mod:`.tangent`), each
+channel detrended (a slow turn of the root is not a cycle), stacked into one (F, 3J) series
+so that the joints that move most weigh most. Its normalised autocorrelation
+
+    r(L) = sum_t <x_t, x_{t+L}> / sqrt(sum_t |x_t|^2 * sum_t |x_{t+L}|^2)    (t over the overlap)
+
+is 1 at a lag where the pose repeats exactly. The period is the first local maximum of r whose
+height is at least ``PEAK_FRACTION`` of the highest one in the search range (so that a clip
+with three strides does not report two strides as its cycle, and a walk reports a full stride,
+left and right steps, because the half stride pairs the left leg with the right), refined to a
+fraction of a frame by a parabola through the peak and its neighbours.
+
+A lag is searched only while the overlap holds at least half a cycle more than one cycle
+(``L <= 2 (F - 1) / 3``): a clip must hold 1.5 cycles for its period to be measured.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from usdemo.clip import Clip
+from usdemo.errors import InputError
+
+from . import tangent
+
+PEAK_FRACTION = 0.85
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """A detected cycle: ``period`` in frames (fractional), ``score`` = r(period) in [-1, 1]."""
+
+    period: float
+    score: float
+
+    def seconds(self, fps: float) -> float:
+        return self.period / fps
+
+
+def pose_signal(clip: Clip) -> np.ndarray:
+    """(F, 3J) detrended rotation vectors of every joint about its mean rotation, radians."""
+    q = np.asarray(clip.rotations)
+    mean = tangent.karcher_mean(q, iterations=1)
+    x = tangent.relative(q, mean).reshape(clip.n_frames, -1)
+    t = np.arange(clip.n_frames, dtype=np.float64)
+    t -= t.mean()
+    design = np.stack([np.ones_like(t), t], axis=1)
+    coef, *_ = np.linalg.lstsq(design, x, rcond=None)
+    return x - design @ coef
+
+
+def autocorrelation(x: np.ndarray) -> np.ndarray:
+    """Normalised autocorrelation r(L), L = 0..F-1, of a multichannel series x (F, C)."""
+    f = x.shape[0]
+    n = 1 << int(np.ceil(np.log2(2 * f)))
+    spec = np.fft.rfft(x, n=n, axis=0)
+    num = np.fft.irfft(np.sum(np.abs(spec) ** 2, axis=1), n=n)[:f]
+    energy = np.concatenate([[0.0], np.cumsum(np.sum(x * x, axis=1))])
+    lags = np.arange(f)
+    head = energy[f - lags]               # sum of |x_t|^2 for t < F - L
+    tail = energy[f] - energy[lags]       # sum of |x_t|^2 for t >= L
+    den = np.sqrt(head * tail)
+    return np.divide(num, den, out=np.zeros(f), where=den > 1e-300)
+
+
+def detect_cycle(clip: Clip, *, min_period: float, max_period: float,
+                 min_periodicity: float) -> Cycle:
+    """The clip's cycle, or an InputError saying the clip is not periodic.
+
+    min_period, max_period: the search range in seconds. min_periodicity: the lowest r(L)
+    accepted as a repeat (1 = exact repetition).
+    """
+    fps = clip.fps
+    where = clip.source.path
+    lo = max(2, int(np.floor(min_period * fps)))
+    hi = min(int(np.ceil(max_period * fps)), int(np.floor(2 * (clip.n_frames - 1) / 3)))
+    span = f"{min_period:g}-{max_period:g} s"
+    if hi < lo + 1:
+        raise InputError(
+            f"clip is not periodic enough for the fourier estimator: its {clip.n_frames} frames "
+            f"({clip.duration:.3g} s) cannot hold 1.5 cycles of {span}; give it a cyclic motion "
+            "(walk, run) of several cycles, or use an estimator for non-periodic motion "
+            "(variance-bbox)", path=where)
+    x = pose_signal(clip)
+    if not np.any(np.abs(x) > 1e-9):
+        raise InputError("clip is not periodic: no joint rotates (a static pose); the fourier "
+                         "estimator needs cyclic motion", path=where)
+    r = autocorrelation(x)
+    seg = r[lo - 1:hi + 2]
+    inner = np.arange(1, len(seg) - 1)
+    peaks = inner[(seg[inner] >= seg[inner - 1]) & (seg[inner] > seg[inner + 1])]
+    if len(peaks) == 0:
+        raise InputError(f"clip is not periodic: its pose never repeats with a period of {span} "
+                         "(no autocorrelation peak); the fourier estimator needs cyclic motion "
+                         "(walk, run), use variance-bbox for non-periodic motion", path=where)
+    best = float(seg[peaks].max())
+    chosen = int(peaks[np.argmax(seg[peaks] >= PEAK_FRACTION * best)])
+    score = float(seg[chosen])
+    lag = chosen + lo - 1
+    if score < min_periodicity:
+        raise InputError(
+            f"clip is not periodic: the best cycle found ({lag} frames, {lag / fps:.3g} s) repeats "
+            f"with correlation {score:.2f}, below min_periodicity {min_periodicity:g}; the fourier "
+            "estimator needs cyclic motion (walk, run), use variance-bbox for non-periodic motion",
+            path=where)
+    a, b, c = seg[chosen - 1], seg[chosen], seg[chosen + 1]
+    curve = a - 2 * b + c
+    delta = 0.5 * (a - c) / curve if curve < 0 else 0.0
+    return Cycle(period=float(lag + np.clip(delta, -0.5, 0.5)), score=score)

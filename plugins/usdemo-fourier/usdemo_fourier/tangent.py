@@ -1,0 +1,65 @@
+"""Rotations as rotation vectors about a per-joint mean: the space the Fourier series live in.
+
+Euler angles wrap at +-180 degrees and quaternions have a sign; a rotation vector (log map)
+of each frame's rotation *relative to the joint's mean rotation* has neither problem for the
+swings a joint makes about its mean. The log here takes the angle from ``atan2(|v|, w)``
+without forcing ``w >= 0``, so a continuous quaternion series gives a continuous vector series
+even past 180 degrees from the mean (up to 360).
+
+Shapes: quaternions ``(..., 4)`` scalar-last (x, y, z, w), as everywhere in usdemo; rotation
+vectors ``(..., 3)`` in radians, axis times angle.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from usdemo import rotations as rot
+
+
+def log(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) of quaternions (..., 4); angle in [0, 2 pi], sign of w kept."""
+    q = np.asarray(q, dtype=np.float64)
+    v = q[..., :3]
+    w = q[..., 3]
+    s = np.linalg.norm(v, axis=-1)
+    angle = 2.0 * np.arctan2(s, w)
+    small = s < 1e-9
+    # near the identity angle/s -> 2/w; w is then +-1, never 0
+    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(small, 1.0, s))
+    return v * scale[..., None]
+
+
+def exp(r: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) of rotation vectors (..., 3); angles past pi give w < 0 (continuity)."""
+    r = np.asarray(r, dtype=np.float64)
+    angle = np.linalg.norm(r, axis=-1)
+    # sin(a/2)/a, stable at a = 0: np.sinc(x) = sin(pi x)/(pi x)
+    k = 0.5 * np.sinc(angle / (2.0 * np.pi))
+    return np.concatenate([r * k[..., None], np.cos(0.5 * angle)[..., None]], axis=-1)
+
+
+def karcher_mean(q: np.ndarray, iterations: int = 3) -> np.ndarray:
+    """Per-joint mean rotation (J, 4) of frames ``q`` (N, J, 4) whose log-map residuals average 0.
+
+    Starts from the chordal mean (:func:`usdemo.rotations.mean_rotation`) and takes a few
+    Gauss-Newton steps; motion that stays within a hemisphere converges in one or two.
+    """
+    mean = rot.mean_rotation(q, axis=0)
+    for _ in range(iterations):
+        e = relative(q, mean)
+        step = e.mean(axis=0)
+        mean = rot.normalize(rot.compose(mean, exp(step)))
+    return mean
+
+
+def relative(q: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """Continuous rotation vectors (F, J, 3) of ``mean^-1 * q`` for frames q (F, J, 4), mean (J, 4).
+
+    The sign of each joint's relative quaternions is chosen so that their average w is
+    non-negative (the series sits around the identity, not around its antipode).
+    """
+    rel = rot.compose(rot.inverse(mean)[None], q)
+    rel = rot.make_continuous(rel, axis=0)
+    flip = rel[..., 3].sum(axis=0) < 0
+    rel[:, flip] *= -1.0
+    return log(rel)
