@@ -27,8 +27,10 @@ from .records import EstimatorSpec, ReaderSpec, WriterSpec
 
 #: Built-in plugins, registered before any entry point under these names.
 BUILTIN_PLUGINS: dict[str, str] = {
+    "bvh-reader": "usdemo.builtin.bvh_reader",
     "usdskel-writer": "usdemo.builtin.usdskel_writer",
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
+    "variance-bbox": "usdemo.builtin.variance_bbox",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),

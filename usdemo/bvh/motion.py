@@ -1,0 +1,140 @@
+"""The MOTION section of a BVH file: the ``Frames:`` / ``Frame Time:`` header and the rows.
+
+The rows are parsed in bulk by numpy's C text reader (``np.loadtxt`` on the open file, from
+the first row on): one call, no Python loop over frames, and nothing is allocated from the
+``Frames:`` header (a file claiming ``Frames: 999999999`` costs only what its rows cost).
+numpy's reader already refuses the malformed cases (a row with another count, a token that
+is not a number, numbers run together such as ``0.0-7.5``) but its messages count rows, not
+file lines; so on any failure the file is scanned again, line by line, by :func:`diagnose`,
+which names the first bad line and column. That slow scan runs only for broken files.
+
+Measured on numpy 2.4 (benchmarks/bench_bvh.py): ``np.loadtxt`` is faster here than
+``np.fromstring(text, sep=" ")`` (~1.3x slower) or ``np.array(text.split(), float)`` (~4.5x).
+"""
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from ..errors import InputError
+from .tokens import NUMBER, Token, TokenStream
+
+_NONFINITE = re.compile(r"[-+]?(?:nan|inf|infinity)", re.IGNORECASE)
+_GLUED = re.compile(r"[-+]?[0-9.]+(?:[eE][-+]?\d+)?(?:[-+][0-9.]+(?:[eE][-+]?\d+)?)+")
+_SPACE = re.compile(r"\S+")
+
+
+@dataclass(frozen=True)
+class MotionHeader:
+    """``frames`` as the header claims it (line ``frames_line``), ``frame_time`` in seconds,
+    and ``first_row_line``, the line the rows start on."""
+
+    frames: int
+    frames_line: int
+    frame_time: float
+    first_row_line: int
+
+
+def _header_line(ts: TokenStream, label: str, pattern: str) -> tuple[str, Token]:
+    tok = ts.next(f"'{label}'")
+    toks = [tok] + ts.rest_of_line(tok.line)
+    if not ts.line_is_done():  # a '{' on the line
+        toks.append(ts.next("'{'"))
+    text = " ".join(t.text for t in toks)
+    m = re.fullmatch(pattern + r"\s*:\s*(\S+)", text, re.IGNORECASE)
+    if m is None:
+        raise ts.error(f"expected '{label} <value>', found {text!r}", tok)
+    return m.group(1), toks[-1]
+
+
+def parse_motion_header(ts: TokenStream) -> MotionHeader:
+    """After the ``MOTION`` keyword: the ``Frames:`` and ``Frame Time:`` lines.
+
+    Leaves the stream's file positioned at the start of the first row.
+    """
+    if not ts.line_is_done():
+        extra = ts.next("the end of the MOTION line")
+        raise ts.error(f"expected nothing after MOTION on its line, found {extra.text!r}", extra)
+    value, tok = _header_line(ts, "Frames:", r"Frames")
+    if not re.fullmatch(r"\+?\d+", value):
+        raise ts.error(f"expected a whole number of frames after 'Frames:', found {value!r}", tok)
+    frames, frames_line = int(value), tok.line
+    value, tok = _header_line(ts, "Frame Time:", r"Frame\s*Time")
+    if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0):
+        raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found {value!r}", tok)
+    return MotionHeader(frames, frames_line, float(value), ts.line + 1)
+
+
+def read_rows(f: IO[str], n_channels: int, header: MotionHeader, path: str | Path) -> np.ndarray:
+    """All motion rows from ``f`` (positioned at the first row): (F, n_channels) float64.
+
+    Blank lines are skipped. Any malformed row raises the InputError :func:`diagnose` builds.
+    """
+    try:
+        with warnings.catch_warnings():
+            # an empty block: numpy warns, we report the missing rows ourselves
+            warnings.filterwarnings("ignore", message="loadtxt: input contained no data",
+                                    category=UserWarning)
+            rows = np.loadtxt(f, dtype=np.float64, comments=None, ndmin=2)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise diagnose(path, header, n_channels, exc) from None
+    if rows.size == 0:
+        rows = rows.reshape(0, n_channels)
+    if rows.shape[1] != n_channels or not np.isfinite(rows).all():
+        raise diagnose(path, header, n_channels, None)
+    return rows
+
+
+def _token_problem(tok: str) -> str | None:
+    if _NONFINITE.fullmatch(tok):
+        return f"non-finite value {tok!r}; expected a finite number"
+    if NUMBER.fullmatch(tok):
+        if not math.isfinite(float(tok)):
+            return f"{tok!r} overflows a 64-bit float; expected a finite number"
+        return None
+    if _GLUED.fullmatch(tok):
+        return f"numbers run together in {tok!r}; expected whitespace between numbers"
+    return f"expected a number, found {tok!r}"
+
+
+def _lines_from(path: str | Path, first_line: int):
+    with open(path, encoding="utf-8-sig", errors="replace", newline=None) as f:
+        for lineno, text in enumerate(f, start=1):
+            if lineno >= first_line:
+                yield lineno, text
+
+
+def diagnose(path: str | Path, header: MotionHeader, n_channels: int,
+             cause: Exception | None) -> InputError:
+    """The InputError for the first bad motion row (slow, line by line; error path only)."""
+    for lineno, text in _lines_from(path, header.first_row_line):
+        toks = list(_SPACE.finditer(text))
+        if not toks:
+            continue
+        for m in toks:
+            problem = _token_problem(m.group())
+            if problem is not None:
+                return InputError(problem, path=path, line=lineno, column=m.start() + 1)
+        if len(toks) != n_channels:
+            extra = toks[n_channels] if len(toks) > n_channels else None
+            return InputError(
+                f"expected {n_channels} numbers on this motion row (one per channel), found {len(toks)}"
+                + ("" if extra else " (truncated row?)"),
+                path=path, line=lineno, column=None if extra is None else extra.start() + 1)
+    detail = f": {cause}" if cause is not None else ""
+    return InputError(f"cannot parse the motion rows{detail}", path=path, line=header.first_row_line)
+
+
+def last_row_line(path: str | Path, header: MotionHeader) -> int:
+    """The line number of the last non-blank motion row (or the line before the rows)."""
+    last = header.first_row_line - 1
+    for lineno, text in _lines_from(path, header.first_row_line):
+        if text.strip():
+            last = lineno
+    return last

@@ -1,0 +1,141 @@
+"""``read_bvh(path, options) -> Clip``: the built-in BVH reader.
+
+Options (the standard read options of :mod:`usdemo.records`):
+  ``units``: what one BVH length unit is: ``"cm"`` (default), ``"m"``, ``"mm"`` or ``"inch"``;
+    sets ``clip.meters_per_unit``. Positions stay in file units (never rescaled).
+  ``drop_end_sites``: bool; End Sites are dropped instead of becoming ``<Parent>_End`` leaves.
+  ``warn``: callable(str) for recoverable problems; without it they are ``BvhWarning``\\ s.
+
+The up axis is always ``"Y"``: BVH has no up-axis field and Y-up is its convention. A file
+whose skeleton was built Z-up (e.g. pybvh's bvh_example.bvh) is still reported Y-up: the
+file gives no way to know, and guessing from the pose would make the reader's answer depend
+on the motion. fps is ``1 / Frame Time`` at full precision (0.0417083750417 s -> 23.976 fps).
+
+The file is read once: its bytes pass through a SHA-256 (for ``clip.source.sha256``) on
+their way to the text decoder (UTF-8, an optional BOM skipped); a NUL byte stops the read as a
+binary file. The input is opened read-only and never modified.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..clip import Clip, ClipSource
+from ..errors import InputError, UsdemoError, UsdemoWarning
+from .convert import to_clip
+from .hierarchy import parse_hierarchy
+from .motion import last_row_line, parse_motion_header, read_rows
+from .tokens import TokenStream
+
+#: metres per file unit for the ``units`` option
+UNITS = {"cm": 0.01, "m": 1.0, "mm": 0.001, "inch": 0.0254}
+
+
+class BvhWarning(UsdemoWarning):
+    """A recoverable problem in a BVH file (e.g. more motion rows than ``Frames:`` says)."""
+
+
+class _BinaryFile(Exception):
+    def __init__(self, offset: int):
+        self.offset = offset
+
+
+class _HashingRaw(io.RawIOBase):
+    """A raw reader that hashes every byte read and refuses NUL bytes (binary files)."""
+
+    def __init__(self, raw: io.RawIOBase):
+        self._raw = raw
+        self.sha = hashlib.sha256()
+        self.offset = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:  # noqa: ANN001 (a writable buffer)
+        n = self._raw.readinto(b)
+        if n:
+            chunk = memoryview(b)[:n].tobytes()
+            nul = chunk.find(b"\0")
+            if nul >= 0:
+                raise _BinaryFile(self.offset + nul)
+            self.sha.update(chunk)
+            self.offset += n
+        return n or 0
+
+    def drain(self) -> None:
+        """Hash whatever the decoder has not asked for yet (the file's tail)."""
+        while self.read(1 << 20):
+            pass
+
+
+def _line_of_offset(path: Path, offset: int) -> int:
+    with open(path, "rb") as f:
+        head = f.read(offset)
+    return head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n") + 1
+
+
+def _units(options: Mapping[str, Any]) -> float:
+    units = options.get("units") or "cm"
+    if units not in UNITS:
+        raise UsdemoError(f"unknown BVH units {units!r}; expected one of {', '.join(UNITS)}")
+    return UNITS[units]
+
+
+def _warner(options: Mapping[str, Any]) -> Callable[[str], None]:
+    warn = options.get("warn")
+    if warn is not None:
+        return warn
+    return lambda message: warnings.warn(message, BvhWarning, stacklevel=4)
+
+
+def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) -> Clip:
+    """Read a BVH file as a Clip (see the module docstring for options and conventions).
+
+    Raises InputError naming the file, line (and column where it applies) of the first
+    problem: a missing section, a bad token, a row with the wrong count, non-finite values,
+    a truncated file, a binary file.
+    """
+    options = dict(options or {})
+    path = Path(path)
+    meters_per_unit = _units(options)
+    drop = bool(options.get("drop_end_sites", False))
+    warn = _warner(options)
+    try:
+        with open(path, "rb", buffering=0) as raw_file:
+            raw = _HashingRaw(raw_file)
+            text = io.TextIOWrapper(io.BufferedReader(raw, 1 << 16), encoding="utf-8-sig", newline=None)
+            ts = TokenStream(text, os.fspath(path))
+            hierarchy = parse_hierarchy(ts)
+            header = parse_motion_header(ts)
+            n_channels = hierarchy.n_channels
+            if n_channels == 0:
+                raise InputError("the hierarchy declares no CHANNELS: there is no motion to read; "
+                                 "expected at least one channel", path=path, line=header.frames_line)
+            rows = read_rows(text, n_channels, header, path)
+            raw.drain()
+            digest = raw.sha.hexdigest()
+    except _BinaryFile as exc:
+        raise InputError("binary data (a NUL byte); expected a BVH text file", path=path,
+                         line=_line_of_offset(path, exc.offset)) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start} of a read block); "
+                         "expected a BVH text file", path=path) from None
+    n = rows.shape[0]
+    if n < header.frames:
+        after = last_row_line(path, header)
+        raise InputError(f"truncated file: 'Frames: {header.frames}' (line {header.frames_line}) but "
+                         f"only {n} motion row{'s' if n != 1 else ''} follow; expected "
+                         f"{header.frames}", path=path, line=after + 1)
+    if n == 0:
+        raise InputError("no motion rows after the MOTION header; expected at least one frame",
+                         path=path, line=header.first_row_line)
+    if n > header.frames:
+        warn(f"{path}:{header.frames_line}: 'Frames: {header.frames}' but {n} complete motion rows "
+             f"follow; reading all {n}")
+    return to_clip(hierarchy, rows, 1.0 / header.frame_time, meters_per_unit=meters_per_unit,
+                   drop_end_sites=drop, source=ClipSource(path=str(path), format="bvh", sha256=digest))
