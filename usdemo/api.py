@@ -8,7 +8,7 @@ from typing import Any
 
 from .atomic import atomic_output
 from .clip import Clip
-from .errors import InputError, UsdemoError
+from .errors import InputError, OutputError, UsdemoError
 from .plugins import get_host
 
 
@@ -42,8 +42,11 @@ def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *
     """
     out = Path(path)
     spec = get_host().by_extension("writer", out, writer)
-    with atomic_output(out, inputs=inputs, force=force) as tmp:
-        spec.write(clip, tmp, options)
+    try:
+        with atomic_output(out, inputs=inputs, force=force) as tmp:
+            spec.write(clip, tmp, options)
+    except OSError as exc:  # disk full, permission denied: the user's problem, not a bug
+        raise OutputError(f"cannot write: {exc}", path=out) from exc
     return out
 
 
