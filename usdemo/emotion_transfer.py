@@ -224,6 +224,28 @@ def _rekey(component: EmotionComponent, src: tuple[int, ...], names: list[str]) 
                                fallbacks=fallbacks)
 
 
+def _component_estimator(component: EmotionComponent, estimator: str | None) -> EstimatorSpec:
+    """The installed estimator that made ``component``; errors as :func:`apply` documents."""
+    if estimator is not None and estimator != component.estimator:
+        raise UsdemoError(f"the component was made by estimator {component.estimator!r}, not {estimator!r}; "
+                          "apply uses the component's own estimator (drop --estimator)")
+    try:
+        spec = _estimator(component.estimator)
+    except PluginError as exc:
+        raise PluginError(f"the component was made by estimator {component.estimator!r}, which is not "
+                          f"available: {exc.message}") from None
+    if _major(component.estimator_version) != _major(spec.version):
+        raise UsdemoError(f"the component was made by {spec.name} version {component.estimator_version}, "
+                          f"but version {spec.version} is installed; extract it again")
+    return spec
+
+
+def effective_params(component: EmotionComponent, params: Mapping[str, Any] | None = None, *,
+                     estimator: str | None = None) -> dict[str, Any]:
+    """The params :func:`apply` would use: defaults, then the component's, then ``params``."""
+    return resolve_params(_component_estimator(component, estimator), params, base=component.params)
+
+
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None,
           joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
@@ -237,17 +259,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     intensity = check_intensity(intensity)
     if not isinstance(component, EmotionComponent):
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
-    if estimator is not None and estimator != component.estimator:
-        raise UsdemoError(f"the component was made by estimator {component.estimator!r}, not {estimator!r}; "
-                          "apply uses the component's own estimator (drop --estimator)")
-    try:
-        spec = _estimator(component.estimator)
-    except PluginError as exc:
-        raise PluginError(f"the component was made by estimator {component.estimator!r}, which is not "
-                          f"available: {exc.message}") from None
-    if _major(component.estimator_version) != _major(spec.version):
-        raise UsdemoError(f"the component was made by {spec.name} version {component.estimator_version}, "
-                          f"but version {spec.version} is installed; extract it again")
+    spec = _component_estimator(component, estimator)
     merged = resolve_params(spec, params, base=component.params)
     _check_length(target, "target")
     jm = as_joint_map(joint_map)

@@ -47,6 +47,7 @@ INSPECTORS: list[Inspector] = []
 
 #: Lazily imported inspectors: name -> "module:ATTRIBUTE" (tried after INSPECTORS, in order).
 INSPECTOR_PATHS: dict[str, str] = {
+    "emotion-component": "usdemo.cli.extract:COMPONENT_INSPECTOR",
 }
 
 

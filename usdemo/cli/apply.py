@@ -1,0 +1,47 @@
+"""``usdemo apply COMPONENT TARGET -o OUT``: add an emotion component to a motion."""
+from __future__ import annotations
+
+import argparse
+
+from .. import api
+from ..emotion_transfer import component_summary, effective_params
+from . import common
+from .extract import add_estimator_options, add_intensity_option, estimator_record, intensity_of, \
+    joint_map_of, params_of
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "apply", help="add an emotion component to a motion",
+        description="Add the emotion component in COMPONENT (from 'usdemo extract') to TARGET and "
+                    "write the result as a UsdSkel layer. The estimator is the one that made the "
+                    "component; its parameters are the component's unless --param overrides them.")
+    p.add_argument("component", metavar="COMPONENT", help="emotion component file (*.emotion.usda)")
+    p.add_argument("target", metavar="TARGET", help="the motion to give the emotion (BVH or USD)")
+    add_intensity_option(p)
+    add_estimator_options(p, estimator_help="must match the component's estimator if given "
+                                            "(apply always uses the component's own)")
+    common.add_read_options(p)
+    common.add_write_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = common.check_output(args, inputs=[args.component, args.target])
+    intensity = intensity_of(args)
+    params = params_of(args)
+    jm = joint_map_of(args)
+    component = api.load_component(args.component)
+    merged = effective_params(component, params, estimator=args.estimator)
+    target = common.read_input(args, args.target)
+    result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
+                       estimator=args.estimator)
+    common.write_output(
+        args, result, out, inputs=[(args.component, "component"), (args.target, "target")],
+        over_asset=args.target,
+        provenance_extra={"estimator": estimator_record(component), "params": merged,
+                          "intensity": intensity,
+                          "component": component_summary(component, path=args.component)})
+    print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
+          f"({component.estimator}, intensity {intensity:g})")
+    return 0

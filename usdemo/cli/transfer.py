@@ -1,0 +1,69 @@
+"""``usdemo transfer --neutral B --emotional E TARGET -o OUT``: extract and apply in one go."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .. import api
+from ..emotion_transfer import DEFAULT_ESTIMATOR, component_summary
+from ..errors import OutputError
+from ..provenance import make_provenance
+from . import common
+from .extract import add_estimator_options, add_intensity_option, check_component_output, \
+    estimator_record, intensity_of, joint_map_of, params_of
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "transfer", help="extract an emotion from a neutral/emotional pair and add it to a motion",
+        description="Extract the emotion component of EMOTIONAL relative to NEUTRAL and add it to "
+                    "TARGET (e.g. walk + tired walk + run -> tired run), written as a UsdSkel layer. "
+                    "Inputs may be BVH or USD in any mix.")
+    p.add_argument("--neutral", required=True, metavar="B", help="the neutral (basic) motion")
+    p.add_argument("--emotional", required=True, metavar="E", help="the same action with the emotion")
+    p.add_argument("target", metavar="TARGET", help="the motion to give the emotion")
+    add_intensity_option(p)
+    add_estimator_options(p)
+    p.add_argument("--component-out", metavar="FILE",
+                   help="also write the component (*.emotion.usda); the output then records its "
+                        "path and SHA-256 instead of the per-joint values")
+    common.add_read_options(p)
+    common.add_write_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs = [args.neutral, args.emotional, args.target]
+    out = common.check_output(args, inputs=inputs)
+    comp_out = None
+    if args.component_out:
+        comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force)
+        if Path(comp_out).resolve() == Path(out).resolve():
+            raise OutputError("--component-out and -o name the same file")
+    intensity = intensity_of(args)
+    params = params_of(args)
+    jm = joint_map_of(args)
+    neutral = common.read_input(args, args.neutral)
+    emotional = common.read_input(args, args.emotional)
+    target = common.read_input(args, args.target)
+    result, component = api.transfer(neutral, emotional, target,
+                                     estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
+                                     intensity=intensity, joint_map=jm)
+    if comp_out is not None:
+        prov = make_provenance((), argv=getattr(args, "argv", None))
+        prov.pop("sources", None)
+        api.save_component(component, comp_out, force=args.force, inputs=inputs, provenance=prov)
+        summary = component_summary(component, path=comp_out)
+    else:
+        summary = component_summary(component, include_values=True)
+    common.write_output(
+        args, result, out,
+        inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
+        over_asset=args.target,
+        provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
+                          "intensity": intensity, "component": summary})
+    if comp_out is not None:
+        print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
+    print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
+          f"({component.estimator}, intensity {intensity:g}, frame ratio {component.frame_ratio:.4g})")
+    return 0
