@@ -1,0 +1,242 @@
+"""Executors: where tasks run. One small interface, three implementations.
+
+``InProcess``   runs each task when submitted, in this process (``--workers 1``; debuggable).
+``LocalPool``   a process pool (``concurrent.futures``) with the ``forkserver`` start method on
+                POSIX (``spawn`` elsewhere): workers start from a clean interpreter, never a fork of
+                a process that already runs USD's or numpy's threads. Default: one worker per core.
+``Dask``        ``dask.distributed`` (the ``usdemo[dask]`` extra, imported only here): a client of
+                the scheduler at ``--scheduler ADDRESS``, or of a ``LocalCluster`` started for
+                the run (``workers`` processes, one thread each; ``processes=False`` for threads).
+
+Interface: ``submit(task) -> handle``; ``wait(handles, timeout) -> done handles``;
+``result(handle) -> list[ItemResult]`` (raises if the task itself could not run, e.g. a
+worker died); ``cancel()`` drops tasks not yet started; ``terminate()`` also stops running
+ones; ``close()``. Handles are hashable.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import sys
+from collections.abc import Iterable
+from typing import Any
+
+from ..errors import UsdemoError
+from .tasks import ItemResult, Task, init_worker, run_task
+
+EXECUTORS = ("local", "dask")
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class _Lazy:
+    """An in-process task handle: runs when :meth:`InProcess.wait` picks it."""
+
+    def __init__(self, task: Task):
+        self.task = task
+        self.state = "pending"            # pending | done | cancelled
+        self._result: list[ItemResult] = []
+        self._error: BaseException | None = None
+
+    def run(self) -> None:
+        try:
+            self._result = run_task(self.task)
+        except Exception as exc:  # noqa: BLE001 - reported as the task's failure
+            self._error = exc
+        except BaseException:
+            self.state = "cancelled"      # Ctrl-C inside the task: its write was rolled back
+            raise
+        self.state = "done"
+
+    def done(self) -> bool:
+        return self.state != "pending"
+
+    def cancelled(self) -> bool:
+        return self.state == "cancelled"
+
+    def result(self) -> list[ItemResult]:
+        if self._error is not None:
+            raise self._error
+        return self._result
+
+
+class InProcess:
+    """Runs one task per :meth:`wait` call, in this process (progress after every task)."""
+
+    name = "in-process"
+
+    def __init__(self) -> None:
+        self.workers = 1
+        self._handles: list[_Lazy] = []
+
+    def submit(self, task: Task) -> _Lazy:
+        h = _Lazy(task)
+        self._handles.append(h)
+        return h
+
+    def wait(self, handles: Iterable[_Lazy], timeout: float | None = None) -> set[_Lazy]:
+        handles = list(handles)
+        finished = {h for h in handles if h.done()}
+        if finished:
+            return finished
+        for h in handles:
+            h.run()
+            return {h}
+        return set()
+
+    def result(self, handle: _Lazy) -> list[ItemResult]:
+        return handle.result()
+
+    def cancel(self) -> None:
+        for h in self._handles:
+            if h.state == "pending":
+                h.state = "cancelled"
+
+    def terminate(self) -> None:
+        self.cancel()
+
+    def close(self) -> None:
+        self.cancel()
+
+
+class LocalPool:
+    name = "local"
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        ctx = multiprocessing.get_context(method)
+        if method == "forkserver":
+            # the fork server imports these once; every worker forked from it starts warm
+            ctx.set_forkserver_preload(["usdemo.batch.tasks", "numpy", "scipy.spatial.transform"])
+        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+
+    def submit(self, task: Task) -> cf.Future:
+        return self.pool.submit(run_task, task)
+
+    def wait(self, handles: Iterable[cf.Future], timeout: float | None = None) -> set[cf.Future]:
+        done, _ = cf.wait(list(handles), timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        return set(done)
+
+    def result(self, handle: cf.Future) -> list[ItemResult]:
+        try:
+            return handle.result()
+        except cf.process.BrokenProcessPool as exc:
+            raise UsdemoError(f"a worker process died ({exc})") from None
+
+    def cancel(self) -> None:
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+    def terminate(self) -> None:
+        # SIGTERM: the worker unwinds (see tasks.init_worker), deleting its temporary file
+        for proc in list(getattr(self.pool, "_processes", {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class Dask:
+    name = "dask"
+
+    def __init__(self, workers: int, scheduler: str | None = None, processes: bool = True):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise UsdemoError("--executor dask needs dask.distributed: pip install 'usdemo[dask]' "
+                              f"({exc})") from None
+        self.cluster = None
+        try:
+            if scheduler:
+                self.client = Client(scheduler, timeout=30)
+            else:
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
+                                            dashboard_address=None, silence_logs=40)
+                self.client = Client(self.cluster)
+        except OSError as exc:
+            raise UsdemoError(f"cannot reach the Dask scheduler {scheduler or '(local cluster)'}: {exc}") from None
+        info = self.client.scheduler_info()
+        self.workers = len(info.get("workers", {})) or workers
+        self._futures: list[Any] = []
+
+    def submit(self, task: Task) -> Any:
+        fut = self.client.submit(run_task, task, key=f"usdemo-batch-{task.id}-{os.getpid()}-"
+                                 f"{len(self._futures)}", pure=False)
+        self._futures.append(fut)
+        return fut
+
+    def wait(self, handles: Iterable[Any], timeout: float | None = None) -> set[Any]:
+        from dask.distributed import TimeoutError as DaskTimeout
+        from dask.distributed import wait
+        handles = list(handles)
+        try:
+            done, _ = wait(handles, timeout=timeout, return_when="FIRST_COMPLETED")
+        except (DaskTimeout, TimeoutError):
+            return {h for h in handles if h.done()}
+        return set(done)
+
+    def result(self, handle: Any) -> list[ItemResult]:
+        try:
+            return handle.result()
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # noqa: BLE001 - worker lost, task cancelled, ...
+            raise UsdemoError(f"the Dask task failed: {type(exc).__name__}: {exc}") from None
+
+    def cancel(self) -> None:
+        pending = [f for f in self._futures if not f.done()]
+        if pending:
+            self.client.cancel(pending)
+
+    def terminate(self) -> None:
+        self.cancel()
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None,
+                  processes: bool = True) -> Any:
+    """The executor for ``--executor kind --workers N [--scheduler ADDRESS]``."""
+    if kind not in EXECUTORS:
+        raise UsdemoError(f"unknown executor {kind!r} (choose {', '.join(EXECUTORS)})")
+    if workers is not None and workers < 1:
+        raise UsdemoError(f"--workers must be at least 1, got {workers}")
+    if kind == "dask":
+        return Dask(workers or default_workers(), scheduler, processes)
+    if scheduler:
+        raise UsdemoError("--scheduler needs --executor dask")
+    n = workers or default_workers()
+    return InProcess() if n == 1 else LocalPool(n)
+
+
+def plugin_modules() -> tuple[tuple[str, str], ...]:
+    """In-process plugins of this process's host as (name, importable module) for workers.
+
+    Plugins registered with ``PluginHost(extra_plugins=...)`` exist only in this process; a
+    worker re-registers them by importing their module. An object that is not an importable
+    module cannot be sent, and is left out (workers then report the missing plugin by name).
+    """
+    from ..plugins import get_host
+    host = get_host()
+    out = []
+    for name, (dist, _) in sorted(host._dist.items()):
+        if dist != "(registered in-process)":
+            continue
+        plugin = host.pm.get_plugin(name)
+        mod = getattr(plugin, "__name__", None)
+        if mod and sys.modules.get(mod) is plugin:
+            out.append((name, mod))
+    return tuple(out)

@@ -1,0 +1,284 @@
+"""The batch coordinator: plan, skip what is up to date, run the rest, record, report.
+
+Order of events:
+1. load and validate the job, build the plan (every problem in the job is raised here, before
+   any work starts);
+2. read the manifests; an output that exists but that no manifest records is refused unless
+   ``force`` (the batch never silently replaces a file it did not make);
+3. ``dry_run``: describe and stop;
+4. mark the items to run ``pending``, remove temporaries a killed run left behind;
+5. submit tasks whose dependencies are met (extractions first; a target's applications as soon
+   as the components they need exist), collect results as they finish, mark outputs ``done``;
+   an item that fails is reported and does not stop the others; applications of a component
+   whose extraction failed fail with that reason without running;
+6. on Ctrl-C: tasks not started are cancelled, running ones finish (atomic writes: no partial
+   file); a second Ctrl-C terminates the workers (their temporary files are removed);
+7. summary table, JSON report.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from ..errors import OutputError
+from .executors import make_executor, plugin_modules
+from .jobfile import load_job
+from .manifest import Manifests, stale_temporaries
+from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
+from .progress import Progress
+from .report import Outcome, format_table, report_dict, summarize, write_report
+from .tasks import ItemResult, Task
+
+
+@dataclass
+class BatchOptions:
+    executor: str = "local"
+    workers: int | None = None       # None: all cores (local) / as many as cores (LocalCluster)
+    scheduler: str | None = None
+    processes: bool = True           # Dask LocalCluster of processes (False: threads)
+    force: bool = False
+    dry_run: bool = False
+    report: str | None = None
+    stream: TextIO | None = None     # progress and messages (default stderr)
+    tty: bool | None = None          # force the bar on/off (default: stream.isatty())
+
+
+@dataclass
+class BatchResult:
+    plan: Plan
+    outcomes: list[Outcome]
+    wall_seconds: float
+    executor: str
+    workers: int
+    interrupted: bool = False
+    report: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def summary(self) -> dict[str, dict[str, Any]]:
+        return summarize(self.outcomes)
+
+    @property
+    def exit_code(self) -> int:
+        """0 all done or skipped; 1 some failed; 130 interrupted."""
+        if self.interrupted:
+            return 130
+        return 1 if any(o.status == "failed" for o in self.outcomes) else 0
+
+    def table(self) -> str:
+        return format_table(self.summary, self.wall_seconds, self.executor, self.workers)
+
+
+def _tasks(plan: Plan, to_run: list[Item], job_name: str) -> list[Task]:
+    plugins = plugin_modules()
+    tasks: list[Task] = []
+    extract_task: dict[str, str] = {}
+    for it in to_run:
+        if isinstance(it, ExtractItem):
+            tid = f"extract:{it.component}"
+            extract_task[it.component] = tid
+            tasks.append(Task(tid, "extract", [it], job_name, plugins))
+    groups: dict[tuple, list[ApplyItem]] = {}
+    for it in to_run:
+        if isinstance(it, ApplyItem):
+            k = (it.target.path, it.reader, tuple(sorted(it.read_options.items())))
+            groups.setdefault(k, []).append(it)
+    for n, items in enumerate(groups.values()):
+        deps = tuple(dict.fromkeys(extract_task[i.component] for i in items if i.component in extract_task))
+        tasks.append(Task(f"apply:{n}:{Path(items[0].target.path).name}", "apply", items, job_name,
+                          plugins, deps))
+    return tasks
+
+
+class _Run:
+    def __init__(self, plan: Plan, opts: BatchOptions, outcomes: dict[str, Outcome],
+                 manifests: Manifests, progress: Progress):
+        self.plan, self.opts, self.outcomes = plan, opts, outcomes
+        self.manifests, self.progress = manifests, progress
+        self.items = {it.id: it for it in plan.items}
+        self.failed_components: dict[str, str] = {}
+
+    def record(self, res: ItemResult) -> None:
+        it = self.items[res.id]
+        o = self.outcomes[res.id]
+        o.status, o.seconds, o.error, o.traceback = res.status, res.seconds, res.error, res.traceback
+        o.warnings = list(res.warnings)
+        if res.status == "done" and res.output_sha256:
+            self.manifests.of(it).mark_done(it, res.output_sha256)
+        elif isinstance(it, ExtractItem):
+            self.failed_components[it.component] = res.error or "failed"
+        for w in res.warnings:
+            self.progress.message(f"warning: {it.label}: {w}")
+        self.progress.item(it.label, res.status, res.seconds, res.error)
+        self.manifests.flush()
+
+    def fail_task(self, task: Task, message: str) -> None:
+        for it in task.items:
+            self.record(ItemResult(it.id, "failed", error=message))
+
+    def ready(self, task: Task, done_tasks: set[str]) -> bool:
+        return all(d in done_tasks for d in task.deps)
+
+    def prune(self, task: Task) -> Task | None:
+        """Drop (as failed) the items whose component could not be extracted; None if none is left."""
+        keep = []
+        for it in task.items:
+            if isinstance(it, ApplyItem) and it.component in self.failed_components:
+                self.record(ItemResult(it.id, "failed", error=f"not run: component {it.component!r} "
+                                       f"failed ({self.failed_components[it.component]})"))
+            else:
+                keep.append(it)
+        if not keep:
+            return None
+        task.items = keep
+        return task
+
+    def execute(self, ex: Any, tasks: list[Task]) -> bool:
+        """Run ``tasks`` on ``ex``; True if interrupted."""
+        waiting = list(tasks)
+        running: dict[Any, Task] = {}
+        done_tasks: set[str] = set()
+        interrupted = False
+
+        def submit_ready() -> None:
+            for task in [t for t in waiting if self.ready(t, done_tasks)]:
+                waiting.remove(task)
+                t = self.prune(task)
+                if t is None:
+                    done_tasks.add(task.id)
+                    continue
+                running[ex.submit(t)] = t
+
+        def collect(handles: set[Any]) -> None:
+            for h in handles:
+                task = running.pop(h)
+                done_tasks.add(task.id)
+                if h.cancelled():
+                    continue  # its items stay "cancelled"
+                try:
+                    results = ex.result(h)
+                except Exception as exc:  # noqa: BLE001 - a worker died, a Dask task was lost...
+                    self.fail_task(task, str(exc))
+                    continue
+                for res in results:
+                    self.record(res)
+
+        try:
+            submit_ready()
+            while running:
+                collect(ex.wait(list(running), timeout=0.5))
+                submit_ready()
+        except KeyboardInterrupt:
+            interrupted = True
+            ex.cancel()
+            waiting.clear()
+            n = sum(1 for h in running if not h.cancelled())
+            if n:
+                self.progress.message(f"interrupted: letting {n} running task(s) finish "
+                                      "(Ctrl-C again to stop them now)")
+            try:
+                while running:
+                    collect(ex.wait(list(running), timeout=0.5))
+            except KeyboardInterrupt:
+                self.progress.message("stopping the workers")
+                ex.terminate()
+                deadline = time.monotonic() + 10
+                while running and time.monotonic() < deadline:
+                    try:
+                        collect(ex.wait(list(running), timeout=0.5))
+                    except KeyboardInterrupt:
+                        break
+        return interrupted
+
+
+def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
+              on_plan: Callable[[Plan], None] | None = None) -> BatchResult:
+    """Run the job at ``job_path``; see the module docstring. Raises UsdemoError before any work."""
+    opts = opts or BatchOptions()
+    t0 = time.monotonic()
+    job = load_job(job_path)
+    plan = build_plan(job)
+    if on_plan:
+        on_plan(plan)
+    manifests = Manifests(plan.items)
+    outcomes: dict[str, Outcome] = {}
+    to_run: list[Item] = []
+    for it in plan.items:
+        st = manifests.of(it).status(it, force=opts.force)
+        o = Outcome(it.id, it.kind, it.label, it.output, reason=st.reason)
+        if st.up_to_date:
+            o.status = "skipped"
+        else:
+            if not st.owned and not opts.force:
+                raise OutputError(f"{it.id}: {it.output} exists and no batch manifest records it; "
+                                  "pass --force to replace it", path=job.path)
+            to_run.append(it)
+        outcomes[it.id] = o
+    stream = opts.stream or sys.stderr
+    progress = Progress(len(to_run), stream, opts.tty)
+    for w in manifests.warnings():
+        progress.message(f"warning: {w}")
+    ex_name = opts.executor if not (opts.executor == "local" and opts.workers == 1) else "in-process"
+    if opts.dry_run:
+        for it in to_run:
+            outcomes[it.id].status = "would-run"
+        _describe(plan, outcomes, to_run)
+        return _finish(plan, opts, list(outcomes.values()), t0, ex_name, opts.workers or 0, False)
+
+    skipped = len(plan.items) - len(to_run)
+    if skipped:
+        progress.message(f"{skipped} of {len(plan.items)} outputs are up to date, skipped "
+                         "(--force rebuilds them)")
+    interrupted = False
+    workers = opts.workers or 0
+    if to_run:
+        for it in to_run:
+            for tmp in stale_temporaries(it):
+                tmp.unlink(missing_ok=True)
+            manifests.of(it).mark_pending(it)
+        for m in manifests.by_dir.values():
+            m.remove_stale_temporaries()
+        manifests.flush(now=True)
+        tasks = _tasks(plan, to_run, job.path.name)
+        ex = make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
+        ex_name, workers = ex.name, ex.workers
+        run = _Run(plan, opts, outcomes, manifests, progress)
+        try:
+            interrupted = run.execute(ex, tasks)
+        finally:
+            manifests.flush(now=True)
+            progress.close()
+            try:
+                ex.close()
+            except KeyboardInterrupt:
+                interrupted = True
+    return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
+
+
+def _finish(plan: Plan, opts: BatchOptions, outcomes: list[Outcome], t0: float, executor: str,
+            workers: int, interrupted: bool) -> BatchResult:
+    wall = time.monotonic() - t0
+    res = BatchResult(plan, outcomes, wall, executor, workers, interrupted)
+    res.report = report_dict(str(plan.job.path), outcomes, executor=executor, workers=workers,
+                             force=opts.force, dry_run=opts.dry_run, interrupted=interrupted, wall=wall)
+    if opts.report:
+        write_report(opts.report, res.report)
+    return res
+
+
+def _describe(plan: Plan, outcomes: dict[str, Outcome], to_run: list[Item]) -> None:
+    run_ids = {it.id for it in to_run}
+    out = sys.stdout
+    print(f"job {plan.job.path}: {len(plan.items)} outputs under {plan.output_dir}", file=out)
+    for it in plan.items:
+        o = outcomes[it.id]
+        action = "run " if it.id in run_ids else "skip"
+        deps = ""
+        if isinstance(it, ApplyItem):
+            deps = f"  [needs {it.component}]"
+        print(f"  {action} {it.label} -> {it.id}  ({o.reason}){deps}", file=out)
+    print(f"would run {len(to_run)}, skip {len(plan.items) - len(to_run)}", file=out)
