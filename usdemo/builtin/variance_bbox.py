@@ -1,0 +1,164 @@
+"""Built-in estimator ``variance-bbox``: the Higashi et al. method (docs/method.md).
+
+estimate(neutral, emotional, params): per joint, alpha from the RMS of the per-frame rotation
+amounts (eq. 3-4), beta and gamma from the latitude/longitude widths of the rotation-axis box
+(eq. 5), the posture offsets of section 2.5 and the duration ratio of eq. 9.
+apply(component, target, intensity, params): eq. 6-8 on the target's features, the paper's
+frame-by-frame rebuild with the target's twist, then the retiming of eq. 9. Joints of the
+target that the component does not name pass through unchanged; component joints the target
+lacks are ignored (both lists go to the output's ``metadata["variance_bbox"]``).
+
+Intensity s scales every factor multiplicatively: alpha^s, beta^s, gamma^s, ratio^s and the
+posture offset P^s (slerp from identity). s = 0 returns the target itself, s = 1 the paper's
+result; s > 1 extrapolates and s < 0 goes the other way.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..clip import Clip
+from ..emotion import EmotionComponent
+from ..errors import PluginError, UsdemoError
+from ..hookspecs import hookimpl
+from ..method import component as comp
+from ..method import synthesis, timing
+from ..records import EstimatorSpec
+
+NAME = "variance-bbox"
+VERSION = "1"
+MIN_FRAMES = 3
+
+#: parameter -> (default, description); the keys estimate records and apply reads
+PARAMS: dict[str, tuple[Any, str]] = {
+    "axis_min_ratio": (0.1, "axes of steps with theta below this fraction of the joint's RMS theta are "
+                            "left out of the box (their direction is noise)"),
+    "box_trim": (0.0, "0 = the paper's bounding box (min/max); q > 0 = the q and 1-q quantiles"),
+    "static_speed": (0.05, "rad/s: a joint with RMS angular speed below this is static (alpha floor)"),
+    "min_width": (math.radians(2.0), "radians: floor for box widths (hinge joints have ~0)"),
+    "max_ratio": (4.0, "alpha, beta and gamma are clamped to [1/max_ratio, max_ratio]"),
+    "pose_offset": ("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1"),
+    "drift_window": (0.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
+                          "the posture offset (0 = the paper's plain integration)"),
+    "timing": ("eq9", "'eq9' = resample to (n_E/n_B) n_T frames, 'none' = keep n_T"),
+}
+DEFAULT_PARAMS = {k: v for k, (v, _) in PARAMS.items()}
+_CHOICES = {"pose_offset": ("initial", "mean"), "timing": ("eq9", "none")}
+_RANGES = {"axis_min_ratio": (0.0, 1.0, "in [0, 1)"), "box_trim": (0.0, 0.5, "in [0, 0.5)"),
+           "static_speed": (0.0, math.inf, "> 0"), "min_width": (0.0, math.inf, "> 0"),
+           "max_ratio": (1.0, math.inf, ">= 1"), "drift_window": (0.0, math.inf, ">= 0")}
+_ESTIMATE_KEYS = ("axis_min_ratio", "box_trim", "static_speed", "min_width", "max_ratio")
+
+
+def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Defaults overridden by each layer in turn, coerced (CLI strings are fine) and checked."""
+    out = dict(DEFAULT_PARAMS)
+    for layer in layers:
+        for key, raw in (layer or {}).items():
+            if key not in PARAMS:
+                raise UsdemoError(f"estimator {NAME!r} has no parameter {key!r} "
+                                  f"(known: {', '.join(PARAMS)})")
+            out[key] = raw
+    for key, raw in out.items():
+        if key in _CHOICES:
+            val = str(raw)
+            if val not in _CHOICES[key]:
+                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected one of {', '.join(_CHOICES[key])}")
+        else:
+            try:
+                val = float(raw)
+            except (TypeError, ValueError):
+                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number") from None
+            lo, hi, text = _RANGES[key]
+            ok = math.isfinite(val) and (lo <= val < hi if key in ("axis_min_ratio", "box_trim") else
+                                         (val > lo if text == "> 0" else val >= lo))
+            if not ok:
+                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number {text}")
+        out[key] = val
+    return out
+
+
+def _check_frames(clip: Clip, role: str) -> None:
+    if clip.n_frames < MIN_FRAMES:
+        where = f" ({clip.source.path})" if clip.source.path else ""
+        raise UsdemoError(f"the {role} clip{where} has {clip.n_frames} frame(s); {NAME} needs at least "
+                          f"{MIN_FRAMES} (eq. 1 measures motion between consecutive frames)",
+                          path=clip.source.path)
+
+
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
+    """The emotion component of ``emotional`` relative to ``neutral`` (same joint names and order)."""
+    p = resolve_params(params)
+    _check_frames(neutral, "neutral")
+    _check_frames(emotional, "emotional")
+    if neutral.joints != emotional.joints:
+        raise UsdemoError(f"{NAME}: the neutral and emotional clips must have the same joints in the same "
+                          "order (match them by name first)")
+    values, fallbacks = comp.estimate(neutral, emotional, **{k: p[k] for k in _ESTIMATE_KEYS})
+    from ..method.directions import bone_directions, world_oriented
+    _, how = bone_directions(neutral)
+    mask, _ = world_oriented(neutral)
+    return EmotionComponent(
+        estimator=NAME, estimator_version=VERSION, joints=neutral.joints, values=values,
+        frame_ratio=timing.duration_ratio(neutral, emotional), params=p, fallbacks=fallbacks,
+        extra={"joint_vector_rule": dict(zip(neutral.joints, how)),
+               "world_oriented_joints": [n for n, m in zip(neutral.joints, mask) if m],
+               "frames": {"neutral": neutral.n_frames, "emotional": emotional.n_frames},
+               "fps": {"neutral": neutral.fps, "emotional": emotional.fps}})
+
+
+def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
+          params: Mapping[str, Any] | None = None) -> Clip:
+    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
+    if component.estimator != NAME:
+        raise PluginError(f"this component was made by estimator {component.estimator!r}; {NAME} cannot "
+                          "apply it (use --estimator " + component.estimator + ")")
+    if str(component.estimator_version) != VERSION:
+        raise PluginError(f"component from {NAME} version {component.estimator_version!r}; this is "
+                          f"version {VERSION}")
+    s = float(intensity)
+    if not math.isfinite(s):
+        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    if s == 0.0:
+        return target
+    stored = {k: v for k, v in component.params.items() if k in PARAMS}
+    p = resolve_params(stored, params)
+    _check_frames(target, "target")
+    pos = {n: i for i, n in enumerate(component.joints)}
+    idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
+    cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
+    offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
+    out = target
+    if len(idx):
+        a = component.value("alpha")[cidx] ** s
+        b = component.value("beta")[cidx] ** s
+        c = component.value("gamma")[cidx] ** s
+        offset = synthesis.scale_rotation(component.value(offset_name)[cidx], s)
+        q = synthesis.modified_rotations(target, idx, a, b, c, offset,
+                                         axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
+                                         drift_window=p["drift_window"])
+        out = target.replace(rotations=q)
+    n_o = target.n_frames
+    if p["timing"] == "eq9":
+        n_o = timing.output_frames(target.n_frames, component.frame_ratio, s)
+    out = timing.retime(out, n_o)
+    in_target = set(target.joints)
+    meta = dict(out.metadata)
+    meta["variance_bbox"] = {
+        "intensity": s, "frames": {"target": target.n_frames, "output": n_o},
+        "passthrough_joints": [n for n in target.joints if n not in pos],
+        "ignored_component_joints": [n for n in component.joints if n not in in_target],
+        "params": dict(p)}
+    return out.replace(metadata=meta)
+
+
+@hookimpl
+def usdemo_estimators():
+    return [EstimatorSpec(
+        name=NAME,
+        description="Higashi et al.: per-joint rotation-amount RMS ratio and rotation-axis "
+                    "latitude/longitude box ratios, rebuilt frame by frame, retimed by n_E/n_B",
+        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS)]

@@ -1,0 +1,184 @@
+"""The emotion component, paper eq. (3)-(5), and the pose offsets of section 2.5.
+
+Per joint i (arrays are (J,) unless stated):
+
+    (3) alpha = sqrt(sigma_E^2 / sigma_B^2)
+    (4) sigma^2 = 1/(n-1) sum_j theta_j^2     (a mean square about 0, not a variance: the paper's)
+    (5) beta = dx_E / dx_B,  gamma = dy_E / dy_B
+
+theta is taken per second (theta * fps), so two clips at different frame rates compare
+(identical to the paper when the rates are equal). dx, dy are the latitude and longitude
+widths of the box around the folded axes (:mod:`usdemo.method.features`) of the frames whose
+theta is at least ``axis_min_ratio`` times the joint's RMS theta: near theta = 0 the axis is
+mocap noise. ``box_trim`` > 0 replaces min/max by the trim and 1-trim quantiles (0 = the
+paper's bounding box).
+
+Guards (each use is reported as a fallback {"joint", "quantity", "reason"}):
+  - a joint whose RMS angular speed is below ``static_speed`` rad/s in both clips: ratio 1;
+    in only the neutral one: the floor ``static_speed`` stands in for sigma_B;
+  - fewer than ``MIN_AXES`` measurable axes in either clip: beta = gamma = 1;
+  - a box width below ``min_width`` radians (a hinge such as the knee has latitude and
+    longitude widths ~ 0): both below -> 1; one below -> the floor stands in for it;
+  - any ratio outside [1/max_ratio, max_ratio] is clamped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import rotations as rot
+from ..clip import Clip
+from . import quat
+from .directions import world_oriented
+from .features import Features, axis_frames, features, lat_lon
+
+#: a box needs at least this many measurable axes
+MIN_AXES = 3
+
+
+@dataclass(frozen=True)
+class Measure:
+    """Features of one clip with their axis coordinates and box.
+
+    feats: the :class:`Features`; rms: (J,) RMS theta in rad/s (eq. 4 per second);
+    use: (F-1, J) axes inside the box; frames: (J, 3, 3) lat/lon frames (rows e1, e2, pole);
+    sign, lat, lon: (F-1, J) fold sign and axis coordinates, radians;
+    box: (J, 4) lat_lo, lat_hi, lon_lo, lon_hi; count: (J,) axes in the box.
+    """
+
+    feats: Features
+    rms: np.ndarray
+    use: np.ndarray
+    frames: np.ndarray
+    sign: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    box: np.ndarray
+    count: np.ndarray
+
+    @property
+    def widths(self) -> np.ndarray:
+        """(J, 2) latitude width dx and longitude width dy, radians."""
+        return np.stack([self.box[:, 1] - self.box[:, 0], self.box[:, 3] - self.box[:, 2]], axis=-1)
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(J, 2) latitude cx and longitude cy of the box centre, radians."""
+        return np.stack([self.box[:, 1] + self.box[:, 0], self.box[:, 3] + self.box[:, 2]], axis=-1) / 2
+
+
+def _box(x: np.ndarray, use: np.ndarray, count: np.ndarray, trim: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column (lo, hi) of x (N, J) over rows where use; 0 where a column has no rows."""
+    ok = count > 0
+    if trim > 0:
+        masked = np.where(use, x, np.nan)
+        masked[:, ~ok] = 0.0  # nanquantile warns on all-NaN columns
+        lo, hi = np.nanquantile(masked, [trim, 1.0 - trim], axis=0)
+    else:
+        lo = np.where(use, x, np.inf).min(axis=0, initial=np.inf)
+        hi = np.where(use, x, -np.inf).max(axis=0, initial=-np.inf)
+    return np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
+
+
+def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Measure:
+    """Eq. (1)-(2) and (4) for ``clip``, with the axis box of eq. (5)."""
+    f = features(clip)
+    rms_frame = np.sqrt(np.mean(f.theta ** 2, axis=0))
+    use = f.defined & (f.theta >= axis_min_ratio * rms_frame) & (f.theta > 0)
+    frames = axis_frames(f.v, f.axis, use)
+    sign, lat, lon = lat_lon(f.axis, frames)
+    count = use.sum(axis=0)
+    lat_lo, lat_hi = _box(lat, use, count, box_trim)
+    lon_lo, lon_hi = _box(lon, use, count, box_trim)
+    return Measure(feats=f, rms=rms_frame * clip.fps, use=use, frames=frames, sign=sign, lat=lat, lon=lon,
+                   box=np.stack([lat_lo, lat_hi, lon_lo, lon_hi], axis=-1), count=count)
+
+
+def guarded_ratio(num: np.ndarray, den: np.ndarray, floor: float, max_ratio: float,
+                  joints: tuple[str, ...], quantity: str, what: str,
+                  fallbacks: list[dict[str, str]]) -> np.ndarray:
+    """num / den per joint with the floor and clamp guards; appends a fallback per guarded joint."""
+    out = np.empty(len(joints))
+    for j, name in enumerate(joints):
+        n, d = float(num[j]), float(den[j])
+        if n < floor and d < floor:
+            out[j] = 1.0
+            fallbacks.append({"joint": name, "quantity": quantity,
+                              "reason": f"{what} below {floor:g} in both clips (neutral {d:.3g}, "
+                                        f"emotional {n:.3g}); ratio set to 1"})
+            continue
+        r = max(n, floor) / max(d, floor)
+        if n < floor or d < floor:
+            which = "neutral" if d < floor else "emotional"
+            fallbacks.append({"joint": name, "quantity": quantity,
+                              "reason": f"{what} of the {which} clip below {floor:g} (neutral {d:.3g}, "
+                                        f"emotional {n:.3g}); the floor stands in for it"})
+        if not (1.0 / max_ratio <= r <= max_ratio):
+            clamped = min(max(r, 1.0 / max_ratio), max_ratio)
+            fallbacks.append({"joint": name, "quantity": quantity,
+                              "reason": f"ratio {r:.3g} clamped to {clamped:.3g} (max_ratio {max_ratio:g})"})
+            r = clamped
+        out[j] = r
+    return out
+
+
+def remove_heading(q: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """The swing part (..., 4) of rotations q (..., 4) once their twist about ``up`` (..., 3) is removed."""
+    proj = np.sum(q[..., :3] * up, axis=-1, keepdims=True) * up
+    twist = np.concatenate([proj, q[..., 3:]], axis=-1)
+    n = np.linalg.norm(twist, axis=-1, keepdims=True)
+    twist = np.where(n > 1e-12, twist / np.maximum(n, 1e-300), np.array([0.0, 0.0, 0.0, 1.0]))
+    return quat.normalize(quat.mul(q, quat.conj(twist)))
+
+
+def pose_offsets(neutral: Clip, emotional: Clip) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint posture offsets, parent frame: E0 B0^-1 (initial poses) and mean(E) mean(B)^-1.
+
+    Both (J, 4). For world-oriented joints (a root, or Bandai's Hips below a static root) the
+    heading (twist about the up axis) is removed: it says where the performer faced, not how.
+    """
+    initial = quat.mul(emotional.rotations[0], quat.conj(neutral.rotations[0]))
+    mean = quat.mul(rot.mean_rotation(emotional.rotations), quat.conj(rot.mean_rotation(neutral.rotations)))
+    mask, up = world_oriented(neutral)
+    initial[mask] = remove_heading(initial[mask], up[mask])
+    mean[mask] = remove_heading(mean[mask], up[mask])
+    return rot.normalize(initial), rot.normalize(mean)
+
+
+def estimate(neutral: Clip, emotional: Clip, *, axis_min_ratio: float, box_trim: float,
+             static_speed: float, min_width: float, max_ratio: float
+             ) -> tuple[dict[str, np.ndarray], list[dict[str, str]]]:
+    """alpha, beta, gamma, the pose offsets and the measurements behind them, and the fallbacks.
+
+    neutral and emotional have the same joint names in the same order. Returned values (first
+    axis J): alpha, beta, gamma; offset_initial, offset_mean (J, 4); rms_neutral, rms_emotional
+    (rad/s); widths_neutral, widths_emotional (J, 2) radians (dx, dy).
+    """
+    joints = neutral.joints
+    mb = measure(neutral, axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+    me = measure(emotional, axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+    fallbacks: list[dict[str, str]] = []
+    alpha = guarded_ratio(me.rms, mb.rms, static_speed, max_ratio, joints, "alpha",
+                          "RMS angular speed (rad/s)", fallbacks)
+    wb, we = mb.widths, me.widths
+    few = (mb.count < MIN_AXES) | (me.count < MIN_AXES)
+    for j in np.flatnonzero(few):
+        for q in ("beta", "gamma"):
+            fallbacks.append({"joint": joints[j], "quantity": q,
+                              "reason": f"too few measurable rotation axes (neutral {int(mb.count[j])}, "
+                                        f"emotional {int(me.count[j])}, need {MIN_AXES}); ratio set to 1"})
+    keep = ~few
+    sub = tuple(n for n, k in zip(joints, keep) if k)
+    beta = np.ones(len(joints))
+    gamma = np.ones(len(joints))
+    beta[keep] = guarded_ratio(we[keep, 0], wb[keep, 0], min_width, max_ratio, sub, "beta",
+                               "latitude width (rad)", fallbacks)
+    gamma[keep] = guarded_ratio(we[keep, 1], wb[keep, 1], min_width, max_ratio, sub, "gamma",
+                                "longitude width (rad)", fallbacks)
+    off_initial, off_mean = pose_offsets(neutral, emotional)
+    values = {"alpha": alpha, "beta": beta, "gamma": gamma,
+              "offset_initial": off_initial, "offset_mean": off_mean,
+              "rms_neutral": mb.rms, "rms_emotional": me.rms,
+              "widths_neutral": wb, "widths_emotional": we}
+    return values, fallbacks

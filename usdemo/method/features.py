@@ -1,0 +1,125 @@
+"""Motion features, paper eq. (1)-(2), and the latitude/longitude of their axes (section 2.3).
+
+For joint i between frames f and f+1, with joint vectors v_f = R_f d in the parent's frame
+(:mod:`usdemo.method.directions`):
+
+    (1) theta_f = angle(v_f, v_f+1)            computed as atan2(|v_f x v_f+1|, v_f . v_f+1)
+    (2) r_f = v_f x v_f+1                       kept as the unit axis r_f / |r_f|
+
+atan2 instead of arccos keeps the precision of small angles (arccos loses half the digits near
+1). Where |v_f x v_f+1| is below ``DEFINED`` the axis is undefined: theta is still measured (0
+or pi) and the axis is zero and masked.
+
+Axis coordinates, per joint and per clip (the paper does not say which sphere):
+  pole   = the clip's mean joint vector (every axis r_f is perpendicular to v_f, so the axes
+           gather along the great circle around the bone, far from this pole);
+  e1     = the principal direction of the axes projected on that great circle (lon = lat = 0);
+  e2     = pole x e1.
+Each axis is folded to the hemisphere r . e1 >= 0, and the sign moves into theta (a swing
+back and forth flips r every half cycle; unfolded, the two halves would sit at opposite ends
+of the sphere and the "bounding box" would span it). Then
+  latitude  phi = asin(r . pole)            in [-pi/2, pi/2]
+  longitude psi = atan2(r . e2, r . e1)     in [-pi/2, pi/2]: no wrap-around by construction.
+Shapes: F frames, J joints; features have F-1 entries.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..clip import Clip
+from . import quat
+from .directions import bone_directions
+
+#: |v_f x v_f+1| below this leaves the axis undefined (theta ~ 0 or ~ pi)
+DEFINED = 1e-12
+
+
+@dataclass(frozen=True)
+class Features:
+    """Eq. (1)-(2) for every joint and pair of consecutive frames.
+
+    dirs: (J, 3) joint-vector direction in each joint's own frame.
+    v: (F, J, 3) unit joint vectors in the parent's frame.
+    theta: (F-1, J) rotation amount, radians, >= 0.
+    axis: (F-1, J, 3) unit rotation axes (parent's frame), 0 where undefined.
+    defined: (F-1, J) bool, the axis is defined.
+    """
+
+    dirs: np.ndarray
+    v: np.ndarray
+    theta: np.ndarray
+    axis: np.ndarray
+    defined: np.ndarray
+
+
+def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
+    v = quat.rotate(rotations, dirs[None])
+    return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
+
+
+def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined."""
+    c = quat.cross(v[:-1], v[1:])
+    s = np.sqrt(np.einsum("...i,...i->...", c, c))
+    dot = np.einsum("...i,...i->...", v[:-1], v[1:])
+    theta = np.arctan2(s, dot)
+    defined = s > DEFINED
+    axis = np.where(defined[..., None], c / np.where(defined, s, 1.0)[..., None], 0.0)
+    return theta, axis, defined
+
+
+def features(clip: Clip) -> Features:
+    """The features of every joint of ``clip`` (see the module docstring)."""
+    dirs, _ = bone_directions(clip)
+    v = joint_vectors(clip.rotations, dirs)
+    theta, axis, defined = features_of_vectors(v)
+    return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
+
+
+def _perpendicular(n: np.ndarray) -> np.ndarray:
+    """Some unit vector perpendicular to each unit n (J, 3)."""
+    helper = np.where(np.abs(n[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    p = np.cross(n, helper)
+    return p / np.linalg.norm(p, axis=-1, keepdims=True)
+
+
+def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
+    """Per-joint latitude/longitude frames (J, 3, 3): rows e1, e2, pole.
+
+    v: (F, J, 3) joint vectors; axis: (F-1, J, 3) unit axes; use: (F-1, J) which axes count.
+    """
+    pole = v.mean(axis=0)
+    n = np.linalg.norm(pole, axis=-1)
+    pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-300)[:, None], v[0])  # bone spins round
+    flat = axis - np.einsum("fji,ji->fj", axis, pole)[..., None] * pole
+    flat = (flat * use[..., None]).transpose(1, 0, 2)  # (J, F-1, 3)
+    scatter = np.matmul(flat.transpose(0, 2, 1), flat)  # (J, 3, 3)
+    w, vecs = np.linalg.eigh(scatter)
+    e1 = vecs[..., -1]
+    e1 = e1 - np.sum(e1 * pole, axis=-1, keepdims=True) * pole
+    ok = (w[:, -1] > 1e-24) & (np.linalg.norm(e1, axis=-1) > 1e-6)
+    e1 = np.where(ok[:, None], e1 / np.maximum(np.linalg.norm(e1, axis=-1, keepdims=True), 1e-300),
+                  _perpendicular(pole))
+    e2 = np.cross(pole, e1)
+    return np.stack([e1, e2, pole], axis=1)
+
+
+def lat_lon(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fold axes (F-1, J, 3) to r . e1 >= 0 and give (sign (F-1, J), latitude, longitude) radians."""
+    # coordinates along e1, e2, pole: (J, F-1, 3) @ (J, 3, 3)
+    c = np.matmul(axis.transpose(1, 0, 2), frames.transpose(0, 2, 1)).transpose(1, 0, 2)
+    sign = np.where(c[..., 0] < 0, -1.0, 1.0)
+    c = c * sign[..., None]
+    lat = np.arcsin(np.clip(c[..., 2], -1.0, 1.0))
+    lon = np.arctan2(c[..., 1], c[..., 0])
+    return sign, lat, lon
+
+
+def from_lat_lon(lat: np.ndarray, lon: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """Unit axes (F-1, J, 3) from latitude/longitude (F-1, J) in per-joint frames (J, 3, 3)."""
+    cl = np.cos(lat)
+    c = np.stack([cl * np.cos(lon), cl * np.sin(lon), np.sin(lat)], axis=-1)
+    return np.matmul(c.transpose(1, 0, 2), frames).transpose(1, 0, 2)

@@ -1,0 +1,107 @@
+"""Adding the component to a target, paper eq. (6)-(8), and rebuilding the poses (section 2.5).
+
+For each modified joint of the target T, with T's own features and axis frames
+(:mod:`usdemo.method.features`) and intensity s:
+
+    (6) theta_O = a theta_T                  a = alpha^s
+    (7) phi_O   = b (phi_T - cx) + cx         b = beta^s,  cx: latitude of the centre of T's box
+    (8) psi_O   = c (psi_T - cy) + cy         c = gamma^s, cy: its longitude
+        r_O     = the unit axis at (phi_O, psi_O); phi_O is clipped to [-pi/2, pi/2].
+
+theta is signed here (the fold sign of r, see features), so folding changes nothing in (6).
+Where T's axis is undefined (theta ~ 0) there is no rotation to scale: the step is identity.
+
+Rebuilding. The target's own step from frame f to f+1 factors exactly, in the joint's terms, as
+
+    T_f+1 = S_f T_f W_f
+
+S_f: the swing, theta_T about r_T in the parent's frame (the shortest rotation taking v_f to
+v_f+1); W_f = T_f^-1 S_f^-1 T_f+1: a rotation about the joint's own bone direction d (it keeps d
+fixed), the twist, invisible to eq. (1)-(2). O is integrated the paper's way, with the swing
+replaced by O's and the twist kept from the target:
+
+    O_0 = P^s T_0,     O_f+1 = S^O_f O_f W_f
+
+P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to s by slerp.
+The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
+prefix product (a log2(F)-step scan, :func:`usdemo.method.quat.left_cumprod`), the right one a
+cumulative sum of twist angles about the fixed d. No loop over frames.
+
+Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
+supposed to oscillate about the posture offset D_0; its moving average over the window (in
+rotation-vector space, an approximation for deviations well below pi) is pulled back to D_0.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+from scipy.spatial.transform import Rotation
+
+from .. import rotations as rot
+from ..clip import Clip
+from . import quat
+from .component import measure
+from .features import from_lat_lon
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def scale_rotation(q: np.ndarray, s: float) -> np.ndarray:
+    """q^s for unit quaternions (..., 4): slerp from identity, extrapolating for s > 1."""
+    return rot.slerp(np.broadcast_to(IDENTITY, q.shape), q, np.full(q.shape[:-1], float(s)))
+
+
+def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                       offset: np.ndarray, *, axis_min_ratio: float, box_trim: float,
+                       drift_window: float) -> np.ndarray:
+    """O's local rotations (F, J, 4) for the target: joints ``idx`` (K,) rebuilt, others copied.
+
+    a, b, c: (K,) alpha^s, beta^s, gamma^s of those joints; offset: (K, 4) P^s.
+    """
+    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+    f = m.feats
+    q_t = np.array(target.rotations[:, idx])
+    theta, axis, defined = f.theta[:, idx], f.axis[:, idx], f.defined[:, idx]
+    sign, lat, lon = m.sign[:, idx], m.lat[:, idx], m.lon[:, idx]
+    frames = m.frames[idx]
+    centre = m.centre[idx]
+    has_box = m.count[idx] > 0
+    d = f.dirs[idx]
+
+    # (6)-(8); a joint without a measurable box keeps its axes (scaling about a meaningless centre)
+    b = np.where(has_box, b, 1.0)
+    c = np.where(has_box, c, 1.0)
+    theta_o = a * sign * theta
+    lat_o = np.clip(b * (lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
+    lon_o = c * (lon - centre[:, 1]) + centre[:, 1]
+    r_o = from_lat_lon(lat_o, lon_o, frames)
+    unchanged = (b == 1.0) & (c == 1.0)
+    r_o = np.where(unchanged[None, :, None], sign[..., None] * axis, r_o)  # exact when nothing to scale
+    s_o = np.where(defined[..., None], quat.from_axis_angle(r_o, theta_o), IDENTITY)
+
+    # the target's twist steps W_f, as angles about d
+    s_t = np.where(defined[..., None], quat.from_axis_angle(axis, theta), IDENTITY)
+    w = quat.mul(quat.conj(q_t[:-1]), quat.mul(quat.conj(s_t), q_t[1:]))
+    tau = 2.0 * np.arctan2(np.sum(w[..., :3] * d, axis=-1), w[..., 3])
+    twist_sum = np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
+    right = quat.from_axis_angle(np.broadcast_to(d, twist_sum.shape + (3,)), twist_sum)
+
+    left = np.concatenate([np.broadcast_to(IDENTITY, (1, len(idx), 4)), quat.left_cumprod(s_o)], axis=0)
+    o0 = quat.mul(offset, q_t[0])
+    o = quat.normalize(quat.mul(left, quat.mul(o0[None], right)))
+    if drift_window > 0:
+        o = contain_drift(o, q_t, offset, max(1, int(round(drift_window * target.fps))))
+    out = np.array(target.rotations)
+    out[:, idx] = rot.make_continuous(o, axis=0)
+    return out
+
+
+def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
+    """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset."""
+    dev = rot.make_continuous(quat.mul(o, quat.conj(q_t)), axis=0)
+    shape = dev.shape
+    rv = Rotation.from_quat(dev.reshape(-1, 4)).as_rotvec().reshape(shape[:-1] + (3,))
+    low = uniform_filter1d(rv, size=window, axis=0, mode="nearest")
+    target_rv = Rotation.from_quat(np.broadcast_to(offset, shape).reshape(-1, 4)).as_rotvec()
+    corr = (Rotation.from_rotvec(target_rv) * Rotation.from_rotvec(low.reshape(-1, 3)).inv()).as_quat()
+    return quat.normalize(quat.mul(corr.reshape(shape), o))

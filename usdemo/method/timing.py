@@ -1,0 +1,49 @@
+"""Speed, paper eq. (9): O is resampled to n_O = (n_E / n_B) n_T frames.
+
+The ratio is taken over durations, ``(n_E / fps_E) / (n_B / fps_B)``, which is the paper's
+n_E / n_B when both clips share a frame rate. With intensity s the ratio becomes ratio^s
+(s = 0: no change, s = 1: the paper). O keeps the target's frame rate, so its duration, and the
+speed at which it covers the target's root path, change by that factor.
+
+Resampling samples the same fractional frame positions as :meth:`Clip.resample`, slerping
+rotations and interpolating translations and scales linearly; the slerp is the numpy kernel of
+:mod:`usdemo.method.quat` (scipy's costs seconds at 20,000 frames x 60 joints). Translations that are constant in the target (every non-root bone of a BVH) are copied back
+bit for bit afterwards, so bone lengths are exactly the target's.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import rotations as rot
+from ..clip import Clip
+from . import quat
+
+
+def duration_ratio(neutral: Clip, emotional: Clip) -> float:
+    """(n_E / fps_E) / (n_B / fps_B): eq. (9)'s n_E / n_B over durations."""
+    return (emotional.n_frames / emotional.fps) / (neutral.n_frames / neutral.fps)
+
+
+def output_frames(n_target: int, ratio: float, intensity: float) -> int:
+    """n_O = round(ratio^s n_T), at least 2."""
+    return max(2, int(round(float(ratio) ** float(intensity) * n_target)))
+
+
+def retime(clip: Clip, n_frames: int) -> Clip:
+    """``clip`` resampled to ``n_frames`` frames over the same span, constant translations exact."""
+    if n_frames == clip.n_frames:
+        return clip
+    src = np.linspace(0.0, clip.n_frames - 1, int(n_frames))
+    i0 = np.minimum(np.floor(src).astype(np.int64), clip.n_frames - 1)
+    i1 = np.minimum(i0 + 1, clip.n_frames - 1)
+    w = (src - i0)[:, None]
+    t = clip.translations
+    tr = t[i0] * (1.0 - w[..., None]) + t[i1] * w[..., None]
+    const = np.all(t == t[:1], axis=(0, 2))
+    tr[:, const] = t[0, const]
+    q = rot.make_continuous(quat.slerp(clip.rotations[i0], clip.rotations[i1],
+                                       np.broadcast_to(w, (len(src), clip.n_joints))), axis=0)
+    scales = None
+    if clip.scales is not None:
+        scales = clip.scales[i0] * (1.0 - w[..., None]) + clip.scales[i1] * w[..., None]
+    return clip.replace(translations=tr, rotations=q, scales=scales)
