@@ -151,15 +151,20 @@ def gait_clip(gait: Gait, name: str = "walk") -> Clip:
         knee = np.maximum(knee, 0.0)
         ankle = 0.7 * (hip - knee) + 8.0 * swing                 # keep the foot near level, toes up in swing
         # a leg hangs along -Y: Rx(+angle) moves the foot backwards
-        q[:, idx[f"{side}UpLeg"]] = _axis_quats("x", -hip)
+        sign = 1.0 if side == "Left" else -1.0
+        # a little abduction in swing and internal rotation, so the thigh's axis is not a pure hinge
+        abduct = sign * (1.5 + 3.0 * a * swing)
+        twist = sign * 4.0 * a * np.sin(p)
+        q[:, idx[f"{side}UpLeg"]] = _rot(("z", abduct), ("y", twist), ("x", -hip))
         q[:, idx[f"{side}Leg"]] = _axis_quats("x", knee)
         q[:, idx[f"{side}Foot"]] = _axis_quats("x", ankle)
         q[:, idx[f"{side}ToeBase"]] = _axis_quats("x", -15.0 * np.clip(np.sin(p - 0.6), 0, None) ** 2)
         # the arm swings with the opposite leg
         arm = gait.arm_swing * a * np.sin(p + np.pi)             # + = arm forward
-        sign = 1.0 if side == "Left" else -1.0
         q[:, idx[f"{side}Shoulder"]] = _axis_quats("z", sign * -3.0 * np.ones(n))
-        q[:, idx[f"{side}Arm"]] = _rot(("x", -arm), ("z", -sign * _ARM_DROP))
+        # the arm swings slightly across the body as it comes forward
+        across = 4.0 * a * np.sin(p + np.pi)
+        q[:, idx[f"{side}Arm"]] = _rot(("x", -arm), ("y", sign * across), ("z", -sign * _ARM_DROP))
         elbow = np.maximum(gait.elbow + 0.5 * arm, 0.0)
         q[:, idx[f"{side}ForeArm"]] = _axis_quats("y", -sign * elbow)
 
