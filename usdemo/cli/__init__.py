@@ -18,7 +18,7 @@ from .. import __version__
 from ..errors import UsdemoError
 
 #: Subcommand modules, in the order ``usdemo --help`` lists them.
-COMMANDS = ["plugins", "convert", "inspect", "check", "extract", "apply", "transfer", "demo", "batch"]
+COMMANDS = ["plugins", "convert", "inspect", "check", "extract", "apply", "transfer", "demo", "batch", "evaluate", "preview"]
 
 
 def build_parser() -> argparse.ArgumentParser:

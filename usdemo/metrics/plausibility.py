@@ -12,9 +12,11 @@ toe barely):
     contact_t = h_t - P5(h) < contact_height            (default 0.03 m)
 
 Its horizontal speed between frames t and t+1 is |Δp_horizontal| * fps (m/s); a pair of frames
-counts when the joint is in contact at both. Skating = the mean of that speed over the counted
-pairs of every foot joint (0 when there are none). A planted foot gives 0; a foot sliding at
-v m/s gives v.
+counts when the joint is in contact at both. Skating = for each foot joint the MEDIAN of that
+speed over its counted pairs, averaged over the foot joints that have any (0 when none has).
+The median keeps the few landing and take-off frames, where a foot within 3 cm of the ground is
+still decelerating, from dominating; a foot sliding for most of its contact still shows. A
+planted foot gives 0; a foot sliding at v m/s gives v.
 
 Ground penetration (per frame, the lowest foot joint): depth_t = max(0, ground - min_foot h_t);
 reported as the mean and the maximum over frames, metres.
@@ -50,7 +52,7 @@ def foot_contacts(clip: Clip, contact_height: float = 0.03) -> np.ndarray:
 
 
 def foot_skating(clip: Clip, contact_height: float = 0.03) -> float:
-    """Mean horizontal speed (m/s) of foot joints while in contact; see the module docstring."""
+    """Median horizontal speed (m/s) of foot joints while in contact, averaged over them (module docstring)."""
     if clip.n_frames < 2:
         return 0.0
     pos, _ = common.world_m(clip)
@@ -58,9 +60,8 @@ def foot_skating(clip: Clip, contact_height: float = 0.03) -> float:
     contact = foot_contacts(clip, contact_height)
     both = contact[1:] & contact[:-1]
     speed = np.linalg.norm(_horizontal(clip, np.diff(pos[:, feet], axis=0)), axis=-1) * clip.fps
-    if not np.any(both):
-        return 0.0
-    return float(speed[both].mean())
+    per_joint = [np.median(speed[both[:, k], k]) for k in range(len(feet)) if np.any(both[:, k])]
+    return float(np.mean(per_joint)) if per_joint else 0.0
 
 
 def ground_penetration(clip: Clip, ground: float = 0.0) -> tuple[float, float]:

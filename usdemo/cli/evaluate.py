@@ -1,0 +1,88 @@
+"""``usdemo evaluate CASES.toml... [--estimator NAME ...] [-o DIR] [--subset N | --quick]``.
+
+Runs every case of the case files through the baselines (identity, timing-only) and each
+estimator (default: all registered), writes DIR/report.md, DIR/results.csv and DIR/plots/, and
+prints the headline table (median share of the gap closed). Exit code 1 if an estimator failed
+on some case (the report lists it) or on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..atomic import check_output_path
+from ..errors import UsdemoError
+from ..provenance import command_line
+
+QUICK_CASES = 4
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="judge estimators against real captures (gap closed, plausibility)",
+                       description="For each case (neutral B, emotional E, target T, captured truth G) make O "
+                                   "with each estimator and the baselines (identity: O = T; timing-only: "
+                                   "T retimed by n_E/n_B) and measure how much of the style gap between T "
+                                   "and G it closes, with foot skating, bone lengths and DTW errors. Case "
+                                   "paths are relative to USDEMO_DATA.")
+    p.add_argument("cases", nargs="+", metavar="CASES.toml", help="case files (see docs/evaluation.md)")
+    p.add_argument("--estimator", action="append", metavar="NAME",
+                   help="estimator to judge (repeatable; default: every registered estimator)")
+    p.add_argument("-o", "--output", default="evaluation", metavar="DIR",
+                   help="report directory (default: ./evaluation)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--subset", type=int, metavar="N",
+                      help="run only N cases, spread over groups and styles")
+    size.add_argument("--quick", action="store_true",
+                      help=f"run {QUICK_CASES} cases spread over groups and styles (for CI)")
+    p.add_argument("--no-plots", action="store_true", help="write the tables only")
+    p.add_argument("--no-dtw", action="store_true", help="skip the DTW alignment errors")
+    p.add_argument("--force", action="store_true", help="replace report files that exist")
+    p.add_argument("-v", "--verbose", action="store_true", help="print each case as it runs")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..evaluate import cases as case_mod
+    from ..evaluate import report, runner
+
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsdemoError(f"output {out} exists and is not a directory")
+    for name in report.REPORT_FILES:  # refuse before the (long) run
+        check_output_path(out / name, force=args.force)
+    if args.subset is not None and args.subset < 1:
+        raise UsdemoError(f"--subset must be at least 1, got {args.subset}")
+    cases: list = []
+    seen: dict[str, str] = {}
+    for path in args.cases:
+        for c in case_mod.load_cases(path):
+            if c.name in seen:
+                raise UsdemoError(f"case name {c.name!r} appears in {seen[c.name]} and {c.source}")
+            seen[c.name] = c.source
+            cases.append(c)
+    n = QUICK_CASES if args.quick else args.subset
+    if n:
+        cases = case_mod.subset(cases, n)
+
+    def progress(i: int, total: int, case: case_mod.Case) -> None:
+        if args.verbose:
+            print(f"usdemo: case {i + 1}/{total}: {case.name}", file=sys.stderr)
+
+    result = runner.run_cases(cases, args.estimator, dtw=not args.no_dtw, progress=progress)
+    cmd = command_line(getattr(args, "argv", None))
+    written = report.write_report(result, out, force=args.force, plots=not args.no_plots, command=cmd,
+                                  case_file=", ".join(args.cases))
+    if not args.no_plots and len(written) == len(report.REPORT_FILES):
+        print("usdemo: warning: matplotlib is not installed, so no plots were drawn "
+              "(pip install 'usdemo[preview]')", file=sys.stderr)
+    md = (out / "report.md").read_text(encoding="utf-8")
+    start = md.index("## Median share of the gap closed")
+    print(md[start:md.index("\n## ", start + 3)].strip())
+    print(f"\n{len(result.results)} cases in {result.seconds:.1f} s; report: {out / 'report.md'}")
+    failed = [r for r in result.rows if r["error"]]
+    if failed:
+        print(f"usdemo: error: {len(failed)} (case, estimator) runs failed; see {out / 'report.md'}",
+              file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,186 @@
+"""Evaluation case files (TOML, read with tomllib).
+
+A case names the four motions of the measurement (the paper's letters):
+
+    B  neutral motion of the action the emotion is taken from (e.g. walk, normal style)
+    E  the same action with the emotion (walk, tired)
+    T  the target: another action, neutral (run, normal)
+    G  the truth: the target action captured with the emotion (run, tired); one path or a
+       list of takes (two or more give the take-to-take noise floor)
+
+Format::
+
+    # optional: where relative paths start. Default: the USDEMO_DATA environment variable.
+    # A relative data_root is relative to the case file.
+    data_root = "/data/mocap"
+
+    [defaults]                 # optional, copied into every case that does not set the key
+    group = "dataset-2 walk -> run"
+    intensity = 1.0
+
+    [[case]]
+    name = "d2-walk-run-exhausted-1"          # unique
+    style = "exhausted"                       # the emotion, for per-style summaries
+    group = "dataset-2 walk -> run"           # for per-group summaries
+    B = "bandai/dataset-2/dataset-2_walk_normal_001.bvh"
+    E = "bandai/dataset-2/dataset-2_walk_exhausted_001.bvh"
+    T = "bandai/dataset-2/dataset-2_run_normal_001.bvh"
+    G = ["bandai/dataset-2/dataset-2_run_exhausted_001.bvh", "..."]
+    intensity = 1.0                           # optional
+    params = { }                              # optional, estimator params (every estimator gets them)
+    note = "free text"                        # optional
+
+Errors name the file, and the line of the offending ``[[case]]`` table where tomllib does not
+give one.
+"""
+from __future__ import annotations
+
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+ROLES = ("B", "E", "T", "G")
+_KNOWN = {"name", "style", "group", "note", "intensity", "params", *ROLES}
+_TOML_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One evaluation case: resolved paths of B, E, T and the takes of G."""
+
+    name: str
+    style: str
+    group: str
+    B: Path
+    E: Path
+    T: Path
+    G: tuple[Path, ...]
+    intensity: float = 1.0
+    params: Mapping[str, Any] = field(default_factory=dict)
+    note: str = ""
+    source: str = ""   # "file:line" of the case's table
+
+    def paths(self) -> list[Path]:
+        return [self.B, self.E, self.T, *self.G]
+
+
+def _case_lines(text: str) -> list[int]:
+    """1-based line numbers of each ``[[case]]`` header, in order."""
+    return [i + 1 for i, line in enumerate(text.splitlines()) if re.match(r"\s*\[\[\s*case\s*\]\]", line)]
+
+
+def data_root(path: Path, doc: Mapping[str, Any]) -> Path:
+    """The directory relative case paths start from (``data_root`` key, else USDEMO_DATA)."""
+    if "data_root" in doc:
+        root = Path(str(doc["data_root"]))
+        return root if root.is_absolute() else (path.parent / root)
+    env = os.environ.get("USDEMO_DATA")
+    if not env:
+        raise InputError("the case paths are relative to the shared motion data, but USDEMO_DATA is not "
+                         "set; export USDEMO_DATA=/path/to/shared/data (or set data_root in the file)",
+                         path=path)
+    return Path(env)
+
+
+def load_cases(path: str | os.PathLike, *, check_files: bool = True) -> list[Case]:
+    """Parse a case file; paths resolved; every file checked to exist unless ``check_files`` is false."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such case file", path=p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the case file: {exc}", path=p) from exc
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = _TOML_POS.search(str(exc))
+        msg = _TOML_POS.sub("", str(exc)).strip()
+        raise InputError(f"not valid TOML: {msg}", path=p, line=int(m.group(1)) if m else None,
+                         column=int(m.group(2)) if m else None) from None
+    lines = _case_lines(text)
+    raw = doc.get("case")
+    if not isinstance(raw, list) or not raw:
+        raise InputError("expected at least one [[case]] table with B, E, T and G paths", path=p)
+    unknown_top = set(doc) - {"case", "defaults", "data_root"}
+    if unknown_top:
+        raise InputError(f"unknown top-level key(s) {', '.join(sorted(unknown_top))}; expected data_root, "
+                         "[defaults] and [[case]]", path=p)
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise InputError("[defaults] must be a table", path=p)
+    root = data_root(p, doc)
+    out: list[Case] = []
+    seen: dict[str, int] = {}
+    for k, entry in enumerate(raw):
+        line = lines[k] if k < len(lines) else None
+        out.append(_case(p, line, {**defaults, **entry}, root, seen, check_files))
+    return out
+
+
+def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: dict[str, int],
+          check_files: bool) -> Case:
+    def bad(msg: str) -> InputError:
+        return InputError(msg, path=p, line=line)
+
+    unknown = set(entry) - _KNOWN
+    if unknown:
+        raise bad(f"unknown key(s) {', '.join(sorted(unknown))} in [[case]]; expected "
+                  f"{', '.join(sorted(_KNOWN))}")
+    name = entry.get("name")
+    if not isinstance(name, str) or not name:
+        raise bad("[[case]] needs a name (a non-empty string)")
+    if name in seen:
+        raise bad(f"case name {name!r} is used twice (first at line {seen[name]})")
+    seen[name] = line or 0
+    for role in ROLES:
+        if role not in entry:
+            raise bad(f"case {name!r} has no {role} path (expected B, E, T and G)")
+
+    def resolve(v: Any, role: str) -> Path:
+        if not isinstance(v, str) or not v:
+            raise bad(f"case {name!r}: {role} must be a path string, got {v!r}")
+        q = Path(v)
+        q = q if q.is_absolute() else root / q
+        if check_files and not q.is_file():
+            raise bad(f"case {name!r}: {role} file {q} does not exist")
+        return q
+
+    g = entry["G"]
+    takes = [g] if isinstance(g, str) else g
+    if not isinstance(takes, list) or not takes:
+        raise bad(f"case {name!r}: G must be a path or a non-empty list of paths")
+    intensity = entry.get("intensity", 1.0)
+    if isinstance(intensity, bool) or not isinstance(intensity, (int, float)):
+        raise bad(f"case {name!r}: intensity must be a number, got {intensity!r}")
+    params = entry.get("params", {})
+    if not isinstance(params, dict):
+        raise bad(f"case {name!r}: params must be a table")
+    return Case(name=name, style=str(entry.get("style", "")), group=str(entry.get("group", "")),
+                B=resolve(entry["B"], "B"), E=resolve(entry["E"], "E"), T=resolve(entry["T"], "T"),
+                G=tuple(resolve(t, "G") for t in takes), intensity=float(intensity), params=dict(params),
+                note=str(entry.get("note", "")), source=f"{p}:{line}" if line else str(p))
+
+
+def subset(cases: list[Case], n: int) -> list[Case]:
+    """``n`` cases spread over groups and styles (round-robin: groups, then styles, then takes)."""
+    if n <= 0 or n >= len(cases):
+        return list(cases)
+    groups: dict[str, dict[str, list[Case]]] = {}
+    for c in cases:
+        groups.setdefault(c.group, {}).setdefault(c.style, []).append(c)
+    # queue order: style 1 of every group, style 2 of every group, ...; then second takes
+    per_group = [list(styles.values()) for styles in groups.values()]
+    queues = [g[i] for i in range(max(len(g) for g in per_group)) for g in per_group if i < len(g)]
+    out: list[Case] = []
+    while len(out) < n:
+        for q in queues:
+            if q and len(out) < n:
+                out.append(q.pop(0))
+    return out

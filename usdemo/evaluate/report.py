@@ -1,0 +1,309 @@
+"""The evaluation report: ``report.md`` (Markdown tables), ``results.csv`` (every row), plots.
+
+report.md, in reading order:
+  1. the headline: median share of the gap closed per method, overall and per group;
+  2. the same per style (the emotion), one column per method;
+  3. plausibility of O beside T: foot skating, bone length deviation of O against T, ground
+     penetration, jerk, DTW errors against G, gait period of O against G (medians);
+  4. the noise floor (take-to-take distance of G) and the ceiling it allows, per group;
+  5. every case and method (the CSV has more columns);
+  6. errors and warnings.
+plots/ (only with matplotlib): ``gap_closed_<group>.png`` per-case bars of the gap closed by
+each method, ``gap_closed_by_style.png``, and ``sigma/<case>.png`` per-joint sigma of T, each O
+and G.
+
+Medians skip NaN (a failed method, a case without a second take of G) and say how many values
+they were taken over when some were missing.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import re
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..atomic import atomic_output
+from .runner import COLUMNS, CaseResult, Run
+
+
+def _finite(values: Iterable[Any]) -> list[float]:
+    out = []
+    for v in values:
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            continue
+        if math.isfinite(f):
+            out.append(f)
+    return out
+
+
+def median(values: Iterable[Any]) -> float:
+    v = _finite(values)
+    return float(np.median(v)) if v else float("nan")
+
+
+def _fmt(x: Any, digits: int = 2) -> str:
+    if isinstance(x, str):
+        return x
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    if isinstance(x, float):
+        if x != 0 and abs(x) < 10 ** -digits:
+            return f"{x:.1e}"
+        return f"{x:.{digits}f}"
+    return str(x)
+
+
+def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]], digits: int = 2) -> str:
+    lines = ["| " + " | ".join(headers) + " |",
+             "|" + "|".join("---" if i == 0 else "---:" for i in range(len(headers))) + "|"]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(c, digits) for c in r) + " |")
+    return "\n".join(lines)
+
+
+def _groups(rows: Sequence[dict[str, Any]], key: str) -> list[str]:
+    return list(dict.fromkeys(r[key] for r in rows))
+
+
+def _med_cell(rows: Sequence[dict[str, Any]], col: str) -> str:
+    vals = [r[col] for r in rows]
+    fin = _finite(vals)
+    m = median(vals)
+    s = _fmt(m)
+    if rows and len(fin) < len(vals):
+        s += f" (n={len(fin)}/{len(vals)})"
+    return s
+
+
+def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str | None = None,
+                     case_file: str | None = None, plots: bool = False) -> str:
+    rows = run.rows
+    methods = run.methods
+    groups = _groups(rows, "group")
+    styles = _groups(rows, "style")
+    out = io.StringIO()
+    w = out.write
+    w(f"# {title}\n\n")
+    w(f"usdemo {__version__}; {len(run.results)} cases; methods: {', '.join(methods)}")
+    if case_file:
+        w(f"; cases from `{case_file}`")
+    w(".\n")
+    if command:
+        w(f"\nCommand: `{command}`\n")
+    w("\nShare of the gap closed = 1 - d(O, G) / d(T, G): 0 = no better than the unchanged target T, "
+      "1 = matches the capture G, negative = further from G than T. d is the style distance of "
+      "usdemo.metrics.distance (sigma, axis box, mean posture, trunk lean; 1 = a clearly visible "
+      "difference). The ceiling is what a second real take of G reaches (1 - floor / d(T, G)).\n")
+
+    w("\n## Median share of the gap closed\n\n")
+    head = ["method", "all cases"] + groups
+    body = [[m, _med_cell([r for r in rows if r["method"] == m], "gap_closed")]
+            + [_med_cell([r for r in rows if r["method"] == m and r["group"] == g], "gap_closed") for g in groups]
+            for m in methods]
+    body.append(["(ceiling: a second take of G)", _med_cell([r for r in rows if r["method"] == "identity"], "ceiling")]
+                + [_med_cell([r for r in rows if r["method"] == "identity" and r["group"] == g], "ceiling")
+                   for g in groups])
+    w(_table(head, body) + "\n")
+
+    w("\n## Median share of the gap closed, per style\n\n")
+    head = ["style", "cases"] + methods + ["ceiling"]
+    body = []
+    for s in styles:
+        srows = [r for r in rows if r["style"] == s]
+        n = len({r["case"] for r in srows})
+        body.append([s or "(none)", str(n)] + [_med_cell([r for r in srows if r["method"] == m], "gap_closed")
+                                               for m in methods]
+                    + [_med_cell([r for r in srows if r["method"] == "identity"], "ceiling")])
+    w(_table(head, body) + "\n")
+
+    w("\n## Plausibility and timing (medians over cases)\n\n")
+    w("Skating: median horizontal speed of feet in ground contact (m/s); bone dev.: mean |bone length "
+      "of O - bone length of T| (m); penetration: mean depth of the lowest foot below the ground (m); "
+      "jerk in m/s³; DTW errors of O against G's first take after time alignment; period: gait cycle "
+      "(s), G's beside.\n\n")
+    head = ["method", "skating O", "skating T", "bone dev. O vs T", "penetration O", "jerk O", "jerk T",
+            "DTW pos. err (m)", "DTW rot. err (deg)", "period O", "period G", "d(O,G)"]
+    body = []
+    for m in methods:
+        mr = [r for r in rows if r["method"] == m]
+        body.append([m] + [_fmt(median(r[c] for r in mr), 3 if c.startswith(("skating", "bone", "pen", "dtw_pos"))
+                                  else 2)
+                           for c in ("skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "penetration_O_m",
+                                     "jerk_O_mps3", "jerk_T_mps3", "dtw_pos_err_m", "dtw_rot_err_deg",
+                                     "period_O_s", "period_G_s", "d_OG")])
+    w(_table(head, body) + "\n")
+
+    w("\n## Distance terms (medians): which statistic moved\n\n")
+    head = ["method", "d(O,G)", "sigma", "box", "posture", "lean", "lean O (deg)", "lean G (deg)"]
+    body = []
+    for m in methods:
+        mr = [r for r in rows if r["method"] == m]
+        body.append([m] + [median(r[c] for r in mr) for c in
+                           ("d_OG", "sigma_term", "box_term", "posture_term", "lean_term", "lean_O_deg",
+                            "lean_G_deg")])
+    w(_table(head, body) + "\n")
+
+    w("\n## Noise floor per group\n\n")
+    head = ["group", "cases", "d(T,G)", "floor d(G,G')", "ceiling"]
+    body = []
+    for g in groups:
+        gr = [r for r in rows if r["group"] == g and r["method"] == "identity"]
+        body.append([g or "(none)", str(len(gr)), _med_cell(gr, "d_TG"), _med_cell(gr, "floor"),
+                     _med_cell(gr, "ceiling")])
+    w(_table(head, body) + "\n")
+
+    w("\n## Every case\n\n")
+    head = ["case", "method", "gap closed", "d(O,G)", "d(T,G)", "floor", "skating O", "bone dev. O", "DTW pos.",
+            "s"]
+    body = [[r["case"], r["method"], r["gap_closed"], r["d_OG"], r["d_TG"], r["floor"], r["skating_O_mps"],
+             r["bone_dev_O_vs_T_m"], r["dtw_pos_err_m"], r["seconds"]] for r in rows]
+    w(_table(head, body) + "\n")
+
+    errors = [r for r in rows if r["error"]]
+    warned = [r for r in rows if r["warnings"]]
+    if errors or warned or run.read_warnings:
+        w("\n## Errors and warnings\n\n")
+        for r in errors:
+            w(f"- error: {r['case']} / {r['method']}: {r['error']}\n")
+        for msg in sorted({r["warnings"] for r in warned}):
+            n = sum(1 for r in warned if r["warnings"] == msg)
+            w(f"- warning ({n} rows): {msg}\n")
+        for msg in run.read_warnings:
+            w(f"- reading: {msg}\n")
+    if plots:
+        w("\n## Plots\n\n")
+        for g in groups:
+            w(f"![gap closed, {g}](plots/{_slug('gap_closed_' + g)}.png)\n\n")
+        w("![gap closed by style](plots/gap_closed_by_style.png)\n\n")
+        w("Per-joint sigma of T, O and G for each case: `plots/sigma/<case>.png`.\n")
+    w(f"\nTotal time: {run.seconds:.1f} s.\n")
+    return out.getvalue()
+
+
+def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    wr = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
+    wr.writeheader()
+    for r in rows:
+        wr.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "all"
+
+
+def _write_text(path: Path, text: str, force: bool) -> None:
+    with atomic_output(path, force=force) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+REPORT_FILES = ("report.md", "results.csv")
+
+
+def write_report(run: Run, out_dir: str | os.PathLike, *, force: bool = False, plots: bool = True,
+                 command: str | None = None, case_file: str | None = None) -> list[Path]:
+    """Write report.md, results.csv and (if ``plots`` and matplotlib is there) plots/; the paths written."""
+    out = Path(out_dir)
+    written: list[Path] = []
+    if plots:
+        written += write_plots(run, out / "plots", force=force)
+    md = summary_markdown(run, command=command, case_file=case_file, plots=bool(written))
+    _write_text(out / "results.csv", rows_csv(run.rows), force)
+    _write_text(out / "report.md", md, force)
+    return [out / "report.md", out / "results.csv", *written]
+
+
+def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
+    """Bar charts of the gap closed and per-joint sigma plots; [] (nothing drawn) without matplotlib."""
+    from ..preview import MissingMatplotlib, _pyplot
+    try:
+        plt = _pyplot()
+    except MissingMatplotlib:
+        return []
+    written = []
+    rows = run.rows
+    methods = run.methods
+    colours = plt.get_cmap("tab10")
+    for g in _groups(rows, "group"):
+        cases = _groups([r for r in rows if r["group"] == g], "case")
+        fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(cases) * len(methods) / 2 + 2), 4.0))
+        width = 0.8 / len(methods)
+        x = np.arange(len(cases))
+        for k, m in enumerate(methods):
+            vals = [next((r["gap_closed"] for r in rows if r["case"] == c and r["method"] == m), np.nan)
+                    for c in cases]
+            ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours(k % 10))
+        ceil = [next((r["ceiling"] for r in rows if r["case"] == c and r["method"] == "identity"), np.nan)
+                for c in cases]
+        ax.scatter(x, ceil, marker="_", s=200, color="black", label="ceiling (second take of G)", zorder=3)
+        ax.axhline(0.0, color="#444444", linewidth=0.8)
+        ax.set_xticks(x)
+        ax.set_xticklabels(cases, rotation=60, ha="right", fontsize=7)
+        ax.set_ylabel("share of the gap closed")
+        ax.set_title(f"{g}: 1 - d(O,G)/d(T,G) per case", fontsize=10)
+        ax.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        written.append(_save(fig, plt, out / f"{_slug('gap_closed_' + g)}.png", force))
+    styles = _groups(rows, "style")
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(styles) * len(methods) / 2 + 2), 4.0))
+    width = 0.8 / len(methods)
+    x = np.arange(len(styles))
+    for k, m in enumerate(methods):
+        vals = [median(r["gap_closed"] for r in rows if r["style"] == s and r["method"] == m) for s in styles]
+        ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours(k % 10))
+    ax.axhline(0.0, color="#444444", linewidth=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels([s or "(none)" for s in styles], rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("median share of the gap closed")
+    ax.set_title("median share of the gap closed per style (all groups)", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    written.append(_save(fig, plt, out / "gap_closed_by_style.png", force))
+    for res in run.results:
+        written.append(sigma_plot(res, plt, out / "sigma" / f"{_slug(res.case.name)}.png", force))
+    return written
+
+
+def sigma_plot(res: CaseResult, plt: Any, path: Path, force: bool) -> Path:
+    """Per-joint sigma (rad/s) of T, each method's O and G, for the joints that have one."""
+    keep = [i for i, _ in enumerate(res.joints)
+            if any(np.isfinite(v[i]) and v[i] > 0 for v in res.sigma.values() if len(v) == len(res.joints))]
+    names = [res.joints[i] for i in keep]
+    labels = [k for k in res.sigma if k != "identity"]  # identity's O is T
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(names) + 2), 3.8))
+    x = np.arange(len(names))
+    width = 0.8 / max(1, len(labels))
+    cmap = plt.get_cmap("tab10")
+    for k, lab in enumerate(labels):
+        vals = res.sigma[lab]
+        if len(vals) != len(res.joints):
+            continue
+        colour = "#999999" if lab == "T" else "black" if lab == "G" else cmap((k + 1) % 10)
+        ax.bar(x + (k - (len(labels) - 1) / 2) * width, vals[keep], width,
+               label={"T": "T (target)", "G": "G (capture, mean of takes)"}.get(lab, f"O: {lab}"), color=colour)
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("sigma (rad/s)")
+    ax.set_title(f"{res.case.name}: per-joint sigma", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, plt, path, force)
+
+
+def _save(fig: Any, plt: Any, path: Path, force: bool) -> Path:
+    try:
+        with atomic_output(path, force=force) as tmp:
+            fig.savefig(tmp, format="png", dpi=90)
+    finally:
+        plt.close(fig)
+    return path

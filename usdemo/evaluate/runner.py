@@ -1,0 +1,228 @@
+"""Run evaluation cases through the baselines and the estimators; one result row per (case, method).
+
+Methods:
+  ``identity``     O = T (the target left unchanged; its gap closed is 0 by definition);
+  ``timing-only``  paper eq. 9 alone: T resampled to round(n_E / n_B * n_T) frames at T's fps;
+  every estimator name: O = apply(extract(B, E), T) through :func:`usdemo.api.transfer`.
+
+For every row (see :data:`COLUMNS`; units in the names): the style distance d(O, G) averaged over
+G's takes and its four terms, d(T, G), the share of the gap closed, the take-to-take noise floor
+and the ceiling it allows, DTW errors of O against G's first take, gait periods and durations,
+and the plausibility of O beside T's (foot skating, bone length deviation of O against T's bone
+lengths, ground penetration, jerk).
+
+Clips and their statistics are cached by path for the whole run, so a file shared by many cases
+is read and measured once.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import api
+from ..clip import Clip
+from ..errors import UsdemoError
+from ..metrics import alignment, distance, plausibility, style, timing
+from .cases import Case
+
+BASELINES = ("identity", "timing-only")
+
+#: CSV / row columns, in order
+COLUMNS = (
+    "case", "group", "style", "method", "gap_closed", "d_OG", "d_TG", "floor", "ceiling",
+    "sigma_term", "box_term", "posture_term", "lean_term",
+    "lean_O_deg", "lean_T_deg", "lean_G_deg",
+    "dtw_pos_err_m", "dtw_rot_err_deg",
+    "period_O_s", "period_T_s", "period_G_s", "duration_O_s", "duration_G_s",
+    "skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "bone_dev_O_vs_T_rel",
+    "penetration_O_m", "jerk_O_mps3", "jerk_T_mps3", "seconds", "warnings", "error",
+)
+
+
+@dataclass
+class CaseResult:
+    """All rows of one case plus what the plots need.
+
+    sigma: label ("T", "G", or a method name) -> (J,) sigma per second (rad/s) over ``joints``.
+    """
+
+    case: Case
+    rows: list[dict[str, Any]]
+    joints: tuple[str, ...] = ()
+    sigma: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+class _Cache:
+    def __init__(self, read: Callable[[Path], Clip] | None):
+        self.read = read or self._read
+        self.read_warnings: list[str] = []
+        self.clips: dict[Path, Clip] = {}
+        self.stats: dict[Path, style.StyleStats] = {}
+        self.floor: dict[tuple[Path, ...], float] = {}
+
+    def _read(self, p: Path) -> Clip:
+        def warn(msg: str) -> None:
+            self.read_warnings.append(f"{p}: {msg}")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            clip = api.read_clip(p, warn=warn)
+        self.read_warnings += [f"{p}: {w.message}" for w in caught]
+        return clip
+
+    def clip(self, p: Path) -> Clip:
+        if p not in self.clips:
+            self.clips[p] = self.read(p)
+        return self.clips[p]
+
+    def style(self, p: Path) -> style.StyleStats:
+        if p not in self.stats:
+            self.stats[p] = style.style_stats(self.clip(p))
+        return self.stats[p]
+
+    def noise_floor(self, takes: tuple[Path, ...]) -> float:
+        if takes not in self.floor:
+            self.floor[takes] = distance.noise_floor([self.style(t) for t in takes])
+        return self.floor[takes]
+
+
+def timing_only(b: Clip, e: Clip, t: Clip) -> Clip:
+    """Paper eq. 9 alone: T resampled to round(n_E / n_B * n_T) frames, same fps (retimed)."""
+    n = max(2, int(round(e.n_frames / b.n_frames * t.n_frames)))
+    return t.resample(n)
+
+
+def _estimator_method(name: str, case: Case) -> Callable[[Clip, Clip, Clip], Clip]:
+    params = case.params.get(name, {}) if isinstance(case.params.get(name, {}), dict) else {}
+
+    def run(b: Clip, e: Clip, t: Clip) -> Clip:
+        out, _ = api.transfer(b, e, t, estimator=name, params=params, intensity=case.intensity)
+        return out
+    return run
+
+
+def methods_for(case: Case, estimators: Sequence[str]) -> list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]:
+    out: list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]] = [
+        ("identity", lambda b, e, t: t), ("timing-only", timing_only)]
+    out += [(name, _estimator_method(name, case)) for name in estimators]
+    return out
+
+
+def _deg(x: float) -> float:
+    return math.degrees(x) if math.isfinite(x) else float("nan")
+
+
+def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True) -> CaseResult:
+    """Every method on one case."""
+    b, e, t = cache.clip(case.B), cache.clip(case.E), cache.clip(case.T)
+    takes = [cache.clip(g) for g in case.G]
+    g_stats = [cache.style(g) for g in case.G]
+    t_stats = cache.style(case.T)
+    d_tg = distance.mean_distance(t_stats, g_stats).d
+    floor = cache.noise_floor(case.G)
+    ceiling = distance.gap_closed(floor, d_tg) if math.isfinite(floor) else float("nan")
+    t_plaus = plausibility.measure(t)
+    period_t = timing.gait_period(t)
+    periods = [timing.gait_period(g) for g in takes]
+    period_g = float(np.mean([x for x in periods if math.isfinite(x)])) \
+        if any(math.isfinite(x) for x in periods) else float("nan")
+    lean_g = float(np.mean([s.lean for s in g_stats]))
+    joints = tuple(n for n in t.joints if all(n in s.joints for s in g_stats))
+    result = CaseResult(case=case, rows=[], joints=joints)
+    result.sigma["T"] = t_stats.select(list(joints)).sigma_second
+    result.sigma["G"] = np.nanmean([s.select(list(joints)).sigma_second for s in g_stats], axis=0) \
+        if joints else np.zeros(0)
+    for name, method in methods_for(case, estimators):
+        start = time.perf_counter()
+        row: dict[str, Any] = {k: float("nan") for k in COLUMNS}
+        row.update(case=case.name, group=case.group, style=case.style, method=name, d_TG=d_tg,
+                   floor=floor, ceiling=ceiling, lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g),
+                   period_T_s=period_t, period_G_s=period_g, duration_G_s=float(np.mean([g.duration for g in takes])),
+                   skating_T_mps=t_plaus.skating, jerk_T_mps3=t_plaus.jerk, warnings="", error="")
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                o = method(b, e, t)
+            row["warnings"] = " | ".join(sorted({str(w.message) for w in caught}))
+        except Exception as exc:  # an estimator's failure is a result, not the end of the run
+            row["error"] = f"{type(exc).__name__}: {exc}" if not isinstance(exc, UsdemoError) else str(exc)
+            row["seconds"] = time.perf_counter() - start
+            result.rows.append(row)
+            continue
+        o_stats = style.style_stats(o)
+        dist = distance.mean_distance(o_stats, g_stats)
+        p = plausibility.measure(o, reference=t)
+        row.update(gap_closed=distance.gap_closed(dist.d, d_tg), d_OG=dist.d, sigma_term=dist.sigma,
+                   box_term=dist.box, posture_term=dist.posture, lean_term=dist.lean,
+                   lean_O_deg=_deg(o_stats.lean), period_O_s=timing.gait_period(o), duration_O_s=o.duration,
+                   skating_O_mps=p.skating, bone_dev_O_vs_T_m=p.bone_dev, bone_dev_O_vs_T_rel=p.bone_dev_rel,
+                   penetration_O_m=p.penetration_mean, jerk_O_mps3=p.jerk)
+        if name == "identity":
+            row["gap_closed"] = 0.0  # exactly, by definition (not 1 - x/x rounding)
+        if dtw:
+            al = alignment.align(o, takes[0])
+            row.update(dtw_pos_err_m=al.position_error, dtw_rot_err_deg=_deg(al.rotation_error))
+        if joints:
+            result.sigma[name] = o_stats.select([n for n in joints if n in o_stats.joints]).sigma_second
+        row["seconds"] = time.perf_counter() - start
+        result.rows.append(row)
+    return result
+
+
+def default_estimators() -> list[str]:
+    """Every registered estimator (the plugin host's names)."""
+    from ..plugins import get_host
+    return get_host().names("estimator")
+
+
+@dataclass
+class Run:
+    """The outcome of :func:`run_cases`: per-case results, the methods, read warnings, wall time (s)."""
+
+    results: list[CaseResult]
+    estimators: list[str]
+    read_warnings: list[str]
+    seconds: float
+
+    @property
+    def methods(self) -> list[str]:
+        return [*BASELINES, *self.estimators]
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        return [row for r in self.results for row in r.rows]
+
+
+def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
+              read: Callable[[Path], Clip] | None = None, dtw: bool = True,
+              progress: Callable[[int, int, Case], None] | None = None) -> Run:
+    """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip."""
+    start = time.perf_counter()
+    cases = list(cases)
+    names = list(default_estimators() if estimators is None else estimators)
+    for n in names:
+        if n in BASELINES:
+            raise UsdemoError(f"estimator name {n!r} collides with a baseline ({', '.join(BASELINES)})")
+    if estimators is not None:
+        from ..plugins import get_host
+        for n in names:
+            get_host().by_name("estimator", n)  # unknown names fail before any work
+    cache = _Cache(read)
+    out = []
+    for i, case in enumerate(cases):
+        if progress:
+            progress(i, len(cases), case)
+        try:
+            out.append(run_case(case, names, cache, dtw=dtw))
+        except UsdemoError as exc:
+            if exc.path is None:
+                exc.message = f"case {case.name!r} ({case.source}): {exc.message}"
+            raise
+    return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
+               seconds=time.perf_counter() - start)
