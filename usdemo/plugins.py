@@ -104,7 +104,8 @@ class PluginHost:
 
     def _collect(self, kind: str, hook: str, cls: type) -> None:
         seen: dict[str, Registered] = {}
-        for impl in reversed(getattr(self.pm.hook, hook).get_hookimpls()):  # registration order
+        # get_hookimpls() is already in registration order (pluggy *calls* them last-first)
+        for impl in getattr(self.pm.hook, hook).get_hookimpls():
             name = impl.plugin_name
             dist, version = self._dist.get(name, ("?", "?"))
             try:
