@@ -22,7 +22,11 @@ Component values (first axis J, the component's joints):
                                      (row 0 slot 1, the travel velocity, is 0: see speed_ratio);
   ``speed_ratio`` (J,)               |travel velocity of E| / |of B| (1 where either is ~0);
   ``animated_translation`` (J,)      1 where B's or E's translation of the joint varies, else 0;
-                                     only those joints get translation changes.
+                                     only those joints get translation changes;
+  ``phase_reference`` (J, 3)         1 at the (joint, axis) whose fundamental sets the phase
+                                     origin (the largest swing of B), 0 elsewhere: a value, not
+                                     a name, so that it follows the joints when usdemo renames
+                                     them to the target's.
 ``frame_ratio`` is the period ratio P_E / P_B (seconds); ``extra`` records the periods, the
 periodicity scores, the frequency ratio, the phase reference and the unit.
 """
@@ -141,6 +145,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
                             "(an in-place cycle): ratio 1 used"}
                  for j in np.flatnonzero(animated & ~moving)]
 
+    marker = np.zeros((neutral.n_joints, 3))
+    marker[ref] = 1.0
     period_b = fb.cycle.seconds(neutral.fps)
     period_e = fe.cycle.seconds(emotional.fps)
     extra = {
@@ -158,7 +164,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
                 "delta_coeffs": ae - ab,
                 "delta_translation_coeffs": dt,
                 "speed_ratio": speed_ratio,
-                "animated_translation": animated.astype(np.float64)},
+                "animated_translation": animated.astype(np.float64),
+                "phase_reference": marker},
         frame_ratio=period_e / period_b, params=p, fallbacks=fallbacks, extra=extra)
 
 
@@ -185,12 +192,14 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
         raise UsdemoError("the target shares no joint with the fourier component "
                           f"(component joints: {', '.join(component.joints[:6])}, ...)",
                           path=target.source.path)
-    ref_name = str(component.extra.get("phase_joint"))
-    if ref_name not in target.joints:
-        raise UsdemoError(f"the target has no joint {ref_name!r}, the fourier component's phase "
-                          "reference", path=target.source.path)
-    ref = (target.joints.index(ref_name), int(component.extra.get("phase_axis", 0)))
     ci, ti = np.array(comp_idx), np.array(tgt_idx)
+    marker = component.value("phase_reference")[ci]
+    if not np.any(marker > 0.5):
+        raise UsdemoError("the target lacks the joint the fourier component takes its phase from "
+                          f"({component.extra.get('phase_joint', '?')}); map it with --joint-map",
+                          path=target.source.path)
+    j_ref, axis = np.unravel_index(int(np.argmax(marker)), marker.shape)
+    ref = (int(ti[j_ref]), int(axis))
 
     ft = _fit(target, p, k)
     phi = series.phase_of(ft.rot_coeffs, ref)
