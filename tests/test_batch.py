@@ -1,0 +1,259 @@
+"""usdemo batch over synthetic clips written as .usda and .bvh: outputs, reuse, up-to-date
+checks, failures, executors byte for byte, dry run, report, CLI."""
+from __future__ import annotations
+
+import io
+import json
+import shutil
+
+import pytest
+
+from batch_support import no_absolute, synthetic_tree, temporaries, tree_bytes, write_job
+from usdemo.api import read_clip
+from usdemo.batch.manifest import MANIFEST_NAME
+from usdemo.batch.progress import Progress
+from usdemo.batch.runner import BatchOptions, run_batch
+from usdemo.cli import main
+from usdemo.component_file import load_component
+from usdemo.errors import OutputError
+
+
+def _run(job, **kw):
+    kw.setdefault("workers", 1)
+    kw.setdefault("stream", io.StringIO())
+    return run_batch(job, BatchOptions(**kw))
+
+
+def _status(result):
+    return {o.id: o.status for o in result.outcomes}
+
+
+@pytest.fixture
+def tree(tmp_path):
+    synthetic_tree(tmp_path)
+    return tmp_path
+
+
+def test_batch_extracts_each_component_once_and_applies_all(tree):
+    job = write_job(tree)
+    res = _run(job)
+    assert res.exit_code == 0
+    s = res.summary
+    assert (s["extract"]["done"], s["apply"]["done"], s["total"]["failed"]) == (2, 12, 0)
+    out = tree / "out"
+    for comp in ("tired", "proud"):
+        c = load_component(out / "components" / f"{comp}.emotion.usda")
+        assert c.estimator == "variance-bbox"
+        for target in ("run_a", "run_b", "run_c"):
+            for x in ("0.5", "1.0"):
+                clip = read_clip(out / comp / f"{target}_x{x}.usda")
+                assert clip.n_joints == 22 and clip.n_frames > 10
+    # intensities differ, so their layers do too
+    assert (out / "tired/run_a_x0.5.usda").read_bytes() != (out / "tired/run_a_x1.0.usda").read_bytes()
+    assert temporaries(out) == []
+
+
+def test_outputs_record_relative_paths_not_the_tree_location(tree):
+    res = _run(write_job(tree))
+    assert res.exit_code == 0
+    for rel, data in tree_bytes(tree / "out").items():
+        assert no_absolute(data, tree), f"{rel} records an absolute path"
+    text = (tree / "out/tired/run_c_x1.0.usda").read_text()
+    assert 'string path = "data/run_c.bvh"' in text
+    assert 'string command = "usdemo batch job.toml"' in text
+
+
+def test_rerun_skips_up_to_date_and_redoes_only_what_changed(tree):
+    job = write_job(tree)
+    assert _run(job).exit_code == 0
+    before = tree_bytes(tree / "out")
+
+    again = _run(job)
+    assert set(_status(again).values()) == {"skipped"}
+    assert tree_bytes(tree / "out") == before
+
+    # a changed target redoes only its four applications
+    from usdemo import samples
+    from usdemo.api import write_clip
+    write_clip(samples.neutral_run(cadence=1.1), tree / "data/run_b.usda", force=True)
+    res = _run(job)
+    done = sorted(i for i, s in _status(res).items() if s == "done")
+    assert done == ["proud/run_b_x0.5.usda", "proud/run_b_x1.0.usda",
+                    "tired/run_b_x0.5.usda", "tired/run_b_x1.0.usda"]
+    assert {o.reason for o in res.outcomes if o.status == "done"} == {"inputs changed (target)"}
+
+    # a hand-edited output is rebuilt; --force redoes everything
+    victim = tree / "out/proud/run_a_x1.0.usda"
+    victim.write_bytes(victim.read_bytes() + b"\n")
+    res = _run(job)
+    assert [i for i, s in _status(res).items() if s == "done"] == ["proud/run_a_x1.0.usda"]
+    res = _run(job, force=True)
+    assert set(_status(res).values()) == {"done"}
+
+
+def test_changed_option_redoes_the_items_it_touches(tree):
+    job = write_job(tree)
+    assert _run(job).exit_code == 0
+    text = job.read_text().replace("intensities = [0.5, 1.0]", "intensities = [0.5, 1.0, 2.0]")
+    job.write_text(text)
+    res = _run(job)
+    done = sorted(i for i, s in _status(res).items() if s == "done")
+    assert len(done) == 6 and all(i.endswith("_x2.0.usda") for i in done)
+    # a component's estimator parameter changes the component and, through its key, every application
+    job.write_text(text.replace('emotional = "data/walk_tired.usda"',
+                                'emotional = "data/walk_tired.usda"\nparams = { static_speed = 0.06 }'))
+    res = _run(job)
+    done = {i for i, s in _status(res).items() if s == "done"}
+    assert "components/tired.emotion.usda" in done
+    assert {i for i in done if i.startswith("tired/")} == {f"tired/run_{t}_x{x}.usda" for t in "abc"
+                                                          for x in ("0.5", "1.0", "2.0")}
+    assert not any(i.startswith("proud/") for i in done)
+
+
+def test_process_pool_gives_the_same_bytes_as_in_process(tree):
+    job = write_job(tree)
+    res1 = _run(job, workers=1)
+    assert res1.exit_code == 0 and res1.executor == "in-process"
+    shutil.move(tree / "out", tree / "out_inprocess")
+    res2 = _run(job, workers=2)
+    assert res2.exit_code == 0 and res2.executor == "local" and res2.workers == 2
+    a, b = tree_bytes(tree / "out_inprocess"), tree_bytes(tree / "out")
+    assert sorted(a) == sorted(b) and len(a) == 14 + 3  # 14 outputs + 3 manifests
+    for k in a:
+        assert a[k] == b[k], k
+
+
+def test_one_failing_item_is_reported_and_does_not_stop_the_others(tree, capsys):
+    (tree / "data/run_broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n}\n")
+    job = write_job(tree)
+    job.write_text(job.read_text().replace('"data/run_*.bvh"', '"data/run_*.bvh"'))
+    report = tree / "report.json"
+    code = main(["batch", str(job), "--workers", "1", "--report", str(report)])
+    assert code == 1
+    out, err = capsys.readouterr()
+    data = json.loads(report.read_text())
+    failed = [i for i in data["items"] if i["status"] == "failed"]
+    assert len(failed) == 4 and all("run_broken" in i["id"] for i in failed)
+    assert all("run_broken.bvh:4:" in i["error"] for i in failed)  # file and line of the problem
+    assert data["summary"]["total"] == {"done": 14, "skipped": 0, "failed": 4, "cancelled": 0,
+                                        "seconds": data["summary"]["total"]["seconds"]}
+    assert "failed" in out.splitlines()[0] and out.splitlines()[3].split()[:4] == ["total", "14", "0", "4"]
+    assert err.count("usdemo: error: apply") == 4 and "Traceback" not in err
+    assert not (tree / "out/tired/run_broken_x1.0.usda").exists()
+    # the rerun retries only the failed items
+    code = main(["batch", str(job), "--workers", "1", "--report", str(report)])
+    data = json.loads(report.read_text())
+    assert code == 1
+    assert {i["status"] for i in data["items"] if "run_broken" not in i["id"]} == {"skipped"}
+    assert {i["status"] for i in data["items"] if "run_broken" in i["id"]} == {"failed"}
+
+
+def test_failed_extraction_fails_only_its_applications(tree):
+    (tree / "data/walk_tired.usda").write_text("#usda 1.0\ndef Xform \"NoSkeleton\" {}\n")
+    res = _run(write_job(tree), workers=2)
+    st = _status(res)
+    assert res.exit_code == 1
+    assert st["components/tired.emotion.usda"] == "failed"
+    tired = [o for o in res.outcomes if o.id.startswith("tired/")]
+    assert len(tired) == 6 and all(o.status == "failed" and "component 'tired' failed" in o.error
+                                   for o in tired)
+    assert all(s == "done" for i, s in st.items() if i.startswith("proud/"))
+
+
+def test_dry_run_prints_the_plan_and_writes_nothing(tree, capsys):
+    job = write_job(tree)
+    assert main(["batch", str(job), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "would run 14, skip 0" in out
+    assert "run  extract tired <- walk_neutral.usda + walk_tired.usda -> components/tired.emotion.usda" in out
+    assert "apply proud x0.5 -> run_c.bvh -> proud/run_c_x0.5.usda  (output missing)  [needs proud]" in out
+    assert not (tree / "out").exists()
+    _run(job)
+    assert main(["batch", str(job), "-n"]) == 0
+    assert "would run 0, skip 14" in capsys.readouterr().out
+
+
+def test_an_output_no_manifest_records_is_refused_without_force(tree):
+    job = write_job(tree)
+    stranger = tree / "out/tired/run_a_x1.0.usda"
+    stranger.parent.mkdir(parents=True)
+    stranger.write_text("not ours")
+    with pytest.raises(OutputError, match="no batch manifest records it; pass --force"):
+        _run(job)
+    assert stranger.read_text() == "not ours"
+    assert not (tree / "out/components").exists()     # refused before any work
+    assert _run(job, force=True).exit_code == 0
+    assert stranger.read_text() != "not ours"
+
+
+def test_component_from_an_existing_library_file(tree):
+    assert _run(write_job(tree)).exit_code == 0
+    lib = tree / "library"
+    lib.mkdir()
+    shutil.copy(tree / "out/components/tired.emotion.usda", lib / "tired.emotion.usda")
+    job = write_job(tree, """\
+        [output]
+        dir = "out2"
+        [components.tired]
+        file = "library/tired.emotion.usda"
+        [[apply]]
+        components = ["tired"]
+        targets = "data/run_a.usda"
+        intensities = 1.0
+        """, name="job2.toml")
+    res = _run(job)
+    assert [o.id for o in res.outcomes] == ["tired/run_a_x1.0.usda"]
+    a = read_clip(tree / "out/tired/run_a_x1.0.usda")
+    b = read_clip(tree / "out2/tired/run_a_x1.0.usda")
+    assert (a.rotations == b.rotations).all()
+
+
+def test_manifest_lives_next_to_the_outputs(tree):
+    _run(write_job(tree))
+    m = json.loads((tree / "out/tired" / MANIFEST_NAME).read_text())
+    assert sorted(m["outputs"]) == [f"run_{t}_x{x}.usda" for t in "abc" for x in ("0.5", "1.0")]
+    e = m["outputs"]["run_a_x1.0.usda"]
+    assert e["status"] == "done" and len(e["key"]) == 64 and len(e["output_sha256"]) == 64
+    assert e["fingerprint"]["target"][0] == "data/run_a.usda"
+
+
+def test_progress_bar_on_a_terminal_and_lines_otherwise():
+    s = io.StringIO()
+    p = Progress(3, s, tty=True)
+    p.item("a", "done")
+    p.item("b", "failed", error="boom")
+    p.item("c", "done")
+    p.close()
+    text = s.getvalue()
+    assert "\r" in text and "3/3" in text and "1 failed" in text and "FAILED b: boom" in text
+    s = io.StringIO()
+    p = Progress(2, s, tty=False)
+    p.item("a", "done", 0.5)
+    p.item("b", "failed", error="boom")
+    assert s.getvalue().splitlines() == ["usdemo batch: [1/2] done a (0.50 s)",
+                                         "usdemo batch: [2/2] FAILED b: boom"]
+    assert "\r" not in s.getvalue()
+
+
+def test_cli_summary_table_and_exit_code(tree, capsys):
+    job = write_job(tree)
+    assert main(["batch", str(job), "--workers", "1"]) == 0
+    out, err = capsys.readouterr()
+    lines = out.splitlines()
+    assert lines[0].split() == ["kind", "done", "skipped", "failed", "seconds"]
+    assert lines[1].split()[:4] == ["extract", "2", "0", "0"]
+    assert lines[2].split()[:4] == ["apply", "12", "0", "0"]
+    assert lines[4].startswith("wall clock")
+    assert "usdemo batch: [14/14] done" in err
+    assert main(["batch", str(job), "--workers", "1"]) == 0
+    assert capsys.readouterr().out.splitlines()[3].split()[:4] == ["total", "0", "14", "0"]
+
+
+def test_cli_bad_job_is_one_error_line(tree, capsys):
+    job = write_job(tree, '[defaults]\nestimater = "x"\n')
+    assert main(["batch", str(job)]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        f"usdemo: error: {job}:2:1: unknown key 'estimater' in [defaults]; did you mean 'estimator'?"]
+    assert main(["batch", str(job), "--scheduler", "tcp://x:1"]) == 1
+    assert "--scheduler needs --executor dask" in capsys.readouterr().err
