@@ -27,6 +27,7 @@ from .tokens import Token, TokenStream
 #: Canonical channel names; the file's spelling is kept in ``BvhJoint.channels``.
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CANONICAL = {c.upper(): c for c in CHANNEL_NAMES}
+_KEYWORDS = {"{", "}", "OFFSET", "CHANNELS", "JOINT", "END", "ROOT", "MOTION"}
 
 
 @dataclass
@@ -170,6 +171,9 @@ def _parse_channels(ts: TokenStream, name: str) -> tuple[str, ...]:
     for k in range(count):
         tok = ts.next(f"channel {k + 1} of {count} of {name}")
         canon = _CANONICAL.get(tok.text.upper())
+        if canon is None and tok.text.upper() in _KEYWORDS:
+            raise ts.error(f"'CHANNELS {count}' in {name} lists only {k} channel name{'s' if k != 1 else ''}; "
+                           f"expected {count}, found {tok.text!r}", tok)
         if canon is None:
             raise ts.error(f"unknown channel name {tok.text!r} in {name} (channel {k + 1} of {count}); "
                            f"expected one of {', '.join(CHANNEL_NAMES)}", tok)

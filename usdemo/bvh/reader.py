@@ -79,6 +79,15 @@ def _line_of_offset(path: Path, offset: int) -> int:
     return head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n") + 1
 
 
+def _first_invalid_utf8(path: Path) -> tuple[int, str]:
+    data = path.read_bytes()  # error path only
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return exc.start, exc.reason
+    return 0, "undecodable"
+
+
 def _units(options: Mapping[str, Any]) -> float:
     units = options.get("units") or "cm"
     if units not in UNITS:
@@ -115,16 +124,18 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
             n_channels = hierarchy.n_channels
             if n_channels == 0:
                 raise InputError("the hierarchy declares no CHANNELS: there is no motion to read; "
-                                 "expected at least one channel", path=path, line=header.frames_line)
+                                 "expected at least one channel", path=path,
+                                 line=hierarchy.joints[0].line)
             rows = read_rows(text, n_channels, header, path)
             raw.drain()
             digest = raw.sha.hexdigest()
     except _BinaryFile as exc:
         raise InputError("binary data (a NUL byte); expected a BVH text file", path=path,
                          line=_line_of_offset(path, exc.offset)) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start} of a read block); "
-                         "expected a BVH text file", path=path) from None
+    except UnicodeDecodeError:
+        offset, reason = _first_invalid_utf8(path)
+        raise InputError(f"not UTF-8 text ({reason} at byte {offset}); expected a BVH text file",
+                         path=path, line=_line_of_offset(path, offset)) from None
     n = rows.shape[0]
     if n < header.frames:
         after = last_row_line(path, header)
