@@ -177,7 +177,8 @@ class KeyLocator:
                 parts = _split_key(s[1:end]) if end > 0 else None
                 if parts:
                     table = self._resolve(tuple(parts), counts)
-                    self.where.setdefault(table, (row + 1, indent + 1, row + 1))
+                    for n in range(1, len(table) + 1):  # [a.b] defines a too, implicitly
+                        self.where.setdefault(table[:n], (row + 1, indent + 1, row + 1))
                 row += 1
                 continue
             eq = self._find_eq(raw)
