@@ -1,0 +1,162 @@
+"""The method's building blocks: joint-vector choice, eq. (1)-(2), axis coordinates, the
+guards of eq. (3)-(5), the quaternion scan and the retiming of eq. (9)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from usdemo import rotations as rot
+from usdemo.clip import Clip, Skeleton
+from usdemo.method import component, directions, features, quat, timing
+
+
+def _clip(joints, parents, offsets, rotvecs, fps=30.0, root_t=None):
+    f, j = rotvecs.shape[:2]
+    q = Rotation.from_rotvec(rotvecs.reshape(-1, 3)).as_quat().reshape(f, j, 4)
+    t = np.broadcast_to(np.asarray(offsets, float), (f, j, 3)).copy()
+    if root_t is not None:
+        t[:, 0] = root_t
+    sk = Skeleton(tuple(joints), np.array(parents), np.asarray(offsets, float), np.tile([0, 0, 0, 1.0], (j, 1)))
+    return Clip(sk, t, rot.make_continuous(q), fps)
+
+
+def _branchy():
+    # hips -> spine -> chest -> (neck -> head -> head_end(0 0 0), shoulder); hips -> leg -> knee
+    joints = ["hips", "spine", "chest", "neck", "head", "head_end", "shoulder", "leg", "knee"]
+    parents = [-1, 0, 1, 2, 3, 4, 2, 0, 7]
+    offsets = [[0, 90, 0], [0, 10, 0], [0, 10, 0], [0, 10, 0], [0, 8, 0], [0, 0, 0], [12, 6, 0],
+               [8, -5, 0], [0, -40, 0]]
+    return joints, parents, offsets
+
+
+def test_bone_directions_follow_the_documented_rules():
+    joints, parents, offsets = _branchy()
+    clip = _clip(joints, parents, offsets, np.zeros((3, len(joints), 3)))
+    d, how = directions.bone_directions(clip)
+    assert how == ["children", "children", "children", "children", "own-bone", "x-axis", "own-bone",
+                   "children", "own-bone"]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    # chest: mean of neck (up) and shoulder (up-right) directions, between the two
+    neck, shoulder = np.array([0, 1.0, 0]), np.array([12, 6, 0]) / np.hypot(12, 6)
+    m = (neck + shoulder) / np.linalg.norm(neck + shoulder)
+    np.testing.assert_allclose(d[2], m)
+    # hips: spine up + leg down-right; head: its own bone continued (up); knee: down
+    np.testing.assert_allclose(d[4], [0, 1, 0])
+    np.testing.assert_allclose(d[8], [0, -1, 0])
+
+
+def test_bone_directions_with_opposite_children_take_the_largest_subtree():
+    joints = ["root", "a", "a2", "b"]
+    parents = [-1, 0, 1, 0]
+    offsets = [[0, 0, 0], [5, 0, 0], [5, 0, 0], [-5, 0, 0]]
+    clip = _clip(joints, parents, offsets, np.zeros((3, 4, 3)))
+    d, how = directions.bone_directions(clip)
+    assert how[0] == "largest-subtree"
+    np.testing.assert_allclose(d[0], [1, 0, 0])
+
+
+def test_world_oriented_joints_are_roots_and_children_of_static_roots():
+    joints = ["top", "hips", "spine"]
+    rv = np.zeros((4, 3, 3))
+    rv[:, 1, 1] = np.linspace(0, 1, 4)  # hips turns, top never moves
+    clip = _clip(joints, [-1, 0, 1], [[0, 0, 0], [0, 90, 0], [0, 10, 0]], rv)
+    mask, up = directions.world_oriented(clip)
+    assert mask.tolist() == [True, True, False]
+    np.testing.assert_allclose(up[1], [0, 1, 0])
+
+
+def test_features_of_a_hinge_are_the_angle_steps_about_the_hinge_axis():
+    # one joint swinging about Z with angle a(f): v = R d with d = -Y, so theta = |a(f+1)-a(f)|
+    a = 0.6 * np.sin(np.linspace(0, 4 * np.pi, 50))
+    rv = np.zeros((50, 2, 3))
+    rv[:, 1, 2] = a
+    clip = _clip(["root", "leg"], [-1, 0], [[0, 0, 0], [0, -40, 0]], rv)
+    f = features.features(clip)
+    np.testing.assert_allclose(f.theta[:, 1], np.abs(np.diff(a)), atol=1e-12)
+    ok = f.defined[:, 1]
+    # axis = v_f x v_f+1 = sign(da) * Z
+    np.testing.assert_allclose(f.axis[ok, 1], np.sign(np.diff(a))[ok, None] * np.array([0, 0, 1.0]), atol=1e-9)
+    assert not f.defined[:, 0].any() and np.all(f.axis[:, 0] == 0)  # the static root: masked, no NaN
+
+
+def test_small_angles_keep_their_precision():
+    v = np.array([[[0.0, 1.0, 0.0]], [[0.0, math.cos(1e-9), math.sin(1e-9)]]])
+    theta, axis, defined = features.features_of_vectors(v)
+    assert theta[0, 0] == pytest.approx(1e-9, rel=1e-6)
+    assert defined[0, 0]
+    np.testing.assert_allclose(axis[0, 0], [1, 0, 0])
+
+
+def test_folding_puts_a_back_and_forth_swing_in_one_hemisphere():
+    axes = np.array([[[0, 0, 1.0]], [[0, 0, -1.0]], [[0.1, 0, 0.995]], [[-0.1, 0, -0.995]]])
+    axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
+    v = np.tile(np.array([[0.0, 1.0, 0.0]]), (5, 1, 1))
+    frames = features.axis_frames(v, axes, np.ones((4, 1), bool))
+    np.testing.assert_allclose(frames[0, 2], [0, 1, 0])  # pole = the bone
+    sign, lat, lon = features.lat_lon(axes, frames)
+    assert set(sign[:, 0].tolist()) == {1.0, -1.0}
+    assert np.all(np.abs(lon) <= np.pi / 2 + 1e-12)
+    # an axis and its negative get the same coordinates once folded
+    assert lon[0, 0] == pytest.approx(lon[1, 0]) and lon[2, 0] == pytest.approx(lon[3, 0])
+    back = features.from_lat_lon(lat, lon, frames)
+    np.testing.assert_allclose(back, sign[..., None] * axes, atol=1e-12)
+
+
+def test_guarded_ratio_floors_clamps_and_reports():
+    fb: list = []
+    r = component.guarded_ratio(np.array([2.0, 0.0, 1.0, 100.0]), np.array([1.0, 0.0, 0.001, 1.0]),
+                                0.01, 4.0, ("a", "b", "c", "d"), "alpha", "speed", fb)
+    assert r[0] == 2.0 and r[1] == 1.0 and r[3] == 4.0
+    assert r[2] == 4.0  # 1 / floor 0.01 = 100, clamped
+    assert [f["joint"] for f in fb] == ["b", "c", "c", "d"]
+    assert all(set(f) == {"joint", "quantity", "reason"} for f in fb)
+
+
+def test_remove_heading_keeps_only_the_tilt():
+    yaw = Rotation.from_euler("y", 70, degrees=True)
+    tilt = Rotation.from_euler("x", 15, degrees=True)
+    q = (tilt * yaw).as_quat()
+    out = component.remove_heading(q[None], np.array([[0, 1.0, 0]]))
+    assert rot.angle_between(out[0], tilt.as_quat()) < 1e-9
+
+
+def test_left_cumprod_equals_the_sequential_product():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 64, 300):
+        q = Rotation.random(n * 2, random_state=rng.integers(1 << 30)).as_quat().reshape(n, 2, 4)
+        ref = np.empty_like(q)
+        ref[0] = q[0]
+        for i in range(1, n):
+            ref[i] = (Rotation.from_quat(q[i]) * Rotation.from_quat(ref[i - 1])).as_quat()
+        assert np.all(rot.angle_between(quat.left_cumprod(q), ref) < 1e-7)
+
+
+def test_numpy_slerp_matches_the_core_slerp():
+    a = Rotation.random(200, random_state=1).as_quat()
+    b = Rotation.random(200, random_state=2).as_quat()
+    t = np.linspace(0, 1, 200)
+    assert np.all(rot.angle_between(quat.slerp(a, b, t), rot.slerp(a, b, t)) < 1e-7)
+    same = quat.slerp(a, a, t)
+    assert np.all(np.isfinite(same)) and np.all(rot.angle_between(same, a) < 1e-7)
+
+
+def test_output_frames_is_eq9_with_intensity():
+    assert timing.output_frames(80, 1.5, 1.0) == 120
+    assert timing.output_frames(80, 1.5, 0.0) == 80
+    assert timing.output_frames(80, 1.5, 0.5) == round(80 * math.sqrt(1.5))
+
+
+def test_retime_keeps_constant_translations_bit_for_bit():
+    joints, parents, offsets = _branchy()
+    offsets = np.array(offsets, float) * 1.1234567
+    rng = np.random.default_rng(0)
+    clip = _clip(joints, parents, offsets, rng.normal(scale=0.2, size=(40, len(joints), 3)),
+                 root_t=np.stack([np.linspace(0, 100, 40), np.full(40, 90.0), np.zeros(40)], 1))
+    out = timing.retime(clip, 57)
+    assert out.n_frames == 57 and out.fps == clip.fps
+    assert np.array_equal(out.translations[:, 1:], np.broadcast_to(clip.translations[0, 1:], (57, 8, 3)))
+    np.testing.assert_allclose(out.translations[[0, -1], 0], clip.translations[[0, -1], 0])
+    assert np.all(rot.angle_between(out.rotations[[0, -1]], clip.rotations[[0, -1]]) < 1e-7)

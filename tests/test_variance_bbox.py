@@ -1,0 +1,295 @@
+"""The built-in ``variance-bbox`` estimator: known answers on synthetic clips, then real captures."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import usdemo
+from usdemo import rotations as rot
+from usdemo.builtin import variance_bbox as vb
+from usdemo.clip import Clip, Skeleton
+from usdemo.errors import PluginError, UsdemoError
+from usdemo.plugins import get_host
+
+# name, parent, offset (cm, Y up; legs and forearms hang along -Y)
+_SKEL = [("hips", None, (0, 95, 0)), ("spine", "hips", (0, 12, 0)), ("chest", "spine", (0, 14, 0)),
+         ("head", "chest", (0, 20, 0)), ("head_end", "head", (0, 0, 0)),
+         ("l_arm", "chest", (16, 10, 0)), ("l_forearm", "l_arm", (0, -28, 0)), ("l_hand", "l_forearm", (0, -25, 0)),
+         ("l_upleg", "hips", (9, -5, 0)), ("l_knee", "l_upleg", (0, -42, 0)), ("l_foot", "l_knee", (0, -40, 0)),
+         ("r_upleg", "hips", (-9, -5, 0)), ("r_knee", "r_upleg", (0, -42, 0)), ("r_foot", "r_knee", (0, -40, 0))]
+NAMES = tuple(n for n, _, _ in _SKEL)
+
+
+def _rotvecs(phi: np.ndarray, style: float) -> dict[str, np.ndarray]:
+    s, c = np.sin, np.cos
+    z = np.zeros_like(phi)
+    out = {
+        "hips": np.stack([0.05 * s(phi), 0.12 * s(phi), 0.03 * c(phi)], -1),
+        "spine": np.stack([0.04 * s(2 * phi) + 0.05 * style, z, 0.03 * c(phi)], -1),
+        "chest": np.stack([0.02 * s(2 * phi), 0.15 * s(phi), 0.025 * c(phi)], -1),
+        "head": np.stack([0.05 * s(2 * phi) + 0.1, z, 0.02 * s(phi)], -1),
+        "head_end": np.stack([z, z, z], -1),
+        "l_arm": np.stack([0.3 * s(phi + np.pi), z, 0.1 + 0.05 * c(phi)], -1),
+        "l_forearm": np.stack([0.3 + 0.2 * s(phi + 2.0), z, z], -1),   # a hinge about X
+        "l_hand": np.stack([0.1 * s(phi), z, 0.05 * c(2 * phi)], -1),
+    }
+    for side, ph in (("l", phi), ("r", phi + np.pi)):
+        out[f"{side}_upleg"] = np.stack([0.5 * s(ph), z, 0.08 * c(ph)], -1)
+        out[f"{side}_knee"] = np.stack([0.35 * (1 + s(ph + 1.0)), z, z], -1)   # a hinge about X
+        out[f"{side}_foot"] = np.stack([0.2 * s(ph), 0.03 * c(ph), 0.05 * c(ph)], -1)
+    return out
+
+
+def walker(n: int = 120, cycles: float = 2.0, scale: dict[str, float] | None = None, style: float = 0.0,
+           speed: float = 100.0, fps: float = 30.0) -> Clip:
+    """A deterministic synthetic gait; ``scale`` multiplies named joints' rotation vectors."""
+    phi = 2 * np.pi * cycles * np.arange(n) / (n - 1)
+    rv = _rotvecs(phi, style)
+    scale = scale or {}
+    q = np.stack([Rotation.from_rotvec(rv[name] * scale.get(name, 1.0)).as_quat() for name in NAMES], axis=1)
+    offsets = np.array([o for _, _, o in _SKEL], float)
+    t = np.broadcast_to(offsets, (n, len(NAMES), 3)).copy()
+    t[:, 0, 2] = speed * np.arange(n) / fps
+    t[:, 0, 1] += 2.0 * np.sin(2 * phi)
+    parents = np.array([-1 if p is None else NAMES.index(p) for _, p, _ in _SKEL])
+    sk = Skeleton(NAMES, parents, offsets, np.tile([0, 0, 0, 1.0], (len(NAMES), 1)))
+    return Clip(sk, t, rot.make_continuous(q), fps)
+
+
+def _values(component, name):
+    return dict(zip(component.joints, component.value(name)))
+
+
+def test_is_registered_as_the_default_builtin():
+    spec = get_host().by_name("estimator", "variance-bbox")
+    assert spec.version == "1" and spec.default_params == vb.DEFAULT_PARAMS
+
+
+def test_emotional_equal_to_neutral_gives_ones_and_the_target_back():
+    b = walker()
+    comp = vb.estimate(b, b, {})
+    for name in ("alpha", "beta", "gamma"):
+        assert np.all(comp.value(name) == 1.0), name
+    assert comp.frame_ratio == 1.0 and comp.estimator == "variance-bbox" and comp.estimator_version == "1"
+    assert not comp.sources
+    target = walker(n=90, cycles=3, speed=250.0, style=1.0)
+    out = vb.apply(comp, target, 1.0, {})
+    assert out.n_frames == target.n_frames
+    assert rot.angle_between(out.rotations, target.rotations).max() < 1e-5
+    assert np.array_equal(out.translations, target.translations)
+
+
+def test_one_joint_swing_scaled_by_k_gives_alpha_k_there_and_one_elsewhere():
+    k = 1.6
+    b = walker()
+    e = walker(scale={"l_knee": k, "l_upleg": k})
+    comp = vb.estimate(b, e, {})
+    alpha = _values(comp, "alpha")
+    assert alpha["l_knee"] == pytest.approx(k, rel=1e-9)     # a hinge: theta scales exactly
+    assert alpha["l_upleg"] == pytest.approx(k, rel=0.03)    # two-axis swing: nearly
+    for name, a in alpha.items():
+        if name not in ("l_knee", "l_upleg"):
+            assert a == 1.0, name
+    # the static end site and the hinges' zero-width boxes are reported, not divided by
+    reasons = {(f["joint"], f["quantity"]) for f in comp.fallbacks}
+    assert {("head_end", "alpha"), ("l_knee", "beta"), ("l_knee", "gamma")} <= reasons
+
+
+def test_output_differs_from_the_target_exactly_where_the_component_says():
+    b = walker()
+    e = walker(scale={"l_knee": 1.5})
+    target = walker(n=100, cycles=3, speed=250.0, style=1.0)
+    comp = vb.estimate(b, e, {})
+    out = vb.apply(comp, target, 1.0, {})
+    diff = rot.angle_between(out.rotations, target.rotations).max(axis=0)
+    changed = {n for n, d in zip(NAMES, diff) if d > 1e-3}
+    assert changed == {"l_knee"}
+    assert diff[NAMES.index("l_knee")] > 0.1
+    # the knee's swing per frame grew by alpha
+    step_t = rot.angle_between(target.rotations[1:, 9], target.rotations[:-1, 9])
+    step_o = rot.angle_between(out.rotations[1:, 9], out.rotations[:-1, 9])
+    assert np.sqrt(np.mean(step_o ** 2)) / np.sqrt(np.mean(step_t ** 2)) == pytest.approx(1.5, rel=1e-6)
+
+
+def test_eq9_one_and_a_half_times_the_frames():
+    b = walker(n=100)
+    e = walker(n=150)   # the same two cycles, slower
+    comp = vb.estimate(b, e, {})
+    assert comp.frame_ratio == pytest.approx(1.5)
+    target = walker(n=80, cycles=3)
+    out = vb.apply(comp, target, 1.0, {})
+    assert out.n_frames == 120 and out.fps == target.fps
+    assert vb.apply(comp, target, 1.0, {"timing": "none"}).n_frames == 80
+    # bone lengths: every non-root translation is the target's, bit for bit
+    assert np.array_equal(out.translations[:, 1:], np.broadcast_to(target.translations[0, 1:], (120, 13, 3)))
+    np.testing.assert_allclose(out.translations[[0, -1], 0], target.translations[[0, -1], 0])
+
+
+def test_intensity_zero_is_the_target_and_intensity_is_continuous():
+    b = walker()
+    e = walker(n=140, scale={"l_knee": 1.5, "chest": 0.5, "l_arm": 0.7}, style=1.0)
+    target = walker(n=90, cycles=3, speed=250.0)
+    comp = vb.estimate(b, e, {})
+    assert vb.apply(comp, target, 0.0, {}) is target
+    tiny = vb.apply(comp, target, 1e-7, {})
+    assert tiny.n_frames == target.n_frames
+    assert rot.angle_between(tiny.rotations, target.rotations).max() < 1e-5
+    # s and s + 1e-6 agree (same frame count away from a rounding boundary)
+    for s in (0.5, 1.0, 1.7):
+        a = vb.apply(comp, target, s, {"timing": "none"})
+        c = vb.apply(comp, target, s + 1e-6, {"timing": "none"})
+        assert rot.angle_between(a.rotations, c.rotations).max() < 1e-4
+    full = vb.apply(comp, target, 1.0, {"timing": "none"})
+    more = vb.apply(comp, target, 2.0, {"timing": "none"})
+    knee = NAMES.index("l_knee")
+    d1 = rot.angle_between(full.rotations[:, knee], target.rotations[:, knee]).max()
+    d2 = rot.angle_between(more.rotations[:, knee], target.rotations[:, knee]).max()
+    assert d2 > d1 > 0.01
+
+
+def test_posture_offsets_from_initial_or_mean_pose():
+    b = walker()
+    e = walker(style=2.0)      # the spine leans 0.1 rad further forward, nothing else
+    comp = vb.estimate(b, e, {})
+    spine = NAMES.index("spine")
+    for name in ("offset_initial", "offset_mean"):
+        off = comp.value(name)
+        assert rot.angle_between(off[spine], rot.IDENTITY) == pytest.approx(0.1, abs=2e-3), name
+        others = np.delete(np.arange(len(NAMES)), spine)
+        assert np.all(rot.angle_between(off[others], rot.IDENTITY) < 1e-9), name
+    target = walker(n=90, cycles=3, speed=250.0)
+    out = vb.apply(comp, target, 1.0, {"pose_offset": "mean"})
+    lean = rot.angle_between(out.rotations[:, spine], target.rotations[:, spine])
+    assert np.all(lean > 0.08)
+
+
+def test_world_orientation_heading_is_not_part_of_the_posture_offset():
+    b = walker()
+    turn = Rotation.from_euler("y", 120, degrees=True)
+    q = np.array(b.rotations)
+    q[:, 0] = (turn * Rotation.from_quat(q[:, 0])).as_quat()
+    e = b.replace(rotations=rot.make_continuous(q))     # the same walk, facing elsewhere
+    comp = vb.estimate(b, e, {})
+    assert rot.angle_between(comp.value("offset_initial")[0], rot.IDENTITY) < 1e-9
+    assert rot.angle_between(comp.value("offset_mean")[0], rot.IDENTITY) < 1e-6
+
+
+def test_joint_subsets_pass_through_or_are_ignored():
+    b, e = walker(), walker(scale={"l_arm": 1.5, "l_knee": 1.3})
+    target = walker(n=90, cycles=3, speed=250.0)
+    legs = [n for n in NAMES if not n.startswith("l_") or "arm" not in n and "hand" not in n]
+    comp = vb.estimate(b.with_joints(legs), e.with_joints(legs), {})
+    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    for name in ("l_arm", "l_forearm", "l_hand"):
+        j = NAMES.index(name)
+        assert np.array_equal(out.rotations[:, j], target.rotations[:, j]), name
+    assert set(out.metadata["variance_bbox"]["passthrough_joints"]) == {"l_arm", "l_forearm", "l_hand"}
+    full = vb.estimate(b, e, {})
+    small_target = target.with_joints(legs)
+    out2 = vb.apply(full, small_target, 1.0, {})
+    assert out2.joints == small_target.joints
+    assert set(out2.metadata["variance_bbox"]["ignored_component_joints"]) == {"l_arm", "l_forearm", "l_hand"}
+
+
+def test_static_clips_and_end_sites_give_no_nan():
+    still = walker(scale={n: 0.0 for n in NAMES}, speed=0.0)
+    comp = vb.estimate(still, still, {})
+    assert np.all(comp.value("alpha") == 1.0)
+    out = vb.apply(comp, walker(), 1.0, {})
+    assert np.all(np.isfinite(out.rotations))
+    comp2 = vb.estimate(still, walker(), {})         # moving only in the emotional clip
+    assert np.all(np.isfinite(comp2.value("alpha"))) and comp2.value("alpha").max() <= vb.DEFAULT_PARAMS["max_ratio"]
+    out2 = vb.apply(comp2, still, 1.0, {})
+    assert np.all(np.isfinite(out2.rotations))
+
+
+@pytest.mark.parametrize("role", ["neutral", "emotional", "target"])
+def test_fewer_than_three_frames_is_a_clear_error(role):
+    short = walker(n=2, cycles=0.1)
+    b, e = walker(), walker()
+    with pytest.raises(UsdemoError, match=f"{role} clip has 2 frame.*at least 3"):
+        if role == "target":
+            vb.apply(vb.estimate(b, e, {}), short, 1.0, {})
+        else:
+            vb.estimate(short if role == "neutral" else b, short if role == "emotional" else e, {})
+
+
+def test_params_are_checked():
+    b = walker()
+    with pytest.raises(UsdemoError, match="no parameter 'alfa'"):
+        vb.estimate(b, b, {"alfa": 1})
+    with pytest.raises(UsdemoError, match="pose_offset.*initial, mean"):
+        vb.estimate(b, b, {"pose_offset": "first"})
+    with pytest.raises(UsdemoError, match="max_ratio.*>= 1"):
+        vb.estimate(b, b, {"max_ratio": 0.5})
+    comp = vb.estimate(b, b, {"box_trim": "0.05"})          # CLI strings are coerced
+    assert comp.params["box_trim"] == 0.05
+    other = comp.__class__(estimator="fourier", estimator_version="1", joints=comp.joints, values={})
+    with pytest.raises(PluginError, match="fourier"):
+        vb.apply(other, b, 1.0, {})
+
+
+def test_drift_containment_keeps_identity_and_pulls_the_mean_back():
+    b = walker()
+    target = walker(n=300, cycles=10, speed=250.0)
+    same = vb.apply(vb.estimate(b, b, {}), target, 1.0, {"drift_window": 1.0})
+    assert rot.angle_between(same.rotations, target.rotations).max() < 1e-5
+    e = walker(scale={"l_upleg": 1.5, "l_foot": 0.6, "chest": 1.8})
+    comp = vb.estimate(b, e, {})
+    plain = vb.apply(comp, target, 1.0, {"timing": "none"})
+    held = vb.apply(comp, target, 1.0, {"timing": "none", "drift_window": 1.0})
+    assert np.all(np.isfinite(held.rotations))
+    for name in ("l_upleg", "l_foot", "chest"):
+        j = NAMES.index(name)
+        dev_plain = rot.angle_between(plain.rotations[-30:, j], target.rotations[-30:, j]).mean()
+        dev_held = rot.angle_between(held.rotations[-30:, j], target.rotations[-30:, j]).mean()
+        assert dev_held <= dev_plain + 1e-6, name
+
+
+def test_through_the_public_api():
+    b, e = walker(), walker(n=132, scale={"l_knee": 1.4})
+    target = walker(n=90, cycles=3, speed=250.0)
+    comp = usdemo.extract(b, e)
+    assert comp.estimator == "variance-bbox"
+    out = usdemo.apply(comp, target, intensity=1.0)
+    direct = vb.apply(vb.estimate(b, e, {}), target, 1.0, {})
+    assert out.n_frames == direct.n_frames == round(1.1 * 90)
+    assert rot.angle_between(out.rotations, direct.rotations).max() < 1e-6  # arccos resolution
+
+
+# -- real captures (Bandai Namco dataset-2; skipped without USDEMO_DATA) -----------------------
+_D2 = "bandai/dataset-2/dataset-2_{}_{}_001.bvh"
+
+
+@pytest.mark.parametrize("style", ["exhausted", "elderly", "active", "youthful"])
+def test_bandai_walk_styles_onto_the_normal_run(data_file, style):
+    neutral = usdemo.read_clip(data_file(_D2.format("walk", "normal")))
+    emotional = usdemo.read_clip(data_file(_D2.format("walk", style)))
+    target = usdemo.read_clip(data_file(_D2.format("run", "normal")))
+    comp = vb.estimate(neutral, emotional, {})
+    out = vb.apply(comp, target, 1.0, {})
+    for name in ("alpha", "beta", "gamma"):
+        v = comp.value(name)
+        assert np.all(np.isfinite(v)) and np.all(v > 0), name
+    assert np.all(np.isfinite(out.rotations)) and np.all(np.isfinite(out.translations))
+    n_o = round(emotional.n_frames / neutral.n_frames * target.n_frames)
+    assert out.n_frames == n_o
+    # bone lengths: non-root translations exactly the target's (the Bandai ones are constant)
+    root = [j for j, p in enumerate(target.skeleton.parents) if p < 0 or target.skeleton.parents[p] < 0]
+    bones = np.setdiff1d(np.arange(target.n_joints), root)
+    assert np.array_equal(out.translations[:, bones], np.broadcast_to(target.translations[0, bones],
+                                                                       (n_o, len(bones), 3)))
+    lengths_t = np.linalg.norm(target.world()[0][:, bones] - target.world()[0][:, target.skeleton.parents[bones]], axis=-1)
+    lengths_o = np.linalg.norm(out.world()[0][:, bones] - out.world()[0][:, out.skeleton.parents[bones]], axis=-1)
+    np.testing.assert_allclose(lengths_o, lengths_t[:1].repeat(n_o, 0), rtol=1e-9, atol=1e-9)
+    # joints whose rotation amount changes visibly change; on the timeline of the target
+    back = out.resample(target.n_frames)
+    alpha = comp.value("alpha")
+    moved = rot.angle_between(back.rotations, target.rotations).max(axis=0)
+    for j in np.flatnonzero(np.abs(alpha - 1.0) > 0.05):
+        assert moved[j] > 1e-3, target.joints[j]
+    # the static top root and the End Sites stay as they are
+    for j, name in enumerate(target.joints):
+        if name == "joint_Root" or name.endswith("_End"):
+            assert moved[j] < 1e-9, name
