@@ -33,13 +33,13 @@ def captured_stderr() -> Iterator[list[str]]:
     ``sys.stderr`` is flushed first so nothing of ours is swallowed.
     """
     lines: list[str] = []
+    fd = 2  # C++ diagnostics go to the process's fd 2 whatever sys.stderr is
     try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):  # no real stderr (embedded, some runners)
+        sys.stderr.flush()
+        saved = os.dup(fd)
+    except (AttributeError, OSError, ValueError):  # no fd 2 (some embedded interpreters)
         yield lines
         return
-    sys.stderr.flush()
-    saved = os.dup(fd)
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         os.dup2(tmp.fileno(), fd)
         try:

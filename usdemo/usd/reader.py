@@ -42,7 +42,7 @@ from ..clip import Clip, ClipSource, Skeleton
 from ..errors import InputError, UsdemoError, UsdemoWarning
 from . import names
 from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose
-from .opening import open_stage_for_reading
+from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
 from .samples import sample_array
 from .timing import FrameGrid, decide_grid
 
@@ -209,15 +209,19 @@ def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = No
     p = Path(path)
     stage = open_stage_for_reading(p, warn)
     try:
-        bindings = find_skeletons(stage)
-        binding = choose_skeleton(bindings, options.get("skeleton"))
-        source = ClipSource(path=os.fspath(path), format=FORMAT, sha256=sha256_file(p),
-                            producer=_producer(stage))
-        clip = clip_from_binding(stage, binding, source=source, warn=warn,
-                                 extra_metadata={"usd_skeletons": [b.path for b in bindings]})
+        # UsdSkel reports problems (e.g. a bindTransforms of the wrong size) on the C stderr
+        with captured_stderr() as noise:
+            bindings = find_skeletons(stage)
+            binding = choose_skeleton(bindings, options.get("skeleton"))
+            source = ClipSource(path=os.fspath(path), format=FORMAT, sha256=sha256_file(p),
+                                producer=_producer(stage))
+            clip = clip_from_binding(stage, binding, source=source, warn=warn,
+                                     extra_metadata={"usd_skeletons": [b.path for b in bindings]})
     except UsdemoError as exc:
         if exc.path is None:
             exc.path = os.fspath(p)
         raise
+    for msg in usd_diagnostics(noise):
+        warn(f"{p}: USD: {msg}")
     _timing_warnings(clip, warn)
     return clip

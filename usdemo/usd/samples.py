@@ -43,8 +43,8 @@ def _check(arr, attr: Usd.Attribute, time: float | None, n: int, k: int) -> np.n
     if a.ndim != 2 or a.shape != (n, k):
         when = "its default value" if time is None else f"time code {time:g}"
         got = len(arr) if arr is not None else 0
-        raise InputError(f"attribute <{attr.GetPath()}> has {got} elements at {when}, but the "
-                         f"SkelAnimation lists {n} joints")
+        raise InputError(f"attribute <{attr.GetPath()}> has {got} element(s) at {when}, but the "
+                         f"SkelAnimation lists {n} joint(s)")
     return a
 
 

@@ -1,0 +1,153 @@
+"""Bad USD input: each a clear InputError naming the file (and prim/attribute, line/column),
+exit code 1 with one ``usdemo: error:`` line from the CLI, no output left behind, inputs unchanged."""
+from __future__ import annotations
+
+import zipfile
+
+import pytest
+
+import usdemo
+from usdemo.atomic import sha256_file
+from usdemo.cli import main
+from usdemo.errors import InputError
+
+SKEL = '''#usda 1.0
+def SkelRoot "R"
+{
+    def Skeleton "S" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["a", "a/b"]
+        uniform matrix4d[] restTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,2,0,1))]
+        uniform matrix4d[] bindTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,2,0,1))]
+        rel skel:animationSource = </R/S/A>
+        def SkelAnimation "A"
+        {
+            uniform token[] joints = ["a", "a/b"]
+            float3[] translations = TRANSLATIONS
+            quatf[] rotations.timeSamples = ROTATIONS
+            half3[] scales = [(1,1,1), (1,1,1)]
+        }
+    }
+}
+'''
+GOOD_T = "[(0,0,0), (0,2,0)]"
+GOOD_R = "{ 1: [(1,0,0,0), (1,0,0,0)], 2: [(0,1,0,0), (1,0,0,0)] }"
+
+
+def skel_file(tmp_path, name="s.usda", translations=GOOD_T, rotations=GOOD_R):
+    p = tmp_path / name
+    p.write_text(SKEL.replace("TRANSLATIONS", translations).replace("ROTATIONS", rotations))
+    return p
+
+
+def broken_usda(tmp_path):
+    p = tmp_path / "broken.usda"
+    p.write_text('#usda 1.0\ndef Xform "A"\n{\n    float x = \n}\n')
+    return p
+
+
+def usdz_without_layer(tmp_path):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not a layer")
+    p = tmp_path / "empty.usdz"
+    with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as z:
+        z.write(notes, "notes.txt")
+    return p
+
+
+def unresolved_reference(tmp_path):
+    p = tmp_path / "ref.usda"
+    p.write_text('#usda 1.0\ndef SkelRoot "Char" (prepend references = @./missing_character.usda@)\n{\n}\n')
+    return p
+
+
+def unresolved_sublayer(tmp_path):
+    p = tmp_path / "sub.usda"
+    p.write_text('#usda 1.0\n(\n    subLayers = [@./gone.usda@]\n)\n')
+    return p
+
+
+def wrong_length_sample(tmp_path):
+    return skel_file(tmp_path, "len.usda", rotations="{ 1: [(1,0,0,0), (1,0,0,0)], 2: [(1,0,0,0)] }")
+
+
+def wrong_length_default(tmp_path):
+    return skel_file(tmp_path, "lend.usda", translations="[(0,0,0), (0,2,0), (0,3,0)]")
+
+
+def blend_shape_only(tmp_path):
+    p = tmp_path / "bs.usda"
+    p.write_text('#usda 1.0\ndef SkelRoot "R"\n{\n    def Skeleton "S" (prepend apiSchemas = ["SkelBindingAPI"])\n'
+                 '    {\n        rel skel:animationSource = </R/S/A>\n        def SkelAnimation "A"\n        {\n'
+                 '            uniform token[] blendShapes = ["smile"]\n'
+                 '            float[] blendShapeWeights.timeSamples = { 1: [0], 2: [1] }\n        }\n    }\n}\n')
+    return p
+
+
+def no_skeleton(tmp_path):
+    p = tmp_path / "mesh.usda"
+    p.write_text('#usda 1.0\ndef Xform "World"\n{\n    def Mesh "Box"\n    {\n    }\n}\n')
+    return p
+
+
+CASES = {
+    # name: (make file, substrings the message must hold, line)
+    "missing file": (lambda tmp: tmp / "nowhere.usda", ["nowhere.usda", "no such file"], None),
+    "broken usda": (broken_usda, ["broken.usda", "Expected }"], 4),
+    "usdz without a layer": (usdz_without_layer, ["empty.usdz", "holds no USD layer"], None),
+    "unresolved reference": (unresolved_reference, ["ref.usda", "</Char>", "missing_character.usda"], None),
+    "unresolved sublayer": (unresolved_sublayer, ["sub.usda", "gone.usda"], None),
+    "sample of wrong length": (wrong_length_sample, ["len.usda", "</R/S/A.rotations>", "time code 2", "2 joint"], None),
+    "default of wrong length": (wrong_length_default, ["lend.usda", "</R/S/A.translations>", "default value"], None),
+    "blend shapes only": (blend_shape_only, ["bs.usda", "only blend shapes"], None),
+    "no skeleton": (no_skeleton, ["mesh.usda", "no Skeleton"], None),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_read_raises_input_error_naming_file_and_place(tmp_path, case):
+    make, needles, line = CASES[case]
+    path = make(tmp_path)
+    with pytest.raises(InputError) as info:
+        usdemo.read_clip(path)
+    msg = str(info.value)
+    for needle in needles:
+        assert needle in msg, msg
+    assert info.value.path is not None and path.name in info.value.path
+    if line is not None:
+        assert info.value.line == line and info.value.column is not None
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_cli_exits_1_with_one_line_and_leaves_nothing(tmp_path, capfd, case):
+    make, needles, _ = CASES[case]
+    path = make(tmp_path)
+    before = sha256_file(path) if path.exists() else None
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    assert main(["convert", str(path), "-o", str(out_dir / "clip.usda")]) == 1
+    captured = capfd.readouterr()
+    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("usdemo: error: ") and needles[0] in lines[0]
+    assert "Traceback" not in captured.err
+    assert list(out_dir.iterdir()) == []
+    if before is not None:
+        assert sha256_file(path) == before
+
+
+def test_debug_shows_the_traceback(tmp_path, capfd):
+    assert main(["--debug", "convert", str(broken_usda(tmp_path)), "-o", str(tmp_path / "o.usda")]) == 1
+    assert "Traceback" in capfd.readouterr().err
+
+
+def test_a_directory_is_refused(tmp_path):
+    d = tmp_path / "dir.usda"
+    d.mkdir()
+    with pytest.raises(InputError, match="directory"):
+        usdemo.read_clip(d)
+
+
+def test_the_good_file_of_these_cases_reads(tmp_path):
+    clip = usdemo.read_clip(skel_file(tmp_path))
+    assert clip.n_frames == 2 and clip.joints == ("a", "b")
