@@ -281,3 +281,32 @@ def test_written_layer_of_a_converted_clip_is_checked_clean(tmp_path, clip_file,
     out = tmp_path / "walk.usdc"
     assert run(capsys, "convert", clip_file, "-o", out)[0] == 0
     assert not failed(validate_file(out))
+
+
+# -- with the real readers ------------------------------------------------------------------
+
+def test_convert_real_bvh_reuses_the_readers_hash_and_passes_check(tmp_path, data_file, capsys):
+    src = data_file("bvh-quirks/20tab__test_freebvh.bvh")
+    out = tmp_path / "mixamo.usda"
+    code, stdout, err = run(capsys, "convert", src, "-o", out)
+    assert code == 0, err
+    prov = Sdf.Layer.FindOrOpen(str(out)).customLayerData["usdemo"]
+    assert prov["sources"]["0"]["sha256"] == sha256_file(src)
+    assert run(capsys, "check", out)[:2] == (0, "Success!\n")
+    # the USD reader gives the original (unsanitised) joint names back
+    code, stdout, _ = run(capsys, "inspect", out, "--json")
+    names = [j["name"] for j in json.loads(stdout)["joints"]]
+    assert names[0] == "mixamorig:Hips"
+
+
+def test_convert_over_writes_an_override_layer_and_leaves_the_asset(tmp_path, clip_file, capsys):
+    asset = tmp_path / "asset.usda"
+    assert run(capsys, "convert", clip_file, "-o", asset)[0] == 0
+    before = sha256_file(asset)
+    anim = tmp_path / "anim.usda"
+    code, _, err = run(capsys, "convert", asset, "-o", anim, "--over")
+    assert code == 0, err
+    assert sha256_file(asset) == before
+    layer = Sdf.Layer.FindOrOpen(str(anim))
+    assert list(layer.subLayerPaths) == ["asset.usda"]
+    assert run(capsys, "check", anim)[:2] == (0, "Success!\n")

@@ -6,7 +6,7 @@ A command that reads clips and writes one uses them like this::
         p = sub.add_parser("mycmd", help="...")
         p.add_argument("input")
         common.add_read_options(p)           # --reader --units --drop-end-sites --skeleton
-        common.add_write_options(p)          # -o/--output --writer --force [--over]
+        common.add_write_options(p)          # -o/--output --writer --force --over
         p.set_defaults(func=run)
 
     def run(args):
@@ -20,7 +20,6 @@ Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them a
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import sys
 from collections.abc import Iterable, Sequence
@@ -41,14 +40,6 @@ def warn(message: str) -> None:
     print(f"usdemo: warning: {message}", file=sys.stderr)
 
 
-def over_available() -> bool:
-    """True if override layers (engineer D's :mod:`usdemo.usd.overlay`) are installed."""
-    try:
-        return importlib.util.find_spec("usdemo.usd.overlay") is not None
-    except (ImportError, ValueError):
-        return False
-
-
 # -- arguments ------------------------------------------------------------------------------
 
 def add_read_options(p: argparse.ArgumentParser, *, skeleton: bool = True) -> None:
@@ -66,8 +57,8 @@ def add_read_options(p: argparse.ArgumentParser, *, skeleton: bool = True) -> No
 
 
 def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: bool = True) -> None:
-    """-o/--output OUT (unless ``output=False``), --writer NAME, --force and, when override
-    layers are available and ``over`` is true, --over."""
+    """-o/--output OUT (unless ``output=False``), --writer NAME, --force and (unless
+    ``over=False``) --over: the output is an override layer over the input USD asset."""
     g = p.add_argument_group("writing")
     if output:
         g.add_argument("-o", "--output", required=True, metavar="OUT",
@@ -75,7 +66,7 @@ def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: 
     g.add_argument("--writer", metavar="NAME",
                    help="writer to use instead of the one for the output's extension")
     g.add_argument("--force", action="store_true", help="replace the output if it exists")
-    if over and over_available():
+    if over:
         g.add_argument("--over", action="store_true",
                        help="write an override layer that sublayers the input USD asset and authors "
                             "only the animation (the asset is not modified)")
@@ -111,30 +102,46 @@ def check_output(args: argparse.Namespace, output: str | os.PathLike | None = No
 
 
 def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
-               **extra: Any) -> dict[str, Any]:
+               *, clips: Iterable[Clip] = (), **extra: Any) -> dict[str, Any]:
     """The provenance dict for an output: version, command line, each input's path and SHA-256
-    (``inputs`` are ``(path, role)`` pairs), and ``extra`` (e.g. estimator, params)."""
-    sources = [source_entry(p, role) for p, role in inputs]
+    (``inputs`` are ``(path, role)`` pairs), and ``extra`` (e.g. estimator, params).
+
+    A SHA-256 the reader already computed (``clip.source.sha256`` of one of ``clips`` read from
+    that path) is reused instead of hashing the file again.
+    """
+    known = {os.path.abspath(c.source.path): c.source.sha256 for c in clips
+             if c.source.path and c.source.sha256}
+    sources = []
+    for p, role in inputs:
+        sha = known.get(os.path.abspath(p))
+        if sha is None:
+            sources.append(source_entry(p, role))
+        else:
+            sources.append({"path": os.fspath(p), "sha256": sha, **({"role": role} if role else {})})
     return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
 
 
 def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike | None = None, *,
                  inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
                  over_asset: str | os.PathLike | None = None,
-                 provenance_extra: dict[str, Any] | None = None, **options: Any) -> Path:
+                 provenance_extra: dict[str, Any] | None = None, source_clips: Iterable[Clip] = (),
+                 **options: Any) -> Path:
     """Write ``clip`` atomically to ``output`` (default ``args.output``) with --writer/--force.
 
     ``inputs``: (path, role) pairs, recorded with their SHA-256 and never overwritten.
     ``over_asset``: with --over, the asset the override layer sublayers (default: the first
-    input). ``options`` go to the writer as they are.
+    input). ``source_clips``: the clips read from ``inputs`` (their readers' SHA-256 is reused).
+    ``options`` go to the writer as they are.
     """
     out = Path(output if output is not None else args.output)
     opts: dict[str, Any] = {"warn": warn, **options}
-    opts["provenance"] = provenance(args, inputs, **(provenance_extra or {}))
+    opts["provenance"] = provenance(args, inputs, clips=[clip, *source_clips], **(provenance_extra or {}))
     if getattr(args, "over", False):
         asset = over_asset if over_asset is not None else (inputs[0][0] if inputs else None)
         if asset is None:
             raise UsdemoError("--over needs a USD asset to override")
         opts["over"] = os.fspath(asset)
+        if getattr(args, "skeleton", None):
+            opts["skeleton"] = args.skeleton  # which of the asset's Skeletons the layer animates
     return api.write_clip(clip, out, getattr(args, "writer", None), force=getattr(args, "force", False),
                           inputs=[p for p, _ in inputs], **opts)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,6 +135,10 @@ def sk_height(clip: Clip) -> float:
     return round(float(clip.skeleton.height()), 6)
 
 
+def _short(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
 def _table(headers: list[str], rows: list[list[str]]) -> list[str]:
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths)).rstrip()]
@@ -159,7 +164,8 @@ def render_clip(s: dict[str, Any]) -> str:
             lines.append(f"  written by usdemo {prov.get('version', '?')}: {prov.get('command', '')}")
     timing = (s.get("metadata") or {}).get("usd_timing")
     if isinstance(timing, dict):
-        lines.append("  timing    " + ", ".join(f"{k} {v}" for k, v in timing.items()))
+        text = ", ".join(f"{k} {_short(v)}" for k, v in timing.items())
+        lines += textwrap.wrap(text, width=100, initial_indent="  timing    ", subsequent_indent=" " * 12)
     rows = []
     for j in s["joints"]:
         lo, hi = j["rotation_about_rest_deg"]
