@@ -13,7 +13,10 @@ left and right steps, because the half stride pairs the left leg with the right)
 fraction of a frame by a parabola through the peak and its neighbours.
 
 A lag is searched only while the overlap holds at least half a cycle more than one cycle
-(``L <= 2 (F - 1) / 3``): a clip must hold 1.5 cycles for its period to be measured.
+(``L <= 2 (F - 1) / 3``): a clip must hold 1.5 cycles for its period to be measured that way.
+A shorter clip is accepted when it is exactly one loop (an in-place game cycle whose last pose
+returns to its first, see :func:`single_loop`). Anything else is refused with an InputError
+that says the clip is not periodic.
 """
 from __future__ import annotations
 
@@ -41,15 +44,19 @@ class Cycle:
 
 
 def pose_signal(clip: Clip) -> np.ndarray:
-    """(F, 3J) detrended rotation vectors of every joint about its mean rotation, radians."""
+    """(F, 3J) rotation vectors of every joint about its mean rotation, radians."""
     q = np.asarray(clip.rotations)
     mean = tangent.karcher_mean(q, iterations=1)
-    x = tangent.relative(q, mean).reshape(clip.n_frames, -1)
-    t = np.arange(clip.n_frames, dtype=np.float64)
+    return tangent.relative(q, mean).reshape(clip.n_frames, -1)
+
+
+def detrend(x: np.ndarray) -> np.ndarray:
+    """x (F, C) minus each channel's least-squares line."""
+    t = np.arange(x.shape[0], dtype=np.float64)
     t -= t.mean()
-    design = np.stack([np.ones_like(t), t], axis=1)
-    coef, *_ = np.linalg.lstsq(design, x, rcond=None)
-    return x - design @ coef
+    tt = float(t @ t)
+    slope = (t @ x) / tt if tt > 0 else np.zeros(x.shape[1])
+    return x - x.mean(axis=0) - t[:, None] * slope
 
 
 def autocorrelation(x: np.ndarray) -> np.ndarray:
@@ -66,13 +73,51 @@ def autocorrelation(x: np.ndarray) -> np.ndarray:
     return np.divide(num, den, out=np.zeros(f), where=den > 1e-300)
 
 
+def single_loop(x: np.ndarray, fps: float, *, min_period: float, max_period: float) -> Cycle | None:
+    """The cycle of a clip that holds exactly one loop (a game-style in-place cycle), or None.
+
+    x: the (F, C) pose signal. A loop ends where it began: the last pose is within one median
+    frame-to-frame step of the first, and the motion is moving at both ends (so a bow or a
+    kick that starts and ends standing still is not a loop). The period is F - 1 frames plus
+    the remaining gap in steps (a file whose last frame repeats its first has period F - 1);
+    the score is 1 - gap / step.
+    """
+    f = x.shape[0]
+    if f < 5 or not min_period * fps <= f - 1 <= max_period * fps:
+        return None
+    steps = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    step = float(np.median(steps))
+    gap = float(np.linalg.norm(x[-1] - x[0]))
+    if step <= 0 or gap > step or min(steps[:2].mean(), steps[-2:].mean()) < 0.5 * step:
+        return None
+    return Cycle(period=(f - 1) + gap / step, score=1.0 - gap / step)
+
+
 def detect_cycle(clip: Clip, *, min_period: float, max_period: float,
                  min_periodicity: float) -> Cycle:
     """The clip's cycle, or an InputError saying the clip is not periodic.
 
     min_period, max_period: the search range in seconds. min_periodicity: the lowest r(L)
-    accepted as a repeat (1 = exact repetition).
+    accepted as a repeat (1 = exact repetition). A clip too short for the autocorrelation
+    (under 1.5 cycles) or without a repeat is accepted if it is one loop (:func:`single_loop`).
     """
+    where = clip.source.path
+    x = pose_signal(clip)
+    if not np.any(np.abs(x) > 1e-9):
+        raise InputError("clip is not periodic: no joint rotates (a static pose); the fourier "
+                         "estimator needs cyclic motion", path=where)
+    try:
+        return _repeating_cycle(clip, detrend(x), min_period=min_period, max_period=max_period,
+                                min_periodicity=min_periodicity)
+    except InputError:
+        loop = single_loop(x, clip.fps, min_period=min_period, max_period=max_period)
+        if loop is None:
+            raise
+        return loop
+
+
+def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period: float,
+                     min_periodicity: float) -> Cycle:
     fps = clip.fps
     where = clip.source.path
     lo = max(2, int(np.floor(min_period * fps)))
@@ -81,13 +126,9 @@ def detect_cycle(clip: Clip, *, min_period: float, max_period: float,
     if hi < lo + 1:
         raise InputError(
             f"clip is not periodic enough for the fourier estimator: its {clip.n_frames} frames "
-            f"({clip.duration:.3g} s) cannot hold 1.5 cycles of {span}; give it a cyclic motion "
-            "(walk, run) of several cycles, or use an estimator for non-periodic motion "
-            "(variance-bbox)", path=where)
-    x = pose_signal(clip)
-    if not np.any(np.abs(x) > 1e-9):
-        raise InputError("clip is not periodic: no joint rotates (a static pose); the fourier "
-                         "estimator needs cyclic motion", path=where)
+            f"({clip.duration:.3g} s) cannot hold 1.5 cycles of {span} and are not one loop (the "
+            "last pose does not return to the first); give it a cyclic motion (walk, run), or use "
+            "an estimator for non-periodic motion (variance-bbox)", path=where)
     r = autocorrelation(x)
     seg = r[lo - 1:hi + 2]
     inner = np.arange(1, len(seg) - 1)

@@ -92,9 +92,9 @@ def synthesize(coeffs: np.ndarray, phase: np.ndarray, frames: np.ndarray | None 
     return out
 
 
-def _lstsq(design: np.ndarray, y: np.ndarray) -> np.ndarray:
-    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
-    return coef
+def _solver(design: np.ndarray) -> np.ndarray:
+    """The least-squares solver (pseudo-inverse) of a design matrix (N, P): coef = S @ y."""
+    return np.linalg.pinv(design)
 
 
 def fit(clip: Clip, cycle: Cycle, harmonics: int, cycles: int = 0) -> SeriesFit:
@@ -112,18 +112,18 @@ def fit(clip: Clip, cycle: Cycle, harmonics: int, cycles: int = 0) -> SeriesFit:
     b = basis(omega * frames, harmonics).reshape(len(frames), -1)      # (N, 2K)
     ones = np.ones((len(frames), 1))
     # rotations: [1, cos, sin] ; translations: [1, i, cos, sin]
-    rot_design = np.hstack([ones, b])
+    rot_solve = _solver(np.hstack([ones, b]))
     mean = tangent.karcher_mean(q[first:stop])
     for _ in range(2):
         # fold the series' constant term into the mean: then the mean *is* the posture (the
         # sample mean over a window that is not exactly whole cycles is biased by the swing)
         rot_tangent = tangent.relative(q, mean)           # (F, J, 3)
-        rc = _lstsq(rot_design, rot_tangent[first:stop].reshape(len(frames), -1))
-        mean = rot.normalize(rot.compose(mean, tangent.exp(rc[0].reshape(j, 3))))
+        rc = rot_solve @ rot_tangent[first:stop].reshape(len(frames), -1)
+        mean = rot.normalize(tangent.mul(mean, tangent.exp(rc[0].reshape(j, 3))))
     rot_tangent = tangent.relative(q, mean)
-    rc = _lstsq(rot_design, rot_tangent[first:stop].reshape(len(frames), -1))
-    tc = _lstsq(np.hstack([ones, frames[:, None], b]),
-                np.asarray(clip.translations)[first:stop].reshape(len(frames), -1))
+    rc = rot_solve @ rot_tangent[first:stop].reshape(len(frames), -1)
+    tc = _solver(np.hstack([ones, frames[:, None], b])) @ \
+        np.asarray(clip.translations)[first:stop].reshape(len(frames), -1)
     rot_coeffs = np.zeros((j, harmonics + 1, 2, 3))
     rot_coeffs[:, 0, 0] = rc[0].reshape(j, 3)
     rot_coeffs[:, 1:] = rc[1:].reshape(harmonics, 2, j, 3).transpose(2, 0, 1, 3)
