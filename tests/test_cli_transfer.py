@@ -1,0 +1,369 @@
+"""``usdemo extract``, ``apply`` and ``transfer`` end to end on the procedural samples.
+
+Most tests use a tiny in-process estimator ("tiny") so that they check the plumbing (params,
+provenance, joint matching, refusals) independently of the built-in method; the mixed-format
+and warning tests run the default estimator.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf
+
+from usdemo import api, hookimpl, samples
+from usdemo import rotations as rot
+from usdemo.atomic import sha256_file
+from usdemo.cli import main
+from usdemo.clip import Clip, Skeleton
+from usdemo.emotion import FORMAT_VERSION, EmotionComponent
+from usdemo.errors import UsdemoWarning
+from usdemo.plugins import PluginHost, reset_host
+from usdemo.records import EstimatorSpec
+from usdemo.samples import humanoid_skeleton
+
+
+# -- a tiny estimator: per-joint ratio of RMS frame-to-frame rotation, applied about frame 0 ----
+def _rms_step(clip: Clip) -> np.ndarray:
+    step = rot.angle_between(clip.rotations[1:], clip.rotations[:-1])  # (F-1, J)
+    return np.sqrt(np.mean(step ** 2, axis=0))
+
+
+def _tiny_estimate(neutral: Clip, emotional: Clip, params) -> EmotionComponent:
+    assert neutral.joints == emotional.joints  # the host matched them
+    b, e = _rms_step(neutral), _rms_step(emotional)
+    alpha = np.where(b > 1e-9, e / np.where(b > 1e-9, b, 1.0), 1.0)
+    return EmotionComponent("tiny", "1.3", neutral.joints, {"alpha": alpha},
+                            frame_ratio=emotional.n_frames / neutral.n_frames)
+
+
+def _tiny_apply(component: EmotionComponent, target: Clip, intensity: float, params) -> Clip:
+    q = np.array(target.rotations)
+    first = q[:1]
+    for name, a in zip(component.joints, component.value("alpha")):
+        j = target.skeleton.index(name)  # the host re-keyed the component to target names
+        scale = params["gain"] * a ** intensity
+        rel = rot.as_rotation(rot.compose(rot.inverse(first[:, j]), q[:, j])).as_rotvec() * scale
+        q[:, j] = rot.compose(first[:, j], rot.from_matrix(
+            rot.as_rotation(rot.IDENTITY).from_rotvec(rel).as_matrix()))
+    out = target.replace(rotations=rot.make_continuous(q, axis=0))
+    if params["retime"]:
+        out = out.resample(int(round(target.n_frames * component.frame_ratio ** intensity)))
+    return out
+
+
+class TinyPlugin:
+    @hookimpl
+    def usdemo_estimators(self):
+        return [EstimatorSpec("tiny", "test estimator", _tiny_estimate, _tiny_apply, version="1.3",
+                              default_params={"gain": 1.0, "retime": True})]
+
+
+@pytest.fixture
+def tiny():
+    reset_host(PluginHost(autoload=False, extra_plugins={"tiny": TinyPlugin()}))
+    yield
+    reset_host(None)
+
+
+# -- input files ---------------------------------------------------------------------------------
+def write_bvh(clip: Clip, path: Path) -> Path:
+    """A BVH of ``clip`` (ZXY rotations, root with positions, no End Sites)."""
+    sk = clip.skeleton
+    kids = sk.children()
+    lines = ["HIERARCHY"]
+
+    def emit(j: int, depth: int) -> None:
+        ind = "  " * depth
+        t = sk.rest_translations[j]
+        lines.append(f"{ind}{'ROOT' if sk.parents[j] < 0 else 'JOINT'} {sk.joints[j]}")
+        lines.append(f"{ind}{{")
+        lines.append(f"{ind}  OFFSET {t[0]:.6f} {t[1]:.6f} {t[2]:.6f}")
+        lines.append(f"{ind}  CHANNELS " + ("6 Xposition Yposition Zposition " if sk.parents[j] < 0 else "3 ")
+                     + "Zrotation Xrotation Yrotation")
+        for k in kids[j]:
+            emit(k, depth + 1)
+        lines.append(f"{ind}}}")
+
+    emit(0, 0)
+    euler = rot.to_euler("ZXY", clip.rotations).reshape(clip.n_frames, -1)
+    rows = np.concatenate([clip.translations[:, 0], euler], axis=1)
+    lines += ["MOTION", f"Frames: {clip.n_frames}", f"Frame Time: {1.0 / clip.fps:.10f}"]
+    lines += [" ".join(f"{v:.6f}" for v in r) for r in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _renamed(clip: Clip, prefix: str) -> Clip:
+    sk = clip.skeleton
+    skel = Skeleton(tuple(f"{prefix}{i:02d}" for i in range(sk.n_joints)), sk.parents,
+                    sk.rest_translations, sk.rest_rotations)
+    return clip.replace(skeleton=skel)
+
+
+def _with_jaw(clip: Clip) -> Clip:
+    sk = clip.skeleton
+    skel = Skeleton(sk.joints + ("Jaw",), np.append(sk.parents, sk.index("Head")),
+                    np.vstack([sk.rest_translations, [0.0, 3.0, 5.0]]),
+                    np.vstack([sk.rest_rotations, rot.IDENTITY]))
+    f = clip.n_frames
+    return clip.replace(skeleton=skel,
+                        translations=np.concatenate([clip.translations, np.tile([0.0, 3.0, 5.0], (f, 1, 1))], axis=1),
+                        rotations=np.concatenate([clip.rotations, np.tile(rot.IDENTITY, (f, 1, 1))], axis=1))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("inputs")
+    walk, tired, run = samples.neutral_walk(), samples.tired_walk(), samples.neutral_run()
+    out = {}
+    for name, clip in (("walk", walk), ("tired", tired), ("run", run),
+                       ("short", run.sample_at(np.array([0.0, 1.0]))),
+                       ("alien", _renamed(tired, "bone")), ("run_jaw", _with_jaw(run))):
+        out[name] = api.write_clip(clip, d / f"{name}.usda")
+    out["walk_bvh"] = write_bvh(walk, d / "walk.bvh")
+    out["run_bvh"] = write_bvh(run, d / "run.bvh")
+    reset_host(None)
+    return out
+
+
+def _usdemo_data(path: Path) -> dict:
+    """customLayerData["usdemo"] as plain Python (index-keyed dictionaries back to lists)."""
+    from usdemo.usd.stage_util import from_usd_dict
+    return from_usd_dict(dict(Sdf.Layer.OpenAsAnonymous(os.fspath(path)).customLayerData)["usdemo"])
+
+
+def _run(argv, capsys):
+    rc = main([str(a) for a in argv])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+# -- the happy paths ----------------------------------------------------------------------------------
+def test_extract_then_apply(tmp_path, files, tiny, capsys):
+    comp = tmp_path / "tired.emotion.usda"
+    rc, out, err = _run(["extract", "--neutral", files["walk"], "--emotional", files["tired"], "-o", comp,
+                         "--estimator", "tiny", "--param", "gain=2"], capsys)
+    assert rc == 0, err
+    assert f"wrote {comp}" in out
+    c = api.load_component(comp)
+    assert c.estimator == "tiny" and c.estimator_version == "1.3"
+    assert c.params == {"gain": 2.0, "retime": True}  # merged over the defaults, typed
+    assert c.joints == humanoid_skeleton().joints
+    assert [(s["role"], s["path"], s["sha256"]) for s in c.sources] == [
+        ("neutral", str(files["walk"]), sha256_file(files["walk"])),
+        ("emotional", str(files["tired"]), sha256_file(files["tired"]))]
+    assert c.frame_ratio == pytest.approx(samples.TIRED_WALK.n_frames / samples.NEUTRAL_WALK.n_frames)
+
+    result = tmp_path / "tired_run.usda"
+    rc, out, err = _run(["apply", comp, files["run"], "-o", result, "--intensity", "0.5"], capsys)
+    assert rc == 0, err
+    data = _usdemo_data(result)
+    assert data["estimator"] == {"name": "tiny", "version": "1.3"}
+    assert data["params"] == {"gain": 2.0, "retime": True}
+    assert data["intensity"] == 0.5
+    assert data["component"]["path"] == str(comp)
+    assert data["component"]["sha256"] == sha256_file(comp)
+    assert data["component"]["frameRatio"] == pytest.approx(c.frame_ratio)
+    assert {s["role"] for s in data["component"]["sources"]} == {"neutral", "emotional"}
+    assert {s["role"]: s["sha256"] for s in data["sources"]} == {
+        "component": sha256_file(comp), "target": sha256_file(files["run"])}
+    clip = api.read_clip(result)
+    assert clip.n_frames == round(samples.NEUTRAL_RUN.n_frames * c.frame_ratio ** 0.5)
+
+
+def test_apply_param_overrides_the_component(tmp_path, files, tiny, capsys):
+    comp = tmp_path / "c.emotion.usda"
+    assert _run(["extract", "--neutral", files["walk"], "--emotional", files["tired"], "-o", comp,
+                 "--estimator", "tiny"], capsys)[0] == 0
+    out = tmp_path / "o.usda"
+    rc, _, err = _run(["apply", comp, files["run"], "-o", out, "--param", "retime=false"], capsys)
+    assert rc == 0, err
+    assert _usdemo_data(out)["params"] == {"gain": 1.0, "retime": False}
+    assert api.read_clip(out).n_frames == samples.NEUTRAL_RUN.n_frames
+
+
+def test_transfer_embeds_values_without_component_out(tmp_path, files, tiny, capsys):
+    out = tmp_path / "o.usda"
+    rc, _, err = _run(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+                       "-o", out, "--estimator", "tiny"], capsys)
+    assert rc == 0, err
+    data = _usdemo_data(out)
+    assert data["estimator"]["name"] == "tiny" and data["intensity"] == 1.0
+    assert data["params"] == {"gain": 1.0, "retime": True}
+    comp = data["component"]
+    assert list(comp["joints"]) == list(humanoid_skeleton().joints)
+    assert len(comp["values"]["alpha"]) == len(comp["joints"])
+    assert "path" not in comp
+    assert {s["role"] for s in data["sources"]} == {"neutral", "emotional", "target"}
+
+
+def test_transfer_with_component_out(tmp_path, files, tiny, capsys):
+    out, comp = tmp_path / "o.usda", tmp_path / "c.emotion.usda"
+    rc, stdout, err = _run(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+                            "-o", out, "--estimator", "tiny", "--component-out", comp], capsys)
+    assert rc == 0, err
+    assert f"wrote {comp}" in stdout and f"wrote {out}" in stdout
+    data = _usdemo_data(out)
+    assert data["component"]["sha256"] == sha256_file(comp)
+    assert "values" not in data["component"]
+    assert api.load_component(comp).estimator == "tiny"
+
+
+def test_intensity_zero_gives_the_target(tmp_path, files, tiny, capsys):
+    out = tmp_path / "o.usda"
+    rc, _, err = _run(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+                       "-o", out, "--estimator", "tiny", "--intensity", "0"], capsys)
+    assert rc == 0, err
+    got, want = api.read_clip(out), api.read_clip(files["run"])
+    assert got.joints == want.joints and got.n_frames == want.n_frames and got.fps == want.fps
+    # the same values up to the float32 of the layers (quatf, float3)
+    np.testing.assert_allclose(got.translations, want.translations, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(got.rotations, want.rotations, rtol=0, atol=1e-7)
+    assert _usdemo_data(out)["intensity"] == 0.0
+
+
+def test_mixed_bvh_and_usd_with_the_default_estimator(tmp_path, files, capsys):
+    out = tmp_path / "tired_run.usda"
+    rc, stdout, err = _run(["transfer", "--neutral", files["walk_bvh"], "--emotional", files["tired"],
+                            files["run_bvh"], "-o", out], capsys)
+    assert rc == 0, err
+    data = _usdemo_data(out)
+    assert data["estimator"]["name"] == "variance-bbox"
+    assert {s["role"]: s["path"] for s in data["sources"]} == {
+        "neutral": str(files["walk_bvh"]), "emotional": str(files["tired"]), "target": str(files["run_bvh"])}
+    clip = api.read_clip(out)
+    assert clip.joints == humanoid_skeleton().joints
+    assert clip.n_frames > samples.NEUTRAL_RUN.n_frames  # the tired timing is slower
+
+
+def test_joint_map_option(tmp_path, files, tiny, capsys):
+    names = {n: f"bone{i:02d}" for i, n in enumerate(humanoid_skeleton().joints)}
+    jm = tmp_path / "map.json"
+    import json
+    jm.write_text(json.dumps({"emotional": names}))
+    comp = tmp_path / "c.emotion.usda"
+    rc, _, err = _run(["extract", "--neutral", files["walk"], "--emotional", files["alien"], "-o", comp,
+                       "--estimator", "tiny", "--joint-map", jm], capsys)
+    assert rc == 0, err
+    assert api.load_component(comp).joints == humanoid_skeleton().joints
+
+
+def test_target_joints_without_component_are_warned(tmp_path, files, tiny, capsys):
+    comp = tmp_path / "c.emotion.usda"
+    assert _run(["extract", "--neutral", files["walk"], "--emotional", files["tired"], "-o", comp,
+                 "--estimator", "tiny"], capsys)[0] == 0
+    out = tmp_path / "o.usda"
+    # main() prints warnings itself (so pytest.warns cannot record them): let them through
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", UsdemoWarning)
+        rc, _, err = _run(["apply", comp, files["run_jaw"], "-o", out], capsys)
+    assert rc == 0, err
+    assert err.splitlines() == ["usdemo: warning: target joints with no emotion component keep their motion: Jaw"]
+    got, target = api.read_clip(out), api.read_clip(files["run_jaw"])
+    jaw = got.skeleton.index("Jaw")
+    np.testing.assert_allclose(got.rotations[:, jaw], np.tile(rot.IDENTITY, (got.n_frames, 1)), atol=1e-6)
+    assert got.n_frames != target.n_frames  # retimed with the rest
+
+
+def test_warning_is_one_line_on_stderr(tmp_path, files):
+    out = tmp_path / "o.usda"
+    proc = subprocess.run([sys.executable, "-m", "usdemo", "transfer", "--neutral", str(files["walk"]),
+                           "--emotional", str(files["tired"]), str(files["run_jaw"]), "-o", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [
+        "usdemo: warning: target joints with no emotion component keep their motion: Jaw"]
+    assert out.exists()
+
+
+# -- refusals ---------------------------------------------------------------------------------------
+def _component_file(tmp_path: Path, **changes) -> Path:
+    kw = dict(estimator="tiny", estimator_version="1.3", joints=humanoid_skeleton().joints,
+              values={"alpha": np.ones(humanoid_skeleton().n_joints)}, frame_ratio=1.0)
+    kw.update(changes)
+    return api.save_component(EmotionComponent(**kw), tmp_path / "made.emotion.usda", force=True)
+
+
+def _refused(argv, tmp_path: Path, capsys, match: str) -> None:
+    before = sorted(p.name for p in tmp_path.iterdir())
+    rc, stdout, err = _run(argv, capsys)
+    assert rc == 1, (stdout, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("usdemo: error: "), err
+    assert match in lines[0], lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written, no temp files
+
+
+def test_refuses_short_clips(tmp_path, files, tiny, capsys):
+    out = tmp_path / "o.usda"
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["short"], "-o", out,
+              "--estimator", "tiny"], tmp_path, capsys, f"{files['short']}: the target clip has 2 frames")
+    _refused(["extract", "--neutral", files["short"], "--emotional", files["tired"], "-o",
+              tmp_path / "c.emotion.usda", "--estimator", "tiny"], tmp_path, capsys,
+             "the neutral clip has 2 frames; the emotion transfer needs at least 3")
+
+
+def test_refuses_pair_without_common_joints(tmp_path, files, tiny, capsys):
+    _refused(["extract", "--neutral", files["walk"], "--emotional", files["alien"], "-o",
+              tmp_path / "c.emotion.usda", "--estimator", "tiny"], tmp_path, capsys,
+             "the neutral and emotional clips have no joint in common")
+
+
+def test_refuses_component_of_another_estimator(tmp_path, files, tiny, capsys):
+    comp = _component_file(tmp_path)
+    _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda", "--estimator", "variance-bbox"],
+             tmp_path, capsys, "the component was made by estimator 'tiny', not 'variance-bbox'")
+    comp = _component_file(tmp_path, estimator="gone")
+    _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
+             "made by estimator 'gone', which is not available")
+    comp = _component_file(tmp_path, estimator_version="2.0")
+    _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
+             "made by tiny version 2.0, but version 1.3 is installed")
+
+
+def test_refuses_newer_format_and_non_components(tmp_path, files, tiny, capsys):
+    comp = _component_file(tmp_path, format_version=FORMAT_VERSION + 1)
+    _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
+             f"component format version {FORMAT_VERSION + 1} is newer")
+    _refused(["apply", files["walk"], files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
+             "is not an emotion component")
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "abc", ""])
+def test_refuses_bad_intensity(tmp_path, files, tiny, capsys, value):
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", tmp_path / "o.usda", "--estimator", "tiny", f"--intensity={value}"], tmp_path, capsys,
+             "intensity must be a")
+
+
+@pytest.mark.parametrize("param, match", [
+    ("nope=1", "estimator 'tiny' has no parameter 'nope' (known: gain, retime)"),
+    ("gain=abc", "parameter 'gain' expects a number, got 'abc'"),
+    ("retime=2", "parameter 'retime' expects true or false"),
+    ("gain", "expected KEY=VALUE"),
+])
+def test_refuses_bad_params(tmp_path, files, tiny, capsys, param, match):
+    _refused(["extract", "--neutral", files["walk"], "--emotional", files["tired"], "-o",
+              tmp_path / "c.emotion.usda", "--estimator", "tiny", "--param", param], tmp_path, capsys, match)
+
+
+def test_refuses_overwriting(tmp_path, files, tiny, capsys):
+    comp = _component_file(tmp_path)
+    _refused(["apply", comp, files["run"], "-o", comp], tmp_path, capsys, "is also an input")
+    existing = tmp_path / "exists.usda"
+    existing.write_text("#usda 1.0\n")
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", existing, "--estimator", "tiny"], tmp_path, capsys, "exists; pass --force")
+    assert existing.read_text() == "#usda 1.0\n"
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", tmp_path / "o.usda", "--component-out", comp, "--estimator", "tiny"], tmp_path, capsys,
+             "exists; pass --force")
+    rc, _, err = _run(["apply", comp, files["run"], "-o", existing, "--force"], capsys)
+    assert rc == 0, err
+    assert api.read_clip(existing).n_frames == samples.NEUTRAL_RUN.n_frames
