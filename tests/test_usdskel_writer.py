@@ -1,6 +1,7 @@
 """The UsdSkel writer: layout, values read back through pxr, determinism, names, atomicity."""
 from __future__ import annotations
 
+import subprocess
 import sys
 import types
 
@@ -235,6 +236,20 @@ def test_same_input_gives_byte_identical_usda(tmp_path):
     write_clip(make_clip(scales=True), b, provenance=prov)
     assert a.read_bytes() == b.read_bytes()
     assert b"timeSamples" in a.read_bytes()
+
+
+def test_same_input_gives_byte_identical_usdc(tmp_path):
+    a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
+    usd_writer.write_usdskel(make_clip(scales=True), a, {})
+    usd_writer.write_usdskel(make_clip(scales=True), b, {})
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_registering_the_writer_and_building_the_cli_do_not_import_pxr():
+    code = ("import sys, usdemo.builtin.usdskel_writer, usdemo.cli, usdemo.usd.names; "
+            "usdemo.cli.build_parser(); print(any(m.startswith('pxr') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_write_clip_selects_writer_and_refuses_existing_output(tmp_path):

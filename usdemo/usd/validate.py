@@ -52,6 +52,9 @@ class Issue:
         where = f" (at <{self.site}>)" if self.site else ""
         return f"{self.severity.capitalize()}: {self.message}{where} [{self.code}]"
 
+    def __str__(self) -> str:
+        return self.line()
+
     @property
     def fails(self) -> bool:
         return self.severity in ("error", "warning")
@@ -299,6 +302,10 @@ def validate_stage(stage: Usd.Stage) -> list[Issue]:
 def validate_file(path: str | os.PathLike) -> list[Issue]:
     """Open ``path`` (InputError if it cannot be read) and validate its stage."""
     return validate_stage(open_stage(path))
+
+
+#: the name :func:`usdemo.testing.assert_valid_layer` looks for
+validate_layer = validate_file
 
 
 def failed(issues: list[Issue]) -> bool:
