@@ -1,0 +1,214 @@
+"""Override layers over existing assets: composed, they play the new motion; the asset is untouched;
+the layer holds only animation."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from pxr import Sdf, Usd, UsdSkel
+
+import usdemo
+from usdemo import rotations as rot
+from usdemo.atomic import sha256_file
+from usdemo.cli import main
+from usdemo.errors import OutputError
+from usdemo.usd.validate import failed, validate_file
+
+CESIUM = "usdskel/usd-wg/CesiumMan.usdz"
+ELEPHANT = "usdskel/usd-wg/SoC-ElephantWithMonochord.usdc"
+ELEFANT_SKEL = "/SoC_ElephantWithMonochord/Object/Elefant/_skel"
+MONOCHORD_SKEL = "/SoC_ElephantWithMonochord/Object/Elefant_Monochord_Play/_skel"
+
+
+def composed(layer_path, skeleton: str):
+    """(stage, SkeletonQuery); the query is only valid while the stage is alive."""
+    stage = Usd.Stage.Open(str(layer_path))
+    prim = stage.GetPrimAtPath(skeleton)
+    cache = UsdSkel.Cache()
+    cache.Populate(UsdSkel.Root.Find(prim), Usd.PrimDefaultPredicate)
+    return stage, cache.GetSkelQuery(UsdSkel.Skeleton(prim))
+
+
+def skel_space(query, times) -> np.ndarray:
+    """(T, J, 4, 4) joint transforms in skeleton space, as UsdSkel composes them."""
+    return np.array([np.array(query.ComputeJointSkelTransforms(float(t))) for t in times])
+
+
+def new_motion(clip):
+    """The clip with a bent second joint and the root moved: visibly different motion."""
+    q = np.array(clip.rotations)
+    bend = rot.from_euler("XYZ", np.array([0.0, 0.0, 25.0]))
+    q[:, 1] = rot.compose(q[:, 1], bend)
+    t = np.array(clip.translations)
+    t[:, 0] += np.linspace(0.0, 0.5, clip.n_frames)[:, None] * np.array([1.0, 0.0, 0.0])
+    return clip.replace(rotations=q, translations=t)
+
+
+def assert_world_is(query, times, clip, frames):
+    mats = skel_space(query, times)
+    pos, wq = clip.world()
+    scale = max(1.0, float(np.max(np.abs(pos))))
+    np.testing.assert_allclose(mats[:, :, 3, :3], pos[frames], atol=2e-5 * scale)
+    if clip.scales is None or np.allclose(clip.scales, 1.0):
+        ours = np.swapaxes(rot.to_matrix(wq[frames]), -1, -2)
+        np.testing.assert_allclose(mats[:, :, :3, :3], ours, atol=2e-5)
+
+
+def layer_prims(path):
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    specs = []
+    layer.Traverse(layer.pseudoRoot.path, lambda p: specs.append(p) if p.IsPrimPath() else None)
+    return layer, [layer.GetPrimAtPath(p) for p in specs]
+
+
+@pytest.fixture
+def cesium(data_file, tmp_path):
+    return data_file(CESIUM)
+
+
+def test_over_layer_plays_the_new_motion_and_leaves_the_asset(tmp_path, cesium):
+    before = sha256_file(cesium)
+    clip = usdemo.read_clip(cesium)
+    motion = new_motion(clip)
+    out = usdemo.write_clip(motion, tmp_path / "anim.usda", over=cesium, inputs=[cesium])
+    assert sha256_file(cesium) == before
+    stage, query = composed(out, clip.metadata["usd_skeleton"])
+    frames = np.array([0, 7, 23, 47])
+    times = stage.GetStartTimeCode() + frames  # CesiumMan: 24 time codes per second, 24 fps
+    assert stage.GetStartTimeCode() == clip.metadata["usd_timing"]["first_time_code"]
+    assert_world_is(query, times, motion, frames)
+    # and it is not the asset's motion any more
+    asset_stage, asset_query = composed(cesium, clip.metadata["usd_skeleton"])  # keep the stage alive
+    orig = skel_space(asset_query, times)
+    assert np.max(np.abs(orig[:, :, 3, :3] - skel_space(query, times)[:, :, 3, :3])) > 0.05
+    assert_world_is(asset_query, times, clip, frames)
+
+
+def test_over_layer_holds_only_animation(tmp_path, cesium):
+    clip = usdemo.read_clip(cesium)
+    out = usdemo.write_clip(new_motion(clip), tmp_path / "anim.usda", over=cesium)
+    layer, prims = layer_prims(out)
+    assert len(layer.subLayerPaths) == 1 and not os.path.isabs(layer.subLayerPaths[0])
+    assert os.path.samefile(os.path.join(tmp_path, layer.subLayerPaths[0]), cesium)
+    assert all(p.specifier == Sdf.SpecifierOver for p in prims)
+    assert all(p.typeName in ("", "SkelAnimation") for p in prims)
+    authored = {p.path.pathString: sorted(p.attributes.keys()) for p in prims if p.attributes}
+    assert authored == {clip.metadata["usd_animation"]: ["rotations", "scales", "translations"]}
+    assert os.path.getsize(out) < os.path.getsize(cesium)
+    assert layer.timeCodesPerSecond == 24 and layer.framesPerSecond == 24
+    assert layer.pseudoRoot.GetInfo("metersPerUnit") == 1.0
+    assert layer.customLayerData["usdemo"]["over"]["asset_sha256"] == sha256_file(cesium)
+
+
+def test_usdemo_check_passes_on_the_over_layer(tmp_path, cesium, capsys):
+    out = usdemo.write_clip(new_motion(usdemo.read_clip(cesium)), tmp_path / "anim.usda", over=cesium)
+    assert not failed(validate_file(out))
+    assert main(["check", str(out)]) == 0
+
+
+def test_joints_the_clip_lacks_keep_the_assets_animation(tmp_path, cesium):
+    clip = usdemo.read_clip(cesium)
+    leaf = next(j for j in range(clip.n_joints) if j not in clip.skeleton.parents)
+    kept = [n for i, n in enumerate(clip.joints) if i != leaf]
+    partial = new_motion(clip).with_joints(kept)
+    out = usdemo.write_clip(partial, tmp_path / "anim.usda", over=cesium,
+                            warn=lambda m: None)
+    back = usdemo.read_clip(out)
+    np.testing.assert_allclose(np.abs(np.sum(back.rotations[:, leaf] * clip.rotations[:, leaf], -1)), 1, atol=1e-6)
+    np.testing.assert_allclose(back.translations[:, leaf], clip.translations[:, leaf], atol=1e-6)
+    j1 = back.skeleton.index(partial.joints[1])
+    np.testing.assert_allclose(np.abs(np.sum(back.rotations[:, j1] * partial.rotations[:, 1], -1)), 1, atol=1e-6)
+
+
+def test_cli_convert_over_round_trips_the_asset(tmp_path, cesium, capsys):
+    before = sha256_file(cesium)
+    out = tmp_path / "anim.usda"
+    assert main(["convert", str(cesium), "-o", str(out), "--over"]) == 0
+    assert sha256_file(cesium) == before
+    clip = usdemo.read_clip(cesium)
+    stage, query = composed(out, clip.metadata["usd_skeleton"])
+    times = stage.GetStartTimeCode() + np.array([0, 10, 40])
+    asset_stage, asset_query = composed(cesium, clip.metadata["usd_skeleton"])  # keep the stage alive
+    np.testing.assert_allclose(skel_space(query, times), skel_space(asset_query, times), atol=1e-5)
+    assert main(["check", str(out)]) == 0
+
+
+def test_only_the_chosen_skeleton_of_two_is_overridden(tmp_path, data_file):
+    asset = data_file(ELEPHANT)
+    clip = usdemo.read_clip(asset, skeleton=ELEFANT_SKEL)
+    short = clip.sample_at(np.arange(0, 120, dtype=float))  # 120 frames keep the test fast
+    motion = new_motion(short)
+    out = usdemo.write_clip(motion, tmp_path / "elephant_over.usdc", over=asset)
+    stage, query = composed(out, ELEFANT_SKEL)
+    assert stage.GetTimeCodesPerSecond() == 60 and stage.GetEndTimeCode() - stage.GetStartTimeCode() == 119
+    frames = np.array([0, 50, 119])
+    assert_world_is(query, stage.GetStartTimeCode() + frames, motion, frames)
+    # the monochord keeps its own 3023 samples
+    mono = UsdSkel.Animation(stage.GetPrimAtPath(
+        "/SoC_ElephantWithMonochord/Object/Elefant_Monochord_Play/_anim")).GetRotationsAttr()
+    assert len(mono.GetTimeSamples()) == 3023
+    _, prims = layer_prims(out)
+    assert [p.path.pathString for p in prims if p.attributes] == [clip.metadata["usd_animation"]]
+
+
+ASSET_NO_ANIM = '''#usda 1.0
+(
+    defaultPrim = "Char"
+    metersPerUnit = 1
+    upAxis = "Y"
+    timeCodesPerSecond = 30
+    framesPerSecond = 30
+)
+def SkelRoot "Char"
+{
+    def Skeleton "Skel"
+    {
+        uniform token[] joints = ["Hips", "Hips/Spine", "Hips/Spine/Head"]
+        uniform matrix4d[] restTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,1,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0.5,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0.5,0,1))]
+        uniform matrix4d[] bindTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,1,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,1.5,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,2,0,1))]
+    }
+    def Mesh "Body"
+    {
+    }
+}
+'''
+
+
+def test_asset_without_animation_gets_a_new_bound_skelanimation(tmp_path):
+    asset = tmp_path / "asset" / "char.usda"
+    asset.parent.mkdir()
+    asset.write_text(ASSET_NO_ANIM)
+    before = sha256_file(asset)
+    # a centimetre clip of the same skeleton: 10 frames at 30 fps
+    from usdemo.clip import Clip, Skeleton
+    sk = Skeleton(joints=("Hips", "Spine", "Head"), parents=np.array([-1, 0, 1]),
+                  rest_translations=[[0, 100, 0], [0, 50, 0], [0, 50, 0]],
+                  rest_rotations=np.tile(rot.IDENTITY, (3, 1)))
+    angles = np.zeros((10, 3, 3))
+    angles[:, 1, 2] = np.linspace(0, 40, 10)
+    q = rot.from_euler("XYZ", angles)
+    t = np.tile(sk.rest_translations, (10, 1, 1))
+    t[:, 0, 0] = np.linspace(0, 90, 10)
+    clip = Clip(skeleton=sk, translations=t, rotations=q, fps=30.0, meters_per_unit=0.01)
+    out = usdemo.write_clip(clip, tmp_path / "shots" / "over.usda", over=asset)
+    assert sha256_file(asset) == before
+    stage, query = composed(out, "/Char/Skel")
+    assert str(query.GetAnimQuery().GetPrim().GetPath()) == "/Char/Skel/Animation"
+    assert UsdSkel.Skeleton(stage.GetPrimAtPath("/Char/Skel")).GetPrim().HasAPI(UsdSkel.BindingAPI)
+    frames = np.array([0, 4, 9])
+    in_metres = clip.replace(translations=clip.translations * 0.01, meters_per_unit=1.0)
+    assert_world_is(query, frames.astype(float), in_metres, frames)
+    assert Sdf.Layer.FindOrOpen(str(out)).subLayerPaths[0] == "../asset/char.usda"
+    assert main(["check", str(out)]) == 0
+
+
+def test_a_clip_sharing_no_joint_is_refused_and_nothing_written(tmp_path, cesium):
+    clip = usdemo.read_clip(cesium)
+    from usdemo.clip import Skeleton
+    sk = clip.skeleton
+    renamed = Skeleton(joints=tuple(f"x{j}" for j in range(sk.n_joints)), parents=sk.parents,
+                       rest_translations=sk.rest_translations, rest_rotations=sk.rest_rotations)
+    with pytest.raises(OutputError, match="shares no joint"):
+        usdemo.write_clip(clip.replace(skeleton=renamed, metadata={}), tmp_path / "o.usda", over=cesium)
+    assert list(tmp_path.iterdir()) == []
