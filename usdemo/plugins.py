@@ -13,6 +13,7 @@ claim one extension are an error only when selection by extension would have to 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -78,29 +79,49 @@ class PluginHost:
         for name, module in BUILTIN_PLUGINS.items():
             if name in disabled:
                 continue
-            self.pm.register(importlib.import_module(module), name=name)
+            self._register(importlib.import_module(module), name, "usdemo")
             self._dist[name] = ("usdemo", __version__)
         for name, plugin in (extra_plugins or {}).items():
             if name not in disabled:
-                self.pm.register(plugin, name=name)
+                self._register(plugin, name, "registered in-process")
                 self._dist[name] = ("(registered in-process)", "")
         if autoload is None:
             autoload = not _autoload_disabled()
         if autoload:
-            try:
-                self.pm.load_setuptools_entrypoints(hookspecs.PROJECT)
-            except Exception as exc:  # a broken third-party plugin must say who it is
-                raise PluginError(f"loading a plugin from the 'usdemo' entry points failed: {exc}") from exc
-            for plugin, dist in self.pm.list_plugin_distinfo():
-                name = self.pm.get_name(plugin)
-                self._dist[name] = (dist.metadata["name"], dist.version)
+            self._load_entry_points()
         try:
             self.pm.check_pending()
         except pluggy.PluginValidationError as exc:
-            raise PluginError(f"plugin {exc.plugin!r} implements an unknown hook: {exc}") from exc
+            who = self.pm.get_name(exc.plugin) or repr(exc.plugin)
+            dist = self._dist.get(who, ("?", ""))[0]
+            raise PluginError(f"plugin {who!r} ({dist}) implements an unknown hook: {exc}") from exc
         self.records: dict[str, list[Registered]] = {k: [] for k in KINDS}
         for kind, (hook, cls) in KINDS.items():
             self._collect(kind, hook, cls)
+
+    def _register(self, plugin: Any, name: str, dist: str) -> None:
+        try:
+            self.pm.register(plugin, name=name)
+        except (pluggy.PluginValidationError, ValueError) as exc:  # a bad hook signature; a name taken
+            raise PluginError(f"plugin {name!r} ({dist}) cannot be registered: {exc}") from exc
+
+    def _load_entry_points(self) -> None:
+        """pluggy's load_setuptools_entrypoints, but a plugin that fails to import says who it is."""
+        for dist in list(importlib.metadata.distributions()):
+            for ep in dist.entry_points:
+                if ep.group != hookspecs.PROJECT or self.pm.get_plugin(ep.name) or self.pm.is_blocked(ep.name):
+                    continue
+                dist_name = dist.metadata["name"]
+                try:
+                    plugin = ep.load()
+                except Exception as exc:  # a broken third-party plugin must say who it is
+                    raise PluginError(f"plugin {ep.name!r} (distribution {dist_name} {dist.version}) failed to "
+                                      f"load from entry point {ep.value!r}: {type(exc).__name__}: {exc}; "
+                                      f"disable it with USDEMO_DISABLED_PLUGINS={ep.name}") from exc
+                if self.pm.is_registered(plugin):  # the same module under another name already
+                    continue
+                self._register(plugin, ep.name, dist_name)
+                self._dist[ep.name] = (dist_name, dist.version)
 
     def _collect(self, kind: str, hook: str, cls: type) -> None:
         seen: dict[str, Registered] = {}
