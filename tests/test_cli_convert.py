@@ -310,3 +310,9 @@ def test_convert_over_writes_an_override_layer_and_leaves_the_asset(tmp_path, cl
     layer = Sdf.Layer.FindOrOpen(str(anim))
     assert list(layer.subLayerPaths) == ["asset.usda"]
     assert run(capsys, "check", anim)[:2] == (0, "Success!\n")
+
+
+def test_over_refuses_another_writer(tmp_path, clip_file, capsys):
+    code, _, err = run(capsys, "convert", clip_file, "-o", tmp_path / "o.npz", "--over", "--writer", "npz")
+    assert code == 1 and "--over writes a USD override layer" in err
+    assert not (tmp_path / "o.npz").exists()

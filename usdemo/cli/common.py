@@ -140,6 +140,9 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
         asset = over_asset if over_asset is not None else (inputs[0][0] if inputs else None)
         if asset is None:
             raise UsdemoError("--over needs a USD asset to override")
+        writer = getattr(args, "writer", None)
+        if writer and writer != "usdskel":
+            raise UsdemoError(f"--over writes a USD override layer; it cannot be used with --writer {writer}")
         opts["over"] = os.fspath(asset)
         if getattr(args, "skeleton", None):
             opts["skeleton"] = args.skeleton  # which of the asset's Skeletons the layer animates
