@@ -128,6 +128,22 @@ def test_duplicate_joints_are_an_error(layer_path):
     assert "usdemo:JointArrays" in codes(layer_path, "error")
 
 
+def test_animated_joint_missing_from_the_skeleton_is_an_error(layer_path):
+    def fn(layer):
+        layer.GetAttributeAtPath(ANIM + ".joints").default = Vt.TokenArray(
+            ["Hips", "Hips/Spine", "Hips/Spine/Arm", "Hips/Spine/Tail"])
+    edit(layer_path, fn)
+    issues = [i for i in validate_file(layer_path) if i.code == "usdemo:JointArrays"]
+    assert issues and "'Hips/Spine/Tail'" in issues[0].message
+
+
+def test_skeleton_outside_a_skel_root_is_reported(layer_path):
+    edit(layer_path, lambda layer: setattr(layer.GetPrimAtPath(ROOT), "typeName", "Xform"))
+    found = codes(layer_path)
+    assert "usdemo:SkelRoot" in found
+    assert failed(validate_file(layer_path))
+
+
 # -- the command ----------------------------------------------------------------------------
 
 def test_cli_success(layer_path, capsys):
