@@ -93,12 +93,19 @@ def read_input(args: argparse.Namespace, path: str | os.PathLike, **extra: Any) 
 
 def check_output(args: argparse.Namespace, output: str | os.PathLike | None = None, *,
                  inputs: Iterable[str | os.PathLike] = ()) -> Path:
-    """Refuse the output early (equal to an input; exists without --force; no writer for it),
-    before any input is read. Returns the output path."""
+    """Refuse the output early (equal to an input; exists without --force; no writer for it;
+    --over with a non-USD writer), before any input is read. Returns the output path."""
     out = Path(output if output is not None else args.output)
+    _check_over(args)
     from ..plugins import get_host
     get_host().by_extension("writer", out, getattr(args, "writer", None))
     return check_output_path(out, inputs=inputs, force=getattr(args, "force", False))
+
+
+def _check_over(args: argparse.Namespace) -> None:
+    writer = getattr(args, "writer", None)
+    if getattr(args, "over", False) and writer and writer != "usdskel":
+        raise UsdemoError(f"--over writes a USD override layer; it cannot be used with --writer {writer}")
 
 
 def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
@@ -140,9 +147,7 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
         asset = over_asset if over_asset is not None else (inputs[0][0] if inputs else None)
         if asset is None:
             raise UsdemoError("--over needs a USD asset to override")
-        writer = getattr(args, "writer", None)
-        if writer and writer != "usdskel":
-            raise UsdemoError(f"--over writes a USD override layer; it cannot be used with --writer {writer}")
+        _check_over(args)
         opts["over"] = os.fspath(asset)
         if getattr(args, "skeleton", None):
             opts["skeleton"] = args.skeleton  # which of the asset's Skeletons the layer animates
