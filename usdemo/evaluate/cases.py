@@ -27,7 +27,7 @@ Format::
     T = "bandai/dataset-2/dataset-2_run_normal_001.bvh"
     G = ["bandai/dataset-2/dataset-2_run_exhausted_001.bvh", "..."]
     intensity = 1.0                           # optional
-    params = { }                              # optional, estimator params (every estimator gets them)
+    params = { "variance-bbox" = { } }        # optional: params per estimator name
     note = "free text"                        # optional
 
 Errors name the file, and the line of the offending ``[[case]]`` table where tomllib does not
@@ -160,8 +160,9 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
     if isinstance(intensity, bool) or not isinstance(intensity, (int, float)):
         raise bad(f"case {name!r}: intensity must be a number, got {intensity!r}")
     params = entry.get("params", {})
-    if not isinstance(params, dict):
-        raise bad(f"case {name!r}: params must be a table")
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise bad(f"case {name!r}: params must be a table of tables, one per estimator name "
+                  '(params = { "variance-bbox" = { ... } })')
     return Case(name=name, style=str(entry.get("style", "")), group=str(entry.get("group", "")),
                 B=resolve(entry["B"], "B"), E=resolve(entry["E"], "E"), T=resolve(entry["T"], "T"),
                 G=tuple(resolve(t, "G") for t in takes), intensity=float(intensity), params=dict(params),

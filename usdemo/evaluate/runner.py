@@ -99,7 +99,7 @@ def timing_only(b: Clip, e: Clip, t: Clip) -> Clip:
 
 
 def _estimator_method(name: str, case: Case) -> Callable[[Clip, Clip, Clip], Clip]:
-    params = case.params.get(name, {}) if isinstance(case.params.get(name, {}), dict) else {}
+    params = dict(case.params.get(name, {}))
 
     def run(b: Clip, e: Clip, t: Clip) -> Clip:
         out, _ = api.transfer(b, e, t, estimator=name, params=params, intensity=case.intensity)
@@ -136,8 +136,9 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
     joints = tuple(n for n in t.joints if all(n in s.joints for s in g_stats))
     result = CaseResult(case=case, rows=[], joints=joints)
     result.sigma["T"] = t_stats.select(list(joints)).sigma_second
-    result.sigma["G"] = np.nanmean([s.select(list(joints)).sigma_second for s in g_stats], axis=0) \
-        if joints else np.zeros(0)
+    g_sigma = np.array([s.select(list(joints)).sigma_second for s in g_stats]).reshape(len(g_stats), -1)
+    n_ok = np.sum(np.isfinite(g_sigma), axis=0)
+    result.sigma["G"] = np.where(n_ok > 0, np.nansum(g_sigma, axis=0) / np.maximum(n_ok, 1), np.nan)
     for name, method in methods_for(case, estimators):
         start = time.perf_counter()
         row: dict[str, Any] = {k: float("nan") for k in COLUMNS}

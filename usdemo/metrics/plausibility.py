@@ -21,7 +21,8 @@ planted foot gives 0; a foot sliding at v m/s gives v.
 Ground penetration (per frame, the lowest foot joint): depth_t = max(0, ground - min_foot h_t);
 reported as the mean and the maximum over frames, metres.
 
-Bone length (per joint j with parent p, world): L_j,t = |x_j,t - x_p,t|. The deviation of a clip
+Bone length (per joint j with parent p, world): L_j,t = |x_j,t - x_p,t|, for every joint below
+the pelvis (the pelvis's own "bone" to a static root is the travel). The deviation of a clip
 from reference lengths L*_j (its own medians, or another clip's, matched by name):
 
     bone_dev = mean_j,t |L_j,t - L*_j|          metres;  relative: the same over L*_j > 1 cm, / L*_j
@@ -82,6 +83,16 @@ def bone_lengths(clip: Clip) -> np.ndarray:
     return out
 
 
+def _pelvis_and_above(clip: Clip) -> set[str]:
+    """Names of the pelvis and its ancestors: their "bones" are travel, not limbs."""
+    j = common.body(clip).pelvis
+    out = set()
+    while j >= 0:
+        out.add(clip.joints[j])
+        j = int(clip.skeleton.parents[j])
+    return out
+
+
 def bone_length_deviation(clip: Clip, reference: Clip | None = None) -> tuple[float, float]:
     """(metres, relative) mean |L - L*| over bones and frames; L* from ``reference`` (by name) or own medians."""
     names = clip.joints if reference is None else common.common_joints(clip, reference)
@@ -90,8 +101,10 @@ def bone_length_deviation(clip: Clip, reference: Clip | None = None) -> tuple[fl
         ref = np.median(lengths, axis=0)
     else:
         ref = np.median(bone_lengths(reference), axis=0)[common.indices(reference, names)]
-    roots = clip.skeleton.parents[common.indices(clip, names)] < 0
-    lengths, ref = lengths[:, ~roots], ref[~roots]
+    # bones from the pelvis up (a static BVH root to the travelling pelvis) are not body parts
+    top = _pelvis_and_above(clip)
+    keep = np.array([n not in top for n in names], dtype=bool)
+    lengths, ref = lengths[:, keep], ref[keep]
     if lengths.size == 0:
         return 0.0, 0.0
     dev = np.abs(lengths - ref)

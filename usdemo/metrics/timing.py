@@ -1,18 +1,21 @@
 """Timing of a clip: duration, gait cycle period, root speed.
 
-Gait period from autocorrelation. The signal x_t (F, D) is the root-relative joint positions in
-the heading frame (:func:`usdemo.metrics.common.heading_frame_positions`), each channel with its
-mean removed. The normalised autocorrelation at lag k (overlap-normalised, so a lag is not
+Gait period from autocorrelation. The signal x_t (F-1, D) is the frame-to-frame velocity of
+the root-relative joint positions in the heading frame
+(:func:`usdemo.metrics.common.heading_frame_positions`), each channel with its mean removed.
+Velocities, not positions: real takes start and stop (Bandai dataset-2 walks accelerate from
+standstill), and the slow trend of the positions would swamp the cycle. The normalised autocorrelation at lag k (overlap-normalised, so a lag is not
 penalised for its shorter overlap) is
 
     rho(k) = sum_t <x_t, x_t+k> / sqrt( sum_t |x_t|^2 * sum_t |x_t+k|^2 )   t = 0 .. F-1-k
 
 computed for every lag at once (numerator by FFT, denominators by cumulative sums). The
-period is the lag of the highest local maximum of rho with rho >= ``min_corr`` between
-``min_period`` seconds and 2/3 of the clip (so at least 1.5 cycles were seen), refined to a
-fraction of a frame by a parabola through the peak and its neighbours. A full gait cycle
-(left and right step) correlates better than a half cycle because left and right differ, so
-the highest peak is the stride.
+period is the lag of the first local maximum of rho within 10 % of the highest one (multiples
+of the period correlate about as well), with rho >= ``min_corr``, between ``min_period`` seconds
+and 2/3 of the clip (so at least 1.5 cycles were seen), refined to a fraction of a frame by a
+parabola through the peak and its neighbours. A full gait cycle (left and right step)
+correlates far better than a half cycle because left and right differ (on Bandai data the
+half-cycle lag even correlates negatively), so the period found is the stride.
 
 A clip too short for 1.5 cycles but whose last pose matches its first (an in-place loop, such
 as the Bandai dataset-1 ``run_normal_001``) is one cycle: the period is its length,
@@ -52,21 +55,24 @@ def gait_period(clip: Clip, *, min_period: float = 0.3, min_corr: float = 0.5) -
     """Gait cycle period in seconds (NaN when no cycle is found); see the module docstring."""
     x = common.heading_frame_positions(clip)
     f = clip.n_frames
-    if f >= 4:
-        rho = autocorrelation(x)
+    if f >= 5:
+        rho = autocorrelation(np.diff(x, axis=0))
+        f -= 1
         lo = max(1, int(np.ceil(min_period * clip.fps)))
         hi = int(np.floor(2 * f / 3))
         if hi > lo + 1:
             peaks, _ = find_peaks(rho[:hi + 1])
             peaks = peaks[(peaks >= lo) & (rho[peaks] >= min_corr)]
             if len(peaks):
-                p = int(peaks[np.argmax(rho[peaks])])
+                # multiples of the period correlate as well as the period itself: take the first
+                # peak within 10 % of the best
+                p = int(peaks[np.nonzero(rho[peaks] >= 0.9 * rho[peaks].max())[0][0]])
                 y0, y1, y2 = rho[p - 1], rho[p], rho[min(p + 1, f - 1)]
                 den = y0 - 2 * y1 + y2
                 shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
                 return float((p + np.clip(shift, -0.5, 0.5)) / clip.fps)
-    if f >= 4 and _is_loop(x):
-        return float(f / clip.fps)
+    if clip.n_frames >= 4 and _is_loop(x):
+        return float(clip.n_frames / clip.fps)
     return float("nan")
 
 

@@ -1,0 +1,218 @@
+"""usdemo evaluate: case files, the runner, the report, the command (synthetic and real data)."""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import pytest
+
+import usdemo
+from usdemo import api, samples
+from usdemo.cli import main
+from usdemo.errors import InputError
+from usdemo.evaluate import cases as case_mod
+from usdemo.evaluate import report, runner
+from usdemo.records import EstimatorSpec
+from usdemo.testing import registered_plugin
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def synth(tmp_path):
+    """A data root holding sample clips as UsdSkel layers: B, E, T and two takes of G."""
+    root = tmp_path / "data"
+    clips = {
+        "walk.usda": samples.neutral_walk(),
+        "tired_walk.usda": samples.tired_walk(),
+        "run.usda": samples.neutral_run(),
+        # the "captured" tired run: leaning, smaller, slower (two takes that differ a little)
+        "tired_run_1.usda": samples.neutral_run(lean=16.0, head_drop=12.0, amplitude=0.75, cadence=1.1),
+        "tired_run_2.usda": samples.neutral_run(lean=15.0, head_drop=13.0, amplitude=0.78, cadence=1.05),
+    }
+    for name, clip in clips.items():
+        api.write_clip(clip, root / name)
+    return root
+
+
+def _case_file(path: Path, root: Path, n: int = 2, extra: str = "") -> Path:
+    body = [f'data_root = "{root.as_posix()}"\n']
+    for k in range(n):
+        body.append(f'''
+[[case]]
+name = "synthetic-{k}"
+group = "samples walk -> run"
+style = "{'tired' if k % 2 == 0 else 'weary'}"
+B = "walk.usda"
+E = "tired_walk.usda"
+T = "run.usda"
+G = ["tired_run_1.usda", "tired_run_2.usda"]
+{extra}''')
+    path.write_text("".join(body), encoding="utf-8")
+    return path
+
+
+def test_case_file_is_parsed_and_resolved(tmp_path, synth):
+    cases = case_mod.load_cases(_case_file(tmp_path / "c.toml", synth))
+    assert [c.name for c in cases] == ["synthetic-0", "synthetic-1"]
+    c = cases[0]
+    assert c.B == synth / "walk.usda" and c.G == (synth / "tired_run_1.usda", synth / "tired_run_2.usda")
+    assert c.intensity == 1.0 and c.style == "tired" and c.source.endswith(":3")
+
+
+def test_case_paths_are_relative_to_usdemo_data(tmp_path, synth, monkeypatch):
+    f = tmp_path / "c.toml"
+    f.write_text('[[case]]\nname = "x"\nB = "walk.usda"\nE = "tired_walk.usda"\nT = "run.usda"\n'
+                 'G = "tired_run_1.usda"\n', encoding="utf-8")
+    monkeypatch.delenv("USDEMO_DATA", raising=False)
+    with pytest.raises(InputError, match="USDEMO_DATA is not set") as err:
+        case_mod.load_cases(f)
+    assert err.value.path == str(f)
+    monkeypatch.setenv("USDEMO_DATA", str(synth))
+    (c,) = case_mod.load_cases(f)
+    assert c.T == synth / "run.usda" and c.G == (synth / "tired_run_1.usda",)
+
+
+@pytest.mark.parametrize("text, line, message", [
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "tired_walk.usda"\nT = "run.usda"\n', 1, "has no G path"),
+    ('\n\n[[case]]\nname = "x"\nB = "walk.usda"\nE = "nope.usda"\nT = "run.usda"\nG = "run.usda"\n', 3,
+     "E file .*nope.usda does not exist"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\nspeed = 2\n', 1,
+     "unknown key"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     '[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n', 7, "used twice"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = 3\nT = "run.usda"\nG = "run.usda"\n', 1, "E must be a path"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     'params = { k = 1 }\n', 1, "table of tables"),
+])
+def test_case_file_errors_name_the_line(tmp_path, synth, text, line, message):
+    f = tmp_path / "bad.toml"
+    f.write_text(f'data_root = "{synth.as_posix()}"\n' + text, encoding="utf-8")
+    with pytest.raises(InputError, match=message) as err:
+        case_mod.load_cases(f)
+    assert err.value.path == str(f) and err.value.line == line + 1
+
+
+def test_invalid_toml_gives_line_and_column(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('[[case]]\nname = "x\n', encoding="utf-8")
+    with pytest.raises(InputError, match="not valid TOML") as err:
+        case_mod.load_cases(f)
+    assert err.value.line == 2 and err.value.column is not None
+
+
+def test_subset_spreads_over_groups_and_styles():
+    def c(g, s, k):
+        return case_mod.Case(name=f"{g}{s}{k}", style=s, group=g, B=Path("b"), E=Path("e"), T=Path("t"),
+                             G=(Path("g"),))
+    cases = [c(g, s, k) for g in "AB" for s in "xyz" for k in range(3)]
+    picked = case_mod.subset(cases, 4)
+    assert [p.name for p in picked] == ["Ax0", "Bx0", "Ay0", "By0"]
+    assert case_mod.subset(cases, 100) == cases
+
+
+def test_runner_rows_baselines_and_estimator(tmp_path, synth):
+    cases = case_mod.load_cases(_case_file(tmp_path / "c.toml", synth, n=1))
+    run = runner.run_cases(cases, ["variance-bbox"])
+    rows = {r["method"]: r for r in run.rows}
+    assert list(rows) == ["identity", "timing-only", "variance-bbox"]
+    ident = rows["identity"]
+    assert ident["gap_closed"] == 0.0 and ident["d_OG"] == pytest.approx(ident["d_TG"])
+    assert ident["bone_dev_O_vs_T_m"] == pytest.approx(0.0, abs=1e-9)
+    assert ident["skating_O_mps"] == pytest.approx(ident["skating_T_mps"])
+    # the floor is the distance between the two takes; the ceiling follows from it
+    assert ident["floor"] > 0 and ident["ceiling"] == pytest.approx(1 - ident["floor"] / ident["d_TG"])
+    timing_row = rows["timing-only"]
+    t = samples.neutral_run()
+    n_o = round(samples.tired_walk().n_frames / samples.neutral_walk().n_frames * t.n_frames)
+    assert timing_row["duration_O_s"] == pytest.approx((n_o - 1) / t.fps)
+    est = rows["variance-bbox"]
+    assert est["error"] == "" and math.isfinite(est["gap_closed"]) and math.isfinite(est["dtw_pos_err_m"])
+    # the sample tired walk leans forward more than the neutral one: the estimator must lean T forward
+    assert est["lean_O_deg"] > ident["lean_O_deg"]
+    assert set(run.results[0].sigma) >= {"T", "G", "identity", "timing-only", "variance-bbox"}
+
+
+def _failing_plugin():
+    def estimate(neutral, emotional, params):
+        raise ValueError("this estimator always fails")
+
+    class Plugin:
+        @usdemo.hookimpl
+        def usdemo_estimators(self):
+            return [EstimatorSpec(name="broken", description="fails", estimate=estimate,
+                                  apply=lambda c, t, i, p: t)]
+    return Plugin()
+
+
+def test_a_failing_estimator_is_a_row_not_a_crash(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    with registered_plugin(_failing_plugin(), "broken-plugin"):
+        code = main(["evaluate", str(f), "--estimator", "broken", "-o", str(tmp_path / "rep"), "--no-plots"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "1 (case, estimator) runs failed" in err
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "error: synthetic-0 / broken: ValueError: this estimator always fails" in md
+
+
+def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=2)
+    out = tmp_path / "rep"
+    code = main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "## Median share of the gap closed" in printed and "variance-bbox" in printed
+    md = (out / "report.md").read_text()
+    for heading in ("per style", "Plausibility and timing", "Noise floor per group", "Every case"):
+        assert heading in md
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 * 3 and list(rows[0]) == list(runner.COLUMNS)
+    assert {r["method"] for r in rows} == {"identity", "timing-only", "variance-bbox"}
+    assert (out / "plots" / "gap_closed_samples_walk_-_run.png").stat().st_size > 1000
+    assert (out / "plots" / "gap_closed_by_style.png").is_file()
+    assert (out / "plots" / "sigma" / "synthetic-0.png").is_file()
+    # a second run refuses to overwrite the report without --force
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out)]) == 1
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out), "--force",
+                 "--no-plots", "--subset", "1"]) == 0
+
+
+def test_unknown_estimator_fails_before_running(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    assert main(["evaluate", str(f), "--estimator", "nope", "-o", str(tmp_path / "rep")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("usdemo: error: unknown estimator 'nope'") and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "rep" / "report.md").exists()
+
+
+def test_markdown_median_notes_missing_values():
+    rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
+    assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"
+    assert report.median([float("nan")]) != report.median([float("nan")])  # NaN
+
+
+def test_shipped_case_files_resolve(data_dir):
+    for name, count in (("bandai-dataset-2.toml", 48), ("bandai-dataset-1.toml", 84)):
+        cases = case_mod.load_cases(REPO / "benchmarks" / "cases" / name)
+        assert len(cases) == count
+        assert all(p.is_file() for c in cases for p in c.paths())
+
+
+def test_quick_evaluation_on_real_data(data_dir, tmp_path, capsys):
+    """The CI run: a spread of shipped dataset-2 cases with the default estimator (seconds)."""
+    out = tmp_path / "rep"
+    code = main(["evaluate", str(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml"), "--quick",
+                 "--estimator", "variance-bbox", "-o", str(out), "--no-plots"])
+    assert code == 0, capsys.readouterr().err
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len({r["case"] for r in rows}) == 4
+    for r in rows:
+        assert r["error"] == ""
+        assert float(r["d_TG"]) > float(r["floor"]) > 0  # real takes differ, but less than walk from run
+        if r["method"] == "identity":
+            assert float(r["gap_closed"]) == 0.0 and float(r["bone_dev_O_vs_T_m"]) < 1e-9
