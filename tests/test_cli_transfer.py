@@ -367,3 +367,63 @@ def test_refuses_overwriting(tmp_path, files, tiny, capsys):
     rc, _, err = _run(["apply", comp, files["run"], "-o", existing, "--force"], capsys)
     assert rc == 0, err
     assert api.read_clip(existing).n_frames == samples.NEUTRAL_RUN.n_frames
+
+
+# -- real captures (skipped unless USDEMO_DATA is set) ----------------------------------------------
+def test_real_bandai_walk_exhausted_to_run(tmp_path, data_file, capsys):
+    d = "bandai/dataset-2/dataset-2_{}_001.bvh"
+    neutral, emotional, target = (data_file(d.format(n)) for n in ("walk_normal", "walk_exhausted", "run_normal"))
+    out, comp = tmp_path / "exhausted_run.usda", tmp_path / "exhausted.emotion.usda"
+    rc, _, err = _run(["transfer", "--neutral", neutral, "--emotional", emotional, target, "-o", out,
+                       "--component-out", comp], capsys)
+    assert rc == 0, err
+    c = api.load_component(comp)
+    run, got = api.read_clip(target), api.read_clip(out)
+    assert c.joints == run.joints  # one skeleton for the three takes
+    assert got.joints == run.joints
+    assert abs(got.n_frames - run.n_frames * c.frame_ratio) <= 1
+    assert _usdemo_data(out)["component"]["sha256"] == sha256_file(comp)
+
+
+XIA_TO_BANDAI = {"Spine1": "Chest"} | {
+    f"{side}{xia}": f"{bandai}_{side[0]}" for side in ("Left", "Right")
+    for xia, bandai in (("Shoulder", "Shoulder"), ("Arm", "UpperArm"), ("ForeArm", "LowerArm"), ("Hand", "Hand"),
+                        ("UpLeg", "UpperLeg"), ("Leg", "LowerLeg"), ("Foot", "Foot"), ("ToeBase", "Toes"))}
+
+
+def test_real_cross_skeleton_with_a_joint_map(tmp_path, data_file, capsys):
+    """Xia (CMU names, 120 fps) neutral and sexy walks onto a Bandai run (other names, 30 fps)."""
+    import json
+    jm = tmp_path / "xia_to_bandai.json"
+    jm.write_text(json.dumps(XIA_TO_BANDAI))
+    target = data_file("bandai/dataset-2/dataset-2_run_normal_001.bvh")
+    out = tmp_path / "o.usda"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", UsdemoWarning)
+        rc, _, err = _run(["transfer", "--neutral", data_file("xia/neutral_01_000.bvh"),
+                           "--emotional", data_file("xia/sexy_01_000.bvh"), target, "-o", out,
+                           "--joint-map", jm], capsys)
+    assert rc == 0, err
+    [warning] = err.splitlines()
+    kept = warning.split("keep their motion: ")[1].split(";")[0].split(", ")
+    # Head_End exists in both (an exact match); the other end sites and the static top root do not
+    assert set(kept) == {"joint_Root", "Hand_L_End", "Hand_R_End", "Toes_L_End", "Toes_R_End"}
+    assert "component joints not in the target are unused: LHipJoint" in warning
+    got = api.read_clip(out)
+    assert got.joints == api.read_clip(target).joints and got.fps == pytest.approx(30.0, rel=1e-4)
+
+
+def test_real_mixamo_target_matches_through_the_namespace(tmp_path, data_file, capsys):
+    """A component of the samples (plain names) on a Mixamo export (``mixamorig:`` names)."""
+    comp = api.save_component(api.extract(samples.neutral_walk(), samples.tired_walk()),
+                              tmp_path / "tired.emotion.usda")
+    target = data_file("bvh-quirks/20tab__test_freebvh.bvh")
+    out = tmp_path / "o.usda"
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", UsdemoWarning)
+        rc, _, err = _run(["apply", comp, target, "-o", out], capsys)
+    assert rc == 0, err
+    kept = err.split("keep their motion: ")[1]
+    assert "unused" not in err  # every sample joint found its mixamorig: counterpart
+    for body in ("mixamorig:Hips", "mixamorig:Spine", "mixamorig:LeftArm", "mixamorig:RightUpLeg"):
+        assert body not in kept.split(", ")

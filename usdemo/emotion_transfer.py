@@ -264,9 +264,13 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     _check_length(target, "target")
     jm = as_joint_map(joint_map)
     match = match_target(component.joints, target, jm)
+    notes = []
     if match.unmatched_dst:
-        warnings.warn(f"target joints with no emotion component keep their motion: "
-                      f"{_list(match.unmatched_dst)}", UsdemoWarning, stacklevel=2)
+        notes.append(f"target joints with no emotion component keep their motion: {_list(match.unmatched_dst)}")
+    if match.unmatched_src:
+        notes.append(f"component joints not in the target are unused: {_list(match.unmatched_src)}")
+    if notes:
+        warnings.warn("; ".join(notes), UsdemoWarning, stacklevel=2)
     if intensity == 0.0:
         return target
     keyed = _rekey(component, match.src, [match.dst_names[d] for d in match.dst])
