@@ -427,3 +427,56 @@ def test_real_mixamo_target_matches_through_the_namespace(tmp_path, data_file, c
     assert "unused" not in err  # every sample joint found its mixamorig: counterpart
     for body in ("mixamorig:Hips", "mixamorig:Spine", "mixamorig:LeftArm", "mixamorig:RightUpLeg"):
         assert body not in kept.split(", ")
+
+
+# -- the Python API -----------------------------------------------------------------------------------
+def test_parse_params_and_values():
+    from usdemo.emotion_transfer import parse_params, parse_value
+    assert parse_params(["a=3", "b=-1.5e-3", "c=TRUE", "d=off", "e=initial", "f= x y "]) == {
+        "a": 3, "b": -0.0015, "c": True, "d": False, "e": "initial", "f": " x y "}
+    assert type(parse_value("3")) is int and type(parse_value("3.0")) is float
+    from usdemo.errors import UsdemoError
+    with pytest.raises(UsdemoError, match="given twice"):
+        parse_params(["a=1", "a=2"])
+
+
+def test_check_intensity():
+    from usdemo.emotion_transfer import check_intensity
+    from usdemo.errors import UsdemoError
+    assert check_intensity(" 0.25 ") == 0.25 and check_intensity(2) == 2.0 and check_intensity(np.float32(1)) == 1.0
+    for bad in (True, None, float("nan"), "1e999", [1]):
+        with pytest.raises(UsdemoError, match="intensity must be a"):
+            check_intensity(bad)
+
+
+def test_api_matches_joints_across_names(tiny):
+    neutral, tired, run = samples.neutral_walk(), samples.tired_walk(), samples.neutral_run()
+    sk = tired.skeleton
+    ns = Skeleton(tuple("mixamorig:" + n for n in sk.joints), sk.parents, sk.rest_translations, sk.rest_rotations)
+    component = api.extract(neutral, tired.replace(skeleton=ns), estimator="tiny")  # tiny asserts equal names
+    assert component.joints == neutral.joints
+    reference = api.extract(neutral, tired, estimator="tiny")
+    np.testing.assert_allclose(component.value("alpha"), reference.value("alpha"), rtol=1e-12)
+    target = run.replace(skeleton=Skeleton(tuple(n.lower() for n in run.joints), run.skeleton.parents,
+                                           run.skeleton.rest_translations, run.skeleton.rest_rotations))
+    out = api.apply(component, target)
+    assert out.joints == target.joints
+    np.testing.assert_allclose(out.rotations, api.apply(component, run).rotations)
+    assert api.apply(component, target, intensity=0) is target
+
+
+def test_api_warns_about_unmatched_pair_joints(tiny):
+    with pytest.warns(UsdemoWarning, match=r"no counterpart get no emotion component: emotional: Jaw"):
+        c = api.extract(samples.neutral_walk(), _with_jaw(samples.tired_walk()), estimator="tiny")
+    assert "Jaw" not in c.joints
+
+
+def test_api_params_recorded_and_validated(tiny):
+    from usdemo.errors import UsdemoError
+    c = api.extract(samples.neutral_walk(), samples.tired_walk(), estimator="tiny", params={"gain": 3})
+    assert c.params == {"gain": 3.0, "retime": True} and type(c.params["gain"]) is float
+    with pytest.raises(UsdemoError, match=r"has no parameter 'gian' \(known: gain, retime\)"):
+        api.apply(c, samples.neutral_run(), params={"gian": 1})
+    out, c2 = api.transfer(samples.neutral_walk(), samples.tired_walk(), samples.neutral_run(),
+                           estimator="tiny", params={"retime": False}, intensity=0.5)
+    assert out.n_frames == samples.neutral_run().n_frames and c2.params["retime"] is False
