@@ -124,6 +124,11 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
     return out
 
 
+def check_params(estimator: str, params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The merged params ``estimator`` would use for ``params`` (for failing before reading inputs)."""
+    return resolve_params(_estimator(estimator), params)
+
+
 def check_intensity(intensity: Any) -> float:
     """``intensity`` as a finite float (strings are parsed); UsdemoError otherwise."""
     value = intensity

@@ -12,7 +12,7 @@ from pathlib import Path
 from .. import api, samples
 from ..atomic import check_output_path, sha256_file
 from ..clip import ClipSource
-from ..emotion_transfer import DEFAULT_ESTIMATOR, component_summary
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
 from ..provenance import make_provenance
 from .extract import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     estimator = args.estimator or DEFAULT_ESTIMATOR
+    check_params(estimator, params)
     argv = getattr(args, "argv", None)
 
     clips = {name: make() for name, make in samples.SAMPLES.items()}

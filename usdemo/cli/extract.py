@@ -16,7 +16,7 @@ from .. import api
 from ..atomic import check_output_path
 from ..component_file import USD_SUFFIXES, is_component_file
 from ..emotion import EmotionComponent
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, parse_params
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, check_params, parse_params
 from ..errors import OutputError
 from ..joint_map import JointMap, load_joint_map
 from ..provenance import make_provenance
@@ -97,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional]
     out = check_component_output(args.output, inputs=inputs, force=args.force)
     params = params_of(args)
+    check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)
     neutral = common.read_input(args, args.neutral)
     emotional = common.read_input(args, args.emotional)

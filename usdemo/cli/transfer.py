@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from .. import api
-from ..emotion_transfer import DEFAULT_ESTIMATOR, component_summary
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
 from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
             raise OutputError("--component-out and -o name the same file")
     intensity = intensity_of(args)
     params = params_of(args)
+    check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)
     neutral = common.read_input(args, args.neutral)
     emotional = common.read_input(args, args.emotional)
