@@ -22,15 +22,24 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     f, j = translations.shape[:2]
     pos = np.empty((f, j, 3))
     wq = np.empty((f, j, 4))
+    # A joint's column of an (F, J, k) array is strided; work on contiguous (F, k) copies and
+    # keep a parent's only until its last child is done (memory stays ~ one chain).
+    last_child = {int(p): k for k, p in enumerate(parents) if p >= 0}
+    world: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for k in range(j):
         p = int(parents[k])
-        if p < 0:
-            pos[:, k] = translations[:, k]
-            wq[:, k] = rotations[:, k]
-            continue
-        offset = translations[:, k]
-        if scales is not None:
-            offset = offset * scales[:, p]
-        pos[:, k] = pos[:, p] + rot.rotate(wq[:, p], offset)
-        wq[:, k] = rot.compose(wq[:, p], rotations[:, k])
+        t = np.ascontiguousarray(translations[:, k])
+        q = np.ascontiguousarray(rotations[:, k])
+        if p >= 0:
+            ppos, pq = world[p]
+            if scales is not None:
+                t = t * scales[:, p]
+            t = ppos + rot.rotate(pq, t)
+            q = rot.compose(pq, q)
+            if last_child[p] == k:
+                del world[p]
+        pos[:, k] = t
+        wq[:, k] = q
+        if k in last_child:
+            world[k] = (t, q)
     return pos, wq

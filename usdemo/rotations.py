@@ -30,10 +30,21 @@ def as_rotation(q: np.ndarray) -> Rotation:
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Quaternion product ``a * b`` (apply ``b`` first), broadcast over leading axes."""
-    a, b = (np.array(x) for x in np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float)))
-    shape = a.shape[:-1]
-    out = (as_rotation(a) * as_rotation(b)).as_quat(canonical=False)
-    return out.reshape(shape + (4,))
+    # The Hamilton product in numpy: scipy 1.17's Rotation.__mul__ costs ~0.4 us per pair,
+    # which made forward kinematics of a 20,000-frame clip take a second. Inputs are
+    # normalised first, as Rotation.from_quat does, so the result is the same.
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    na = np.sqrt(np.einsum("...i,...i->...", a, a))[..., None]
+    nb = np.sqrt(np.einsum("...i,...i->...", b, b))[..., None]
+    if not (np.all(na > 0) and np.all(nb > 0)):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    a, b = a / na, b / nb
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
 def inverse(q: np.ndarray) -> np.ndarray:

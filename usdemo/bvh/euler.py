@@ -26,6 +26,27 @@ def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
+def _distinct3(order: str, half: np.ndarray) -> np.ndarray:
+    """q_i * q_j * q_k for three distinct axes, in closed form (no zero-padded products).
+
+    With u_i x u_j = eps u_k (eps = +1 for a cyclic order), expanding the product gives
+    w = c1c2c3 - eps s1s2s3, q_i = s1c2c3 + eps c1s2s3, q_j = c1s2c3 - eps s1c2s3,
+    q_k = c1c2s3 + eps s1s2c3.
+    """
+    i, j, k = (_AXIS[a] for a in order)
+    eps = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+    s, c = np.sin(half), np.cos(half)
+    s1, s2, s3 = s.T
+    c1, c2, c3 = c.T
+    c1c2, s1s2, s1c2, c1s2 = c1 * c2, s1 * s2, s1 * c2, c1 * s2
+    q = np.empty((len(half), 4))
+    q[:, 3] = c1c2 * c3 - eps * s1s2 * s3
+    q[:, i] = s1c2 * c3 + eps * c1s2 * s3
+    q[:, j] = c1s2 * c3 - eps * s1c2 * s3
+    q[:, k] = c1c2 * s3 + eps * s1s2 * c3
+    return q
+
+
 def euler_to_quat(order: str, angles_deg: np.ndarray) -> np.ndarray:
     """Quaternions (N, 4) xyzw from intrinsic Euler angles ``angles_deg`` (N, k) in degrees.
 
@@ -34,12 +55,20 @@ def euler_to_quat(order: str, angles_deg: np.ndarray) -> np.ndarray:
     """
     order = order.upper()
     angles = np.asarray(angles_deg, dtype=np.float64)
-    if angles.ndim != 2 or angles.shape[1] != len(order) or not 1 <= len(order) <= 3:
+    if (angles.ndim != 2 or angles.shape[1] != len(order) or not 1 <= len(order) <= 3
+            or set(order) - set(_AXIS)):
         raise ValueError(f"angles of shape {angles.shape} do not match Euler order {order!r}")
     half = np.radians(angles) * 0.5
+    if len(set(order)) == len(order):
+        # pad to three distinct axes with zero angles: the same rotation, one closed form
+        missing = [a for a in "XYZ" if a not in order]
+        full = order + "".join(missing[:3 - len(order)])
+        if len(order) < 3:
+            half = np.concatenate([half, np.zeros((len(half), 3 - len(order)))], axis=1)
+        return _distinct3(full, half)
     s, c = np.sin(half), np.cos(half)
     q = None
-    for i, axis in enumerate(order):
+    for i, axis in enumerate(order):  # a repeated axis (e.g. "ZXZ"): the general product
         e = np.zeros((len(angles), 4))
         e[:, _AXIS[axis]] = s[:, i]
         e[:, 3] = c[:, i]

@@ -11,23 +11,24 @@ whose skeleton was built Z-up (e.g. pybvh's bvh_example.bvh) is still reported Y
 file gives no way to know, and guessing from the pose would make the reader's answer depend
 on the motion. fps is ``1 / Frame Time`` at full precision (0.0417083750417 s -> 23.976 fps).
 
-The file is read once: its bytes pass through a SHA-256 (for ``clip.source.sha256``) on
-their way to the text decoder (UTF-8, an optional BOM skipped); a NUL byte stops the read as a
-binary file. The input is opened read-only and never modified.
+The text is decoded as UTF-8 (an optional BOM skipped); a NUL byte stops the read as a binary
+file. ``clip.source.sha256`` is computed in a thread beside the parse (it costs about a tenth of
+the parse and needs no Python). The input is opened read-only and never modified.
 """
 from __future__ import annotations
 
-import hashlib
 import io
 import os
+import threading
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from ..atomic import sha256_file
 from ..clip import Clip, ClipSource
 from ..errors import InputError, UsdemoError, UsdemoWarning
-from .convert import to_clip
+from .convert import joint_motion, make_clip
 from .hierarchy import parse_hierarchy
 from .motion import last_row_line, parse_motion_header, read_rows
 from .tokens import TokenStream
@@ -45,32 +46,47 @@ class _BinaryFile(Exception):
         self.offset = offset
 
 
-class _HashingRaw(io.RawIOBase):
-    """A raw reader that hashes every byte read and refuses NUL bytes (binary files)."""
+class _CheckedRaw(io.RawIOBase):
+    """A raw reader that refuses NUL bytes (binary files) as it reads."""
 
     def __init__(self, raw: io.RawIOBase):
         self._raw = raw
-        self.sha = hashlib.sha256()
         self.offset = 0
 
     def readable(self) -> bool:
         return True
 
     def readinto(self, b) -> int:  # noqa: ANN001 (a writable buffer)
-        n = self._raw.readinto(b)
+        n = self._raw.readinto(b) or 0
         if n:
-            chunk = memoryview(b)[:n].tobytes()
-            nul = chunk.find(b"\0")
+            nul = memoryview(b)[:n].tobytes().find(b"\0")
             if nul >= 0:
                 raise _BinaryFile(self.offset + nul)
-            self.sha.update(chunk)
             self.offset += n
-        return n or 0
+        return n
 
-    def drain(self) -> None:
-        """Hash whatever the decoder has not asked for yet (the file's tail)."""
-        while self.read(1 << 20):
-            pass
+
+class _Sha256Thread(threading.Thread):
+    """SHA-256 of a file, computed beside the parse (hashlib and file reads release the GIL)."""
+
+    def __init__(self, path: Path):
+        super().__init__(name="usdemo-bvh-sha256", daemon=True)
+        self._path = path
+        self.digest: str | None = None
+        self.error: OSError | None = None
+
+    def run(self) -> None:
+        try:
+            self.digest = sha256_file(self._path)
+        except OSError as exc:  # reported by the main read, which fails the same way
+            self.error = exc
+
+    def result(self) -> str:
+        self.join()
+        if self.error is not None:
+            raise self.error
+        assert self.digest is not None
+        return self.digest
 
 
 def _line_of_offset(path: Path, offset: int) -> int:
@@ -114,10 +130,12 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
     meters_per_unit = _units(options)
     drop = bool(options.get("drop_end_sites", False))
     warn = _warner(options)
+    hasher = _Sha256Thread(path)
+    hasher.start()
     try:
         with open(path, "rb", buffering=0) as raw_file:
-            raw = _HashingRaw(raw_file)
-            text = io.TextIOWrapper(io.BufferedReader(raw, 1 << 16), encoding="utf-8-sig", newline=None)
+            text = io.TextIOWrapper(io.BufferedReader(_CheckedRaw(raw_file), 1 << 16),
+                                    encoding="utf-8-sig", newline=None)
             ts = TokenStream(text, os.fspath(path))
             hierarchy = parse_hierarchy(ts)
             header = parse_motion_header(ts)
@@ -127,8 +145,6 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
                                  "expected at least one channel", path=path,
                                  line=hierarchy.joints[0].line)
             rows = read_rows(text, n_channels, header, path)
-            raw.drain()
-            digest = raw.sha.hexdigest()
     except _BinaryFile as exc:
         raise InputError("binary data (a NUL byte); expected a BVH text file", path=path,
                          line=_line_of_offset(path, exc.offset)) from None
@@ -136,6 +152,8 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
         offset, reason = _first_invalid_utf8(path)
         raise InputError(f"not UTF-8 text ({reason} at byte {offset}); expected a BVH text file",
                          path=path, line=_line_of_offset(path, offset)) from None
+    finally:
+        hasher.join()
     n = rows.shape[0]
     if n < header.frames:
         after = last_row_line(path, header)
@@ -148,5 +166,8 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
     if n > header.frames:
         warn(f"{path}:{header.frames_line}: 'Frames: {header.frames}' but {n} complete motion rows "
              f"follow; reading all {n}")
-    return to_clip(hierarchy, rows, 1.0 / header.frame_time, meters_per_unit=meters_per_unit,
-                   drop_end_sites=drop, source=ClipSource(path=str(path), format="bvh", sha256=digest))
+    keep, translations, rotations = joint_motion(hierarchy, rows, drop)
+    del rows  # the clip is 2-3x the size of the rows: do not hold both
+    return make_clip(hierarchy, keep, translations, rotations, 1.0 / header.frame_time,
+                     meters_per_unit=meters_per_unit,
+                     source=ClipSource(path=str(path), format="bvh", sha256=hasher.result()))
