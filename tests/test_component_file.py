@@ -162,3 +162,26 @@ def test_is_component_file(tmp_path):
     path = save_component(_component(), tmp_path / "plain_name.usda")
     assert is_component_file(path)
     assert not is_component_file(tmp_path / "missing.usda")
+
+
+def test_usdemo_inspect_shows_a_table(tmp_path, capsys):
+    import json
+
+    from usdemo.cli import main
+    path = save_component(_component(), tmp_path / "plain.usda")  # recognised by content, not name
+    assert main(["inspect", str(path)]) == 0
+    text = capsys.readouterr().out
+    lines = text.splitlines()
+    assert "emotion component (format 1)" in lines[0]
+    assert "variance-bbox 1.2" in text and "frame ratio  1.27941" in text
+    header = next(line for line in lines if line.startswith("joint "))
+    assert header.split()[:3] == ["joint", "alpha", "box-width"]
+    row = next(line for line in lines if line.startswith("Hips "))
+    assert row.split()[1] == "0.3333" and row.rstrip().endswith("beta")
+    assert "  Hips: beta: zero-width box" in lines
+    assert main(["inspect", "--json", str(path)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["kind"] == "emotion-component"
+    assert data["joints"][0]["alpha"] == 1 / 3
+    assert data["joints"][3]["fallbacks"] == ["gamma: hinge"]
+    assert data["values"]["axes"] == [4, 2, 3]

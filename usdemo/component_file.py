@@ -51,6 +51,7 @@ PRIM_NAME = "EmotionComponent"
 META_KEY = "usdemoEmotionComponent"
 VALUE_NAMESPACE = "values:"
 USD_SUFFIXES = (".usda", ".usdc", ".usd")
+_HEAD_BYTES = 256 * 1024
 
 
 # -- conversion between JSON-like Python values and USD dictionary values ----------------------
@@ -269,6 +270,14 @@ def is_component_file(path: str | os.PathLike) -> bool:
     """True when ``path`` is a USD layer carrying component metadata (cheap: no value parsing)."""
     p = Path(path)
     if p.suffix.lower() not in USD_SUFFIXES or not p.is_file():
+        return False
+    try:
+        with open(p, "rb") as f:
+            head = f.read(_HEAD_BYTES)
+    except OSError:
+        return False
+    # text layers write their metadata first: a big clip layer is ruled out without parsing it
+    if head.startswith(b"#usda") and META_KEY.encode() not in head:
         return False
     try:
         layer = _open_layer(p)
