@@ -117,12 +117,21 @@ class LocalPool:
             # the fork server imports these once; every worker forked from it starts warm
             ctx.set_forkserver_preload(["usdemo.batch.tasks", "numpy", "scipy.spatial.transform"])
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+        self._futures: list[cf.Future] = []
 
     def submit(self, task: Task) -> cf.Future:
-        return self.pool.submit(run_task, task)
+        fut = self.pool.submit(run_task, task)
+        self._futures.append(fut)
+        return fut
 
     def wait(self, handles: Iterable[cf.Future], timeout: float | None = None) -> set[cf.Future]:
-        done, _ = cf.wait(list(handles), timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        handles = list(handles)
+        # cf.wait never wakes for a future cancelled by Future.cancel() (only for "cancelled and
+        # notified" ones), so cancelled handles are returned here, not waited for
+        cancelled = {f for f in handles if f.cancelled()}
+        if cancelled:
+            return cancelled
+        done, _ = cf.wait(handles, timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return set(done)
 
     def result(self, handle: cf.Future) -> list[ItemResult]:
@@ -132,6 +141,8 @@ class LocalPool:
             raise UsdemoError(f"a worker process died ({exc})") from None
 
     def cancel(self) -> None:
+        for fut in self._futures:
+            fut.cancel()          # succeeds for tasks not yet handed to a worker
         self.pool.shutdown(wait=False, cancel_futures=True)
 
     def terminate(self) -> None:

@@ -73,6 +73,11 @@ class BatchResult:
         return format_table(self.summary, self.wall_seconds, self.executor, self.workers)
 
 
+#: At most this many applications per task: a worker reads a target once per task, while small
+#: tasks keep the workers evenly loaded and let Ctrl-C cancel the rest quickly.
+ITEMS_PER_TASK = 4
+
+
 def _tasks(plan: Plan, to_run: list[Item], job_name: str) -> list[Task]:
     plugins = plugin_modules()
     tasks: list[Task] = []
@@ -87,10 +92,15 @@ def _tasks(plan: Plan, to_run: list[Item], job_name: str) -> list[Task]:
         if isinstance(it, ApplyItem):
             k = (it.target.path, it.reader, tuple(sorted(it.read_options.items())))
             groups.setdefault(k, []).append(it)
-    for n, items in enumerate(groups.values()):
-        deps = tuple(dict.fromkeys(extract_task[i.component] for i in items if i.component in extract_task))
-        tasks.append(Task(f"apply:{n}:{Path(items[0].target.path).name}", "apply", items, job_name,
-                          plugins, deps))
+    n = 0
+    for group in groups.values():
+        for start in range(0, len(group), ITEMS_PER_TASK):
+            items = group[start:start + ITEMS_PER_TASK]
+            deps = tuple(dict.fromkeys(extract_task[i.component] for i in items
+                                       if i.component in extract_task))
+            tasks.append(Task(f"apply:{n}:{Path(items[0].target.path).name}", "apply", items, job_name,
+                              plugins, deps))
+            n += 1
     return tasks
 
 

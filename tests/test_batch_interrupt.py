@@ -1,0 +1,116 @@
+"""A batch killed in the middle (SIGKILL, or Ctrl-C = SIGINT) leaves no partial output, and a
+re-run redoes only the items that were not finished."""
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from batch_support import synthetic_tree, temporaries, tree_bytes, write_job
+from usdemo.api import read_clip
+from usdemo.batch.manifest import MANIFEST_NAME
+from usdemo.batch.runner import BatchOptions, run_batch
+
+INTENSITIES = "[0.2, 0.4, 0.6, 0.8, 1.0, 1.2]"   # 2 components x 3 targets x 6 = 36 applications
+TOTAL = 2 + 36
+CYCLES = 8.0                                    # long enough targets to interrupt mid-batch
+
+
+def _done_in_manifests(out: Path) -> set[str]:
+    done = set()
+    for m in out.rglob(MANIFEST_NAME):
+        try:
+            entries = json.loads(m.read_text())["outputs"]
+        except (OSError, ValueError):
+            continue
+        done |= {e["item"] for e in entries.values() if e["status"] == "done"}
+    return done
+
+
+def _start(job: Path, *args: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "usdemo", "batch", str(job), "--no-progress-bar", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+
+
+def _wait_for_done(proc: subprocess.Popen, out: Path, n: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while len(_done_in_manifests(out)) < n:
+        if proc.poll() is not None:
+            pytest.fail(f"the batch finished before it could be interrupted: {proc.communicate()[1]}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            proc.communicate()
+            pytest.fail("the batch made no progress")
+        time.sleep(0.02)
+
+
+def _check_no_partial(out: Path) -> None:
+    for p in out.rglob("*.usda"):
+        if not p.name.startswith("."):
+            clip = read_clip(p) if ".emotion." not in p.name else None
+            assert clip is None or clip.n_frames > 1
+
+
+@pytest.fixture
+def tree(tmp_path):
+    synthetic_tree(tmp_path, run_cycles=CYCLES)
+    return tmp_path
+
+
+def _reference(tmp_path_factory) -> dict[str, bytes]:
+    """The outputs of an uninterrupted run of the same job in another directory."""
+    ref = tmp_path_factory.mktemp("reference")
+    synthetic_tree(ref, run_cycles=CYCLES)
+    job = write_job(ref, intensities=INTENSITIES)
+    assert run_batch(job, BatchOptions(workers=1, stream=io.StringIO())).exit_code == 0
+    return tree_bytes(ref / "out")
+
+
+def test_sigkill_mid_batch_then_rerun_redoes_only_the_missing(tree, tmp_path_factory):
+    job = write_job(tree, intensities=INTENSITIES)
+    out = tree / "out"
+    proc = _start(job, "--workers", "1")
+    _wait_for_done(proc, out, 8)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=30)
+    recorded = _done_in_manifests(out)
+    assert 8 <= len(recorded) < TOTAL
+    _check_no_partial(out)
+
+    res = run_batch(job, BatchOptions(workers=1, stream=io.StringIO()))
+    assert res.exit_code == 0
+    status = {o.id: o.status for o in res.outcomes}
+    assert {i for i, s in status.items() if s == "skipped"} == recorded
+    assert {i for i, s in status.items() if s == "done"} == set(status) - recorded
+    assert temporaries(out) == []
+    assert tree_bytes(out) == _reference(tmp_path_factory)
+
+
+def test_sigint_stops_cleanly_with_exit_130_then_rerun_finishes(tree):
+    job = write_job(tree, intensities=INTENSITIES)
+    out = tree / "out"
+    proc = _start(job, "--workers", "2")
+    _wait_for_done(proc, out, 6)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "usdemo: interrupted" in stderr and "Traceback" not in stderr
+    assert "cancelled" in stdout.splitlines()[0]          # the summary table says what was left
+    assert temporaries(out) == []
+    _check_no_partial(out)
+    recorded = _done_in_manifests(out)
+    assert 6 <= len(recorded) < TOTAL
+
+    res = run_batch(job, BatchOptions(workers=1, stream=io.StringIO()))
+    status = {o.id: o.status for o in res.outcomes}
+    assert res.exit_code == 0
+    assert {i for i, s in status.items() if s == "skipped"} == recorded
+    assert len(status) == TOTAL
