@@ -101,7 +101,7 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
     q, how["rotations"] = sample_array(anim.GetRotationsAttr(), times, n)
     s, how["scales"] = sample_array(anim.GetScalesAttr(), times, n)
     q = q.astype(np.float64)
-    norms = np.linalg.norm(q, axis=-1)
+    norms = np.sqrt(np.einsum("...i,...i->...", q, q))
     if np.any(norms < 1e-6):
         f, j = (int(i) for i in np.argwhere(norms < 1e-6)[0])
         raise InputError(f"attribute <{anim.GetRotationsAttr().GetPath()}> holds a zero quaternion "
@@ -111,11 +111,12 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
 
 def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """(F, J, k): animation values (F, A, k) put in Skeleton order; uncovered joints get rest (J, k)."""
-    f = anim_values.shape[0]
-    out = np.empty((f,) + rest.shape)
     covered = index >= 0
-    out[:, covered] = anim_values[:, index[covered]]
-    out[:, ~covered] = rest[~covered]
+    if np.all(covered) and len(index) == anim_values.shape[1] and np.array_equal(index, np.arange(len(index))):
+        return anim_values
+    out = np.take(anim_values, np.where(covered, index, 0), axis=1)
+    if not np.all(covered):
+        out[:, ~covered] = rest[~covered]
     return out
 
 

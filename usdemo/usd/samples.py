@@ -48,6 +48,19 @@ def _check(arr, attr: Usd.Attribute, time: float | None, n: int, k: int) -> np.n
     return a
 
 
+def _stack(values: list, attr: Usd.Attribute, times: np.ndarray, n: int, k: int) -> np.ndarray:
+    """(F, n, k) from F Vt arrays (one numpy call); InputError at the first of the wrong size."""
+    try:
+        arr = np.array(values)
+    except ValueError:  # ragged: some sample has another length
+        arr = None
+    if arr is None or arr.dtype == object or arr.shape[1:2] != (n,) or arr.size != len(values) * n * k:
+        for v, t in zip(values, times):
+            _check(v, attr, float(t), n, k)
+        raise InputError(f"attribute <{attr.GetPath()}> holds values that are not {n} x {k} numbers")
+    return arr.reshape(len(values), n, k)
+
+
 def _bulk_from_layer(attr: Usd.Attribute, times: np.ndarray, n: int, k: int) -> np.ndarray | None:
     info = attr.GetResolveInfo()
     if info.GetSource() != Usd.ResolveInfoSourceTimeSamples:
@@ -67,12 +80,7 @@ def _bulk_from_layer(attr: Usd.Attribute, times: np.ndarray, n: int, k: int) -> 
         if not np.array_equal(keys[order], times):
             return None
         values = [values[i] for i in order]
-    lengths = np.fromiter((len(v) for v in values), dtype=np.int64, count=len(values))
-    if np.any(lengths != n):
-        bad = int(np.argmax(lengths != n))
-        _check(values[bad], attr, float(times[bad]), n, k)
-    arr = np.array(values)
-    arr = arr.reshape(len(times), n, k)
+    arr = _stack(values, attr, times, n, k)
     # the layer spec must be what composition resolves to
     for i in (0, len(times) - 1):
         composed = np.asarray(attr.Get(float(times[i]))).reshape(n, k)
@@ -98,8 +106,4 @@ def sample_array(attr: Usd.Attribute, times: np.ndarray, n: int) -> tuple[np.nda
             return arr, "bulk"
     query = Usd.AttributeQuery(attr)
     values = [query.Get(float(t)) for t in times]
-    lengths = np.fromiter((len(v) if v is not None else -1 for v in values), dtype=np.int64, count=f)
-    if np.any(lengths != n):
-        bad = int(np.argmax(lengths != n))
-        _check(values[bad], attr, float(times[bad]), n, k)
-    return np.array(values).reshape(f, n, k), "interpolated"
+    return _stack(values, attr, times, n, k), "interpolated"
