@@ -109,11 +109,16 @@ def swinging_chain(*, n_joints: int = 3, n_frames: int = 121, fps: float = 30.0,
 
 
 def rotation_angles(clip: Clip, axis: str = "X") -> np.ndarray:
-    """(F, J) signed angle in degrees of each joint's rotation about ``axis`` (swinging_chain's inverse)."""
+    """(F, J) signed angle in degrees, in (-180, 180], of each joint's rotation about ``axis``.
+
+    The inverse of :func:`swinging_chain` (for rotations about one axis; the part of a rotation
+    about other axes is ignored).
+    """
     ax = np.asarray(_AXES[axis.upper()])
     q = np.asarray(clip.rotations)
     along = q[..., :3] @ ax
-    return np.degrees(2.0 * np.arctan2(along, q[..., 3]))
+    deg = np.degrees(2.0 * np.arctan2(along, q[..., 3]))
+    return 180.0 - np.mod(180.0 - deg, 360.0)
 
 
 def assert_clips_close(actual: Clip, expected: Clip, *, rotation_atol: float = 1e-6,

@@ -10,7 +10,8 @@ is 1 at a lag where the pose repeats exactly. The period is the first local maxi
 height is at least ``PEAK_FRACTION`` of the highest one in the search range (so that a clip
 with three strides does not report two strides as its cycle, and a walk reports a full stride,
 left and right steps, because the half stride pairs the left leg with the right), refined to a
-fraction of a frame by a parabola through the peak and its neighbours.
+fraction of a frame by a parabola through the peak and its neighbours, then to the period
+whose Fourier series fits the signal best (:func:`refine`).
 
 A lag is searched only while the overlap holds at least half a cycle more than one cycle
 (``L <= 2 (F - 1) / 3``): a clip must hold 1.5 cycles for its period to be measured that way.
@@ -23,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import optimize
 
 from usdemo.clip import Clip
 from usdemo.errors import InputError
@@ -30,6 +32,8 @@ from usdemo.errors import InputError
 from . import tangent
 
 PEAK_FRACTION = 0.85
+#: harmonics of the least-squares period refinement
+REFINE_HARMONICS = 4
 
 
 @dataclass(frozen=True)
@@ -150,4 +154,27 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
     a, b, c = seg[chosen - 1], seg[chosen], seg[chosen + 1]
     curve = a - 2 * b + c
     delta = 0.5 * (a - c) / curve if curve < 0 else 0.0
-    return Cycle(period=float(lag + np.clip(delta, -0.5, 0.5)), score=score)
+    return Cycle(period=refine(x, float(lag + np.clip(delta, -0.5, 0.5))), score=score)
+
+
+def refine(x: np.ndarray, period: float, harmonics: int = REFINE_HARMONICS) -> float:
+    """The period near ``period`` (frames) whose Fourier series of ``harmonics`` fits x (F, C) best.
+
+    The autocorrelation peak is good to ~0.1 %; over many cycles that drifts the phase by
+    degrees, so the period is refined to the least-squares optimum of the series itself (the
+    residual of an [1, t, cos k w t, sin k w t] fit, minimised over w within +-half a frame).
+    """
+    f = x.shape[0]
+    t = np.arange(f, dtype=np.float64)
+    k = np.arange(1, harmonics + 1)
+
+    def residual(p: float) -> float:
+        arg = (2.0 * np.pi / p) * t[:, None] * k[None, :]
+        design = np.hstack([np.ones((f, 1)), t[:, None], np.cos(arg), np.sin(arg)])
+        coef, *_ = np.linalg.lstsq(design, x, rcond=None)
+        return float(np.sum((x - design @ coef) ** 2))
+
+    lo, hi = period - 0.5, period + 0.5
+    res = optimize.minimize_scalar(residual, bounds=(lo, hi), method="bounded",
+                                   options={"xatol": 1e-5 * period})
+    return float(res.x) if res.success and res.fun <= residual(period) else period

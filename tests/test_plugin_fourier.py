@@ -1,0 +1,290 @@
+"""The usdemo-fourier plugin (plugins/usdemo-fourier): cycle detection, the component's known
+values on synthetic chains, apply at intensity 0/0.5/1, non-periodic input, joint renaming,
+the component file, and the CLI (extract/apply/transfer --estimator fourier) on real data."""
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import usdemo
+from usdemo import rotations as rot
+from usdemo import testing
+from usdemo.cli import main
+from usdemo.component_file import load_component, save_component
+from usdemo.errors import InputError, UsdemoError
+from usdemo.plugins import get_host
+
+PROJECT = Path(__file__).resolve().parents[1] / "plugins" / "usdemo-fourier"
+
+
+@pytest.fixture(autouse=True)
+def _fourier_installed(monkeypatch):
+    """The plugin through its entry point: the installed one, else the project folder as one."""
+    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
+    try:
+        importlib.metadata.distribution("usdemo-fourier")
+    except importlib.metadata.PackageNotFoundError:
+        with testing.entry_point_distribution(PROJECT):
+            yield
+        return
+    yield
+
+
+def _modules():
+    from usdemo_fourier import estimator, period
+    return estimator, period
+
+
+DETECT = {"min_period": 0.25, "max_period": 4.0, "min_periodicity": 0.6}
+
+
+def _lean(clip):
+    """(J,) posture about X in degrees: the mean rotation of the clip's fitted series."""
+    from usdemo_fourier import series
+    _, period = _modules()
+    fit = series.fit(clip, period.detect_cycle(clip, **DETECT), 3)
+    return testing.rotation_angles(clip.replace(rotations=np.broadcast_to(fit.mean, (1,) + fit.mean.shape),
+                                                translations=clip.translations[:1]))[0]
+
+
+def _pair(**emotional):
+    neutral = dict(n_frames=151, period=1.1, amplitude=[5.0, 30.0, 20.0], harmonic2=[0.0, 5.0, 2.0],
+                   speed=100.0, bob=2.0)
+    b = testing.swinging_chain(**neutral)
+    e = testing.swinging_chain(**{**neutral, **emotional})
+    return b, e
+
+
+# -- cycles --------------------------------------------------------------------------------
+@pytest.mark.parametrize("period_s, fps", [(1.1, 30.0), (0.8, 120.0), (1.37, 24.0)])
+def test_detects_the_period_to_a_fraction_of_a_frame(period_s, fps):
+    _, period = _modules()
+    clip = testing.swinging_chain(n_frames=int(4.2 * period_s * fps), fps=fps, period=period_s,
+                                  phase=[0.0, 0.3, 1.0], harmonic2=[0.0, 8.0, 3.0])
+    cycle = period.detect_cycle(clip, **DETECT)
+    assert cycle.period == pytest.approx(period_s * fps, rel=2e-3)
+    assert cycle.score > 0.99
+
+
+def test_reports_the_cycle_not_half_or_twice_it():
+    _, period = _modules()
+    # a strong second harmonic makes the half period resemble a repeat; five cycles make
+    # twice the period a repeat too: the fundamental must win
+    clip = testing.swinging_chain(n_frames=166, period=1.1, amplitude=20.0, harmonic2=30.0)
+    assert period.detect_cycle(clip, **DETECT).period == pytest.approx(33.0, rel=2e-3)
+
+
+def test_a_single_loop_is_a_cycle():
+    _, period = _modules()
+    clip = testing.swinging_chain(n_frames=31, period=1.0)     # frame 30 repeats frame 0
+    cycle = period.detect_cycle(clip, **DETECT)
+    assert cycle.period == pytest.approx(30.0, abs=1e-6) and cycle.score == pytest.approx(1.0)
+
+
+def _bow(n_frames=150):
+    """Down and back up once, from rest to rest: not periodic."""
+    clip = testing.swinging_chain(n_frames=n_frames, amplitude=0.0, path="bow.bvh")
+    t = np.linspace(0.0, 1.0, n_frames)
+    angle = np.radians(60.0) * np.sin(np.pi * t) ** 2               # (F,)
+    q = np.zeros((n_frames, clip.n_joints, 4))
+    q[..., 0] = np.sin(angle / 2)[:, None]
+    q[..., 3] = np.cos(angle / 2)[:, None]
+    return clip.replace(rotations=q)
+
+
+def test_non_periodic_input_is_refused_saying_so():
+    estimator, _ = _modules()
+    walk = testing.swinging_chain(n_frames=151)
+    with pytest.raises(InputError) as err:
+        estimator.estimate(walk, _bow(), {})
+    assert "not periodic" in err.value.message and "variance-bbox" in err.value.message
+    assert err.value.path == "bow.bvh"
+    with pytest.raises(InputError, match="static pose"):
+        estimator.estimate(walk, testing.swinging_chain(amplitude=0.0), {})
+    with pytest.raises(InputError, match="never repeats"):                          # 0.8 cycles
+        estimator.estimate(walk, testing.swinging_chain(n_frames=25, period=1.0), {})
+    with pytest.raises(InputError, match="cannot hold 1.5 cycles"):                # 0.3 cycles
+        estimator.estimate(walk, testing.swinging_chain(n_frames=10, period=1.0), {})
+
+
+# -- the component -------------------------------------------------------------------------
+def test_component_holds_the_known_differences():
+    estimator, _ = _modules()
+    b, e = _pair(n_frames=171, period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0],
+                 speed=60.0, bob=1.0)
+    c = estimator.estimate(b, e, {})
+    assert c.estimator == "fourier" and c.joints == b.joints
+    k = 5
+    assert c.values["delta_coeffs"].shape == (3, k + 1, 2, 3)
+    assert c.values["delta_translation_coeffs"].shape == (3, k + 1, 2, 3)
+    assert c.values["delta_posture"].shape == (3, 3)
+    # posture: +10 and -5 degrees about X on J1, J2 (the root's posture is unchanged)
+    np.testing.assert_allclose(np.degrees(c.values["delta_posture"][:, 0]), [0.0, 10.0, -5.0], atol=0.05)
+    np.testing.assert_allclose(c.values["delta_posture"][:, 1:], 0.0, atol=1e-9)
+    # fundamental amplitude about X, in the phase-aligned frame (the phase reference is J1):
+    # J1 30 -> 45, J2 20 -> 10 (both swing in phase with J1, so the change is on the cosine)
+    fund = np.degrees(c.values["delta_coeffs"][:, 1, :, 0])
+    np.testing.assert_allclose(fund[1:], [[15.0, 0.0], [-10.0, 0.0]], atol=0.05)
+    # the second harmonic is the same in both: no difference
+    np.testing.assert_allclose(np.degrees(c.values["delta_coeffs"][:, 2]), 0.0, atol=0.05)
+    assert c.extra["frequency_ratio"] == pytest.approx(1.1 / 1.3, rel=2e-3)
+    assert c.frame_ratio == pytest.approx(1.3 / 1.1, rel=2e-3)
+    np.testing.assert_array_equal(c.values["animated_translation"], [1.0, 0.0, 0.0])
+    assert c.values["speed_ratio"][0] == pytest.approx(0.6, rel=1e-3)
+    # the root bobs twice a cycle: 2 -> 1 units on the aligned second harmonic's Y
+    bob = c.values["delta_translation_coeffs"][0, 2, :, 1]
+    assert np.hypot(*bob) == pytest.approx(1.0, abs=0.02)
+    marker = c.values["phase_reference"]
+    assert marker.sum() == 1.0 and marker[1, 0] == 1.0
+
+
+def test_apply_at_intensity_zero_gives_the_target_back():
+    estimator, _ = _modules()
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
+    c = estimator.estimate(b, e, {})
+    target = testing.swinging_chain(n_frames=100, period=0.7, amplitude=[3.0, 40.0, 25.0], speed=300.0)
+    out = estimator.apply(c, target, 0.0, {})          # the estimator's own path, no shortcut
+    testing.assert_clips_close(out, target, rotation_atol=1e-7, translation_atol=1e-9)
+
+
+def test_apply_to_the_neutral_gives_the_emotional():
+    estimator, _ = _modules()
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0], speed=60.0)
+    out = estimator.apply(estimator.estimate(b, e, {}), b, 1.0, {})
+    assert out.n_frames == b.n_frames and out.fps == b.fps
+    # both start in phase, so the whole output follows E frame by frame
+    np.testing.assert_array_less(rot.angle_between(out.rotations, e.rotations), np.radians(0.05))
+    np.testing.assert_allclose(out.translations[:, 0], e.translations[:, 0], atol=0.05)
+
+
+def test_half_intensity_is_halfway():
+    estimator, period = _modules()
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
+    half = estimator.apply(estimator.estimate(b, e, {}), b, 0.5, {})
+    p = period.detect_cycle(half, **DETECT).period
+    assert p == pytest.approx(33.0 * np.sqrt(1.3 / 1.1), rel=5e-3)   # frequency ratio ** 0.5
+    assert _lean(half)[1] == pytest.approx(5.0, abs=0.1)               # half the 10 degree lean
+    from usdemo_fourier import series
+    c = series.fit(half, period.detect_cycle(half, **DETECT), 3).rot_coeffs
+    amplitude = np.degrees(np.hypot(c[:, 1, 0, 0], c[:, 1, 1, 0]))
+    np.testing.assert_allclose(amplitude, [5.0, 37.5, 15.0], atol=0.1)   # halfway from B to E
+
+
+def test_params_are_checked():
+    estimator, _ = _modules()
+    b, e = _pair()
+    with pytest.raises(UsdemoError, match="harmonics=17 is too many"):
+        estimator.estimate(b, e, {"harmonics": 17})
+    with pytest.raises(UsdemoError, match="must be an integer"):
+        estimator.estimate(b, e, {"harmonics": 2.5})
+    c = estimator.estimate(b, e, {"harmonics": 3, "cycles": 2})
+    assert c.values["delta_coeffs"].shape[1] == 4 and c.params["cycles"] == 2
+    assert c.extra["cycles_neutral"] == pytest.approx(2.0, abs=0.05)
+
+
+# -- through usdemo's API: the host, joint matching, the component file ------------------------
+def test_registered_through_its_entry_point():
+    reg = next(r for r in get_host().records["estimator"] if r.name == "fourier")
+    assert (reg.plugin, reg.distribution) == ("fourier", "usdemo-fourier")
+    assert reg.record.default_params["harmonics"] == 5
+
+
+def test_api_transfer_to_a_target_with_other_joint_names(tmp_path):
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
+    target = testing.swinging_chain(n_frames=100, period=0.7, names=["root", "j_1", "j2"])
+    c = usdemo.extract(b, e, estimator="fourier")
+    out = usdemo.apply(c, target, 1.0)                  # loose names: Root~root, J1~j_1, J2~j2
+    np.testing.assert_allclose(_lean(out) - _lean(target), [0.0, 10.0, -5.0], atol=0.1)
+    path = save_component(c, tmp_path / "c.emotion.usda")
+    again = usdemo.apply(load_component(path), target, 1.0)
+    testing.assert_clips_close(again, out, rotation_atol=1e-6, translation_atol=1e-6)
+
+
+# -- the CLI ---------------------------------------------------------------------------------
+def test_cli_extract_apply_transfer_with_fourier(tmp_path, capsys):
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
+    target = testing.swinging_chain(n_frames=100, period=0.7, speed=300.0)
+    paths = {}
+    for name, clip in (("b", b), ("e", e), ("t", target)):
+        paths[name] = str(usdemo.write_clip(clip, tmp_path / f"{name}.usda"))
+    comp = str(tmp_path / "c.emotion.usda")
+    assert main(["extract", "--neutral", paths["b"], "--emotional", paths["e"], "--estimator", "fourier",
+                 "--param", "harmonics=4", "-o", comp]) == 0
+    assert load_component(comp).values["delta_coeffs"].shape == (3, 5, 2, 3)
+    assert main(["apply", comp, paths["t"], "-o", str(tmp_path / "o1.usda")]) == 0
+    assert main(["transfer", "--neutral", paths["b"], "--emotional", paths["e"], paths["t"],
+                 "--estimator", "fourier", "--param", "harmonics=4", "-o", str(tmp_path / "o2.usda")]) == 0
+    capsys.readouterr()
+    for name in ("o1.usda", "o2.usda"):
+        testing.assert_valid_layer(tmp_path / name)
+    o1, o2 = usdemo.read_clip(tmp_path / "o1.usda"), usdemo.read_clip(tmp_path / "o2.usda")
+    testing.assert_clips_close(o1, o2, rotation_atol=1e-5, translation_atol=1e-4)
+    np.testing.assert_allclose(_lean(o1) - _lean(target), [0.0, 10.0, -5.0], atol=0.1)
+
+
+def test_cli_non_periodic_input_is_one_line_exit_1(tmp_path, capsys):
+    b = usdemo.write_clip(testing.swinging_chain(n_frames=151), tmp_path / "b.usda")
+    bow = usdemo.write_clip(_bow(), tmp_path / "bow.usda")
+    out = tmp_path / "o.usda"
+    assert main(["transfer", "--neutral", str(b), "--emotional", str(bow), str(b),
+                 "--estimator", "fourier", "-o", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("usdemo: error: ") and "not periodic" in err[0]
+    assert "bow.usda" in err[0]
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["b.usda", "bow.usda"]
+
+
+# -- real captures ---------------------------------------------------------------------------------
+D2 = "bandai/dataset-2/dataset-2_{}.bvh"
+
+
+def test_real_walk_exhausted_onto_run(data_file, tmp_path, capsys):
+    b, e, t = (data_file(D2.format(n)) for n in ("walk_normal_001", "walk_exhausted_001", "run_normal_001"))
+    comp, out = tmp_path / "tired.emotion.usda", tmp_path / "tired_run.usda"
+    assert main(["transfer", "--neutral", str(b), "--emotional", str(e), str(t), "--estimator", "fourier",
+                 "--component-out", str(comp), "-o", str(out)]) == 0
+    capsys.readouterr()
+    testing.assert_valid_layer(out)
+    c = load_component(comp)
+    # a stride of a walk is about a second; the exhausted walk is slower (dataset-2 walks travel)
+    assert 0.9 < c.extra["period_neutral_s"] < 1.4 and 0.9 < c.extra["period_emotional_s"] < 1.6
+    assert c.extra["frequency_ratio"] < 1.0
+    hips = c.joints.index("Hips")
+    assert c.values["animated_translation"][hips] == 1.0 and 0.5 < c.values["speed_ratio"][hips] < 1.0
+    run, tired_run = usdemo.read_clip(t), usdemo.read_clip(out)
+    assert tired_run.n_frames == run.n_frames and tired_run.joints == run.joints
+    # the posture change is carried over: the target's mean pose moves by the pair's change
+    pair = np.degrees(np.linalg.norm(c.values["delta_posture"], axis=-1))
+    from usdemo_fourier import tangent
+    moved = np.degrees(rot.angle_between(tangent.karcher_mean(np.asarray(tired_run.rotations)),
+                                         tangent.karcher_mean(np.asarray(run.rotations))))
+    big = pair > 3.0
+    assert big.any() and np.all(np.abs(moved[big] - pair[big]) < 0.5 * pair[big])
+
+
+def test_real_self_transfer_moves_the_neutral_towards_the_emotional(data_file):
+    est, _ = _modules()
+    from usdemo_fourier import tangent
+    b = usdemo.read_clip(data_file(D2.format("walk_normal_002")))
+    e = usdemo.read_clip(data_file(D2.format("walk_exhausted_002")))
+    out = est.apply(est.estimate(b, e, {}), b, 1.0, {})
+
+    def posture(c):
+        return tangent.karcher_mean(np.asarray(c.rotations))
+
+    before = rot.angle_between(posture(b), posture(e)).mean()
+    after = rot.angle_between(posture(out), posture(e)).mean()
+    assert after < 0.25 * before
+
+
+def test_real_non_periodic_and_loop_clips(data_file):
+    est, period = _modules()
+    bow = usdemo.read_clip(data_file("bandai/dataset-1/dataset-1_bow_normal_001.bvh"))
+    with pytest.raises(InputError, match="not periodic"):
+        period.detect_cycle(bow, **DETECT)
+    loop = usdemo.read_clip(data_file("bandai/dataset-1/dataset-1_walk_normal_002.bvh"))
+    assert period.detect_cycle(loop, **DETECT).period == pytest.approx(30.0, abs=0.01)
