@@ -29,7 +29,11 @@ UP_AXES = ("Y", "Z")
 
 
 def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
+    if (isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.owndata
+            and not a.flags.writeable):
+        arr = a  # already frozen (read-only, owns its data): share it, e.g. across Clip.replace
+    else:
+        arr = np.array(a, dtype=dtype, copy=True)
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
         want = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
         raise UsdemoError(f"{name} has shape {arr.shape}, expected {want}")
@@ -41,7 +45,7 @@ def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) 
 
 
 def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4) -> None:
-    n = np.linalg.norm(q, axis=-1)
+    n = np.sqrt(np.einsum("...i,...i->...", q, q))  # no (..., 4) temporary, unlike linalg.norm
     bad = np.abs(n - 1.0) > tol
     if np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
