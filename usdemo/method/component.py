@@ -81,9 +81,10 @@ def _box(x: np.ndarray, use: np.ndarray, count: np.ndarray, trim: float) -> tupl
     return np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
 
 
-def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Measure:
-    """Eq. (1)-(2) and (4) for ``clip``, with the axis box of eq. (5)."""
-    f = features(clip)
+def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
+            joints: np.ndarray | None = None) -> Measure:
+    """Eq. (1)-(2) and (4) for ``clip`` (all joints, or the indices ``joints``), with eq. (5)'s box."""
+    f = features(clip, joints)
     rms_frame = np.sqrt(np.mean(f.theta ** 2, axis=0))
     use = f.defined & (f.theta >= axis_min_ratio * rms_frame) & (f.theta > 0)
     frames = axis_frames(f.v, f.axis, use)

@@ -71,10 +71,13 @@ def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return theta, axis, defined
 
 
-def features(clip: Clip) -> Features:
-    """The features of every joint of ``clip`` (see the module docstring)."""
+def features(clip: Clip, joints: np.ndarray | None = None) -> Features:
+    """The features of ``clip``'s joints (all, or the indices ``joints`` (K,), in that order)."""
     dirs, _ = bone_directions(clip)
-    v = joint_vectors(clip.rotations, dirs)
+    q = clip.rotations
+    if joints is not None:
+        dirs, q = dirs[joints], q[:, joints]
+    v = joint_vectors(q, dirs)
     theta, axis, defined = features_of_vectors(v)
     return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
 

@@ -32,6 +32,26 @@ def conj(q: np.ndarray) -> np.ndarray:
     return out
 
 
+def log(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3), angle in [0, pi], of unit quaternions (..., 4)."""
+    q = np.asarray(q, dtype=np.float64)
+    q = np.where(q[..., 3:] < 0, -q, q)
+    s = np.sqrt(np.einsum("...i,...i->...", q[..., :3], q[..., :3]))
+    angle = 2.0 * np.arctan2(s, q[..., 3])
+    # angle / s -> 2 as s -> 0
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return q[..., :3] * scale[..., None]
+
+
+def exp(rv: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation vectors (..., 3)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    angle = np.sqrt(np.einsum("...i,...i->...", rv, rv))
+    half = 0.5 * angle
+    scale = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
+    return np.concatenate([rv * scale[..., None], np.cos(half)[..., None]], axis=-1)
+
+
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions (..., 4) of rotations by ``angle`` (...,) radians about unit ``axis`` (..., 3)."""
     half = 0.5 * np.asarray(angle, dtype=np.float64)
@@ -90,8 +110,10 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
 
     q: (N, ..., 4). A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one
     pass scans inside every block at once (sqrt(N) vectorised steps over blocks x joints), a
-    second scans the sqrt(N) block totals, and one product joins them. About 3 full-size
-    products and 2 sqrt(N) small Python steps, instead of N steps of one frame each.
+    second scans the sqrt(N) block totals, and one product joins them. About 2 full-size
+    products and 2 sqrt(N) small Python steps, instead of N steps of one frame each; one
+    normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is off by
+    ~sqrt(N) ulp).
     """
     q = np.asarray(q, dtype=np.float64)
     n = q.shape[0]
@@ -107,11 +129,9 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
     inner[:, 0] = blocks[:, 0]
     for i in range(1, k):  # scan within every block at once
         inner[:, i] = mul(blocks[:, i], inner[:, i - 1])
-    inner = normalize(inner)
     carry = np.empty((nb,) + rest)  # product of all steps before block b
     carry[0] = _IDENTITY
     for b in range(1, nb):
         carry[b] = mul(inner[b - 1, -1], carry[b - 1])
-    carry = normalize(carry)
     out = mul(inner, carry[:, None])
     return normalize(out.reshape((nb * k,) + rest)[:n])

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
-from scipy.spatial.transform import Rotation
 
 from .. import rotations as rot
 from ..clip import Clip
@@ -56,52 +55,59 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
                        drift_window: float) -> np.ndarray:
     """O's local rotations (F, J, 4) for the target: joints ``idx`` (K,) rebuilt, others copied.
 
-    a, b, c: (K,) alpha^s, beta^s, gamma^s of those joints; offset: (K, 4) P^s.
+    a, b, c: (K,) alpha^s, beta^s, gamma^s of those joints; offset: (K, 4) P^s. A joint with
+    a = b = c = 1 and no offset (below 1e-12 rad) is copied too: the rebuild would give it
+    back up to round-off.
     """
-    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+    idx = np.asarray(idx, dtype=np.int64)
+    a, b, c = (np.asarray(x, dtype=np.float64) for x in (a, b, c))
+    offset = np.asarray(offset, dtype=np.float64)
+    active = ~((a == 1.0) & (b == 1.0) & (c == 1.0) & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
+    out = np.array(target.rotations)
+    if not np.any(active):
+        return out
+    idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
+    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx)
     f = m.feats
-    q_t = np.array(target.rotations[:, idx])
-    theta, axis, defined = f.theta[:, idx], f.axis[:, idx], f.defined[:, idx]
-    sign, lat, lon = m.sign[:, idx], m.lat[:, idx], m.lon[:, idx]
-    frames = m.frames[idx]
-    centre = m.centre[idx]
-    has_box = m.count[idx] > 0
-    d = f.dirs[idx]
+    q_t = out[:, idx]
+    theta, axis, defined, d = f.theta, f.axis, f.defined, f.dirs
+    centre = m.centre
 
     # (6)-(8); a joint without a measurable box keeps its axes (scaling about a meaningless centre)
+    has_box = m.count > 0
     b = np.where(has_box, b, 1.0)
     c = np.where(has_box, c, 1.0)
-    theta_o = a * sign * theta
-    lat_o = np.clip(b * (lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
-    lon_o = c * (lon - centre[:, 1]) + centre[:, 1]
-    r_o = from_lat_lon(lat_o, lon_o, frames)
+    lat_o = np.clip(b * (m.lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
+    lon_o = c * (m.lon - centre[:, 1]) + centre[:, 1]
+    r_o = from_lat_lon(lat_o, lon_o, m.frames)
     unchanged = (b == 1.0) & (c == 1.0)
-    r_o = np.where(unchanged[None, :, None], sign[..., None] * axis, r_o)  # exact when nothing to scale
-    s_o = np.where(defined[..., None], quat.from_axis_angle(r_o, theta_o), IDENTITY)
+    r_o = np.where(unchanged[None, :, None], m.sign[..., None] * axis, r_o)  # exact when nothing to scale
+    s_o = np.where(defined[..., None], quat.from_axis_angle(r_o, a * m.sign * theta), IDENTITY)
 
-    # the target's twist steps W_f, as angles about d
+    # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
+    # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
     s_t = np.where(defined[..., None], quat.from_axis_angle(axis, theta), IDENTITY)
-    w = quat.mul(quat.conj(q_t[:-1]), quat.mul(quat.conj(s_t), q_t[1:]))
-    tau = 2.0 * np.arctan2(np.sum(w[..., :3] * d, axis=-1), w[..., 3])
-    twist_sum = np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
-    right = quat.from_axis_angle(np.broadcast_to(d, twist_sum.shape + (3,)), twist_sum)
+    p = quat.mul(quat.conj(s_t), q_t[1:])
+    td = quat.mul(q_t[:-1], np.concatenate([d, np.zeros((len(idx), 1))], axis=-1))
+    tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))
+    half = 0.5 * np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
 
-    left = np.concatenate([np.broadcast_to(IDENTITY, (1, len(idx), 4)), quat.left_cumprod(s_o)], axis=0)
+    # O_n = L_n (O_0 R_n), R_n = (d sin h, cos h): O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
     o0 = quat.mul(offset, q_t[0])
-    o = quat.normalize(quat.mul(left, quat.mul(o0[None], right)))
+    o0d = quat.mul(o0, np.concatenate([d, np.zeros((len(idx), 1))], axis=-1))
+    right = np.cos(half)[..., None] * o0 + np.sin(half)[..., None] * o0d
+    o = np.empty_like(q_t)
+    o[0] = right[0]
+    o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
+    o = quat.normalize(o)
     if drift_window > 0:
         o = contain_drift(o, q_t, offset, max(1, int(round(drift_window * target.fps))))
-    out = np.array(target.rotations)
     out[:, idx] = rot.make_continuous(o, axis=0)
     return out
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
     """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset."""
-    dev = rot.make_continuous(quat.mul(o, quat.conj(q_t)), axis=0)
-    shape = dev.shape
-    rv = Rotation.from_quat(dev.reshape(-1, 4)).as_rotvec().reshape(shape[:-1] + (3,))
-    low = uniform_filter1d(rv, size=window, axis=0, mode="nearest")
-    target_rv = Rotation.from_quat(np.broadcast_to(offset, shape).reshape(-1, 4)).as_rotvec()
-    corr = (Rotation.from_rotvec(target_rv) * Rotation.from_rotvec(low.reshape(-1, 3)).inv()).as_quat()
-    return quat.normalize(quat.mul(corr.reshape(shape), o))
+    low = uniform_filter1d(quat.log(quat.mul(o, quat.conj(q_t))), size=window, axis=0, mode="nearest")
+    corr = quat.mul(offset, quat.conj(quat.exp(low)))
+    return quat.normalize(quat.mul(corr, o))
