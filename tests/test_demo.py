@@ -43,6 +43,9 @@ def test_demo_writes_the_pipeline(tmp_path, capsys):
     run, tired_run = api.read_clip(out / "neutral_run.usda"), api.read_clip(out / "tired_run.usda")
     assert tired_run.joints == run.joints
     assert tired_run.n_frames > run.n_frames
+    capsys.readouterr()
+    for name in FILES:  # every file passes the OpenUSD validators and usdemo's UsdSkel checks
+        assert main(["check", str(out / name)]) == 0, capsys.readouterr().out
     s_run, s_tired = _stats(run), _stats(tired_run)
     assert s_tired["lean"] > s_run["lean"] + 3.0   # cm: the tired run leans forward
     assert s_tired["arm"] < 0.8 * s_run["arm"]     # and swings its arms less

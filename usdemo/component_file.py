@@ -19,6 +19,8 @@ their types)::
             }
         }
         defaultPrim = "EmotionComponent"
+        metersPerUnit = 0.01                # inert: only so that stage validators pass
+        upAxis = "Y"
     )
     def Scope "EmotionComponent"
     {
@@ -141,6 +143,10 @@ def component_layer(component: EmotionComponent, provenance: Mapping[str, Any] |
     layer.customLayerData = data
     prim = Sdf.PrimSpec(layer, PRIM_NAME, Sdf.SpecifierDef, "Scope")
     layer.defaultPrim = PRIM_NAME
+    # A component holds no geometry and its values are unit-free (ratios, joint-local
+    # rotations); these are authored only because stage validators require them of any layer.
+    layer.pseudoRoot.SetInfo("upAxis", "Y")
+    layer.pseudoRoot.SetInfo("metersPerUnit", 0.01)
     joints = Sdf.AttributeSpec(prim, "joints", Sdf.ValueTypeNames.StringArray, Sdf.VariabilityUniform)
     joints.default = Vt.StringArray(list(component.joints))
     used: dict[str, str] = {}
