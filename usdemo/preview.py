@@ -48,13 +48,16 @@ def _pyplot():
 class Projected:
     """A clip projected to its side view.
 
-    xy: (F, J, 2) metres, x forward (pelvis-centred per frame when ``centred``), y up.
+    xy: (F, K, 2) metres of the body joints (the pelvis's ancestors, such as a static BVH root,
+      left out), x forward (pelvis-centred per frame when ``centred``), y up.
+    joints: (K,) indices into the clip's joints of the rows of ``xy``.
     root_x: (F,) forward position of the pelvis, metres.
     segments: (S, 2) joint index pairs (parent, child) of the bones drawn.
     colours: (S,) one colour per segment.
     """
 
     xy: np.ndarray
+    joints: np.ndarray
     root_x: np.ndarray
     segments: np.ndarray
     colours: tuple[str, ...]
@@ -76,14 +79,15 @@ def project(clip: Clip, label: str = "", centred: bool = True) -> Projected:
     if centred:
         x = x - root_x[:, None]
     par = clip.skeleton.parents
-    segs = [(int(par[j]), j) for j in range(clip.n_joints) if par[j] >= 0
+    # the pelvis's ancestors (a static BVH root at the origin) are not body parts
+    keep = [j for j in range(clip.n_joints) if not _above(clip, j, b.pelvis)]
+    row = {j: k for k, j in enumerate(keep)}
+    segs = [(row[int(par[j])], row[j]) for j in keep if par[j] >= 0 and int(par[j]) in row
             and np.linalg.norm(clip.translations[:, j], axis=-1).max() * clip.meters_per_unit > 1e-4]
-    # drop the bone from a static BVH root to the moving pelvis: it is not a body part
-    segs = [s for s in segs if not _above(clip, s[0], b.pelvis)]
-    colours = tuple(_colour(clip.joints[c]) for _, c in segs)
-    return Projected(xy=np.stack([x, y], axis=-1), root_x=root_x,
-                     segments=np.array(segs, dtype=np.int64).reshape(-1, 2), colours=colours,
-                     fps=clip.fps, label=label)
+    colours = tuple(_colour(clip.joints[keep[c]]) for _, c in segs)
+    return Projected(xy=np.stack([x, y], axis=-1)[:, keep], joints=np.array(keep, dtype=np.int64),
+                     root_x=root_x, segments=np.array(segs, dtype=np.int64).reshape(-1, 2),
+                     colours=colours, fps=clip.fps, label=label)
 
 
 def _above(clip: Clip, j: int, pelvis: int) -> bool:
@@ -169,7 +173,7 @@ def filmstrip(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
     return path
 
 
-def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLike, *, max_frames: int = 150,
+def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLike, *, max_frames: int = 120,
               fps: float | None = None, force: bool = False, inputs: Sequence[str | os.PathLike] = (),
               dpi: int = 72) -> Path:
     """Write an animated GIF (PillowWriter): the clips side by side, played together in real time.
@@ -190,21 +194,22 @@ def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
     panel_w = panel_h * (2 * half) / (top - bottom)
     fig, axes = plt.subplots(1, len(projs), squeeze=False, figsize=(max(len(projs) * panel_w, 3.0), panel_h + 0.4))
     axes = axes[0]
+    artists = []
     for ax, proj in zip(axes, projs):
         ax.set_title(_short(proj.label), fontsize=8)
+        artists.append(_draw_figure(ax, proj, 0, half, bottom, top))
+    fig.tight_layout()
 
     def draw(k: int) -> list:
-        artists = []
-        for ax, proj, clip in zip(axes, projs, clips):
-            for a in list(ax.collections):
-                a.remove()
-            for ln in list(ax.lines):
-                ln.remove()
+        # move the existing artists (no redraw of axes): far faster than drawing each frame anew
+        for (lines, dots), proj, clip in zip(artists, projs, clips):
             f = int(min(round(times[k] * clip.fps), clip.n_frames - 1))
-            artists += _draw_figure(ax, proj, f, half, bottom, top)
-        return artists
+            pts = proj.xy[f]
+            lines.set_segments(pts[proj.segments])
+            dots.set_offsets(pts)
+        return [a for pair in artists for a in pair]
 
-    anim = FuncAnimation(fig, draw, frames=n, blit=False)
+    anim = FuncAnimation(fig, draw, frames=n, blit=True)
     path = Path(out)
     try:
         with atomic_output(path, inputs=inputs, force=force) as tmp:
