@@ -212,3 +212,40 @@ def test_a_clip_sharing_no_joint_is_refused_and_nothing_written(tmp_path, cesium
     with pytest.raises(OutputError, match="shares no joint"):
         usdemo.write_clip(clip.replace(skeleton=renamed, metadata={}), tmp_path / "o.usda", over=cesium)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_clip_rate_other_than_the_assets_maps_frames_to_its_time_codes(tmp_path):
+    asset = tmp_path / "char.usda"
+    asset.write_text(ASSET_NO_ANIM)  # 30 time codes per second
+    from usdemo.clip import Clip, Skeleton
+    sk = Skeleton(joints=("Hips", "Spine", "Head"), parents=np.array([-1, 0, 1]),
+                  rest_translations=[[0, 1, 0], [0, 0.5, 0], [0, 0.5, 0]],
+                  rest_rotations=np.tile(rot.IDENTITY, (3, 1)))
+    angles = np.zeros((7, 3, 3))
+    angles[:, 1, 0] = np.linspace(0, 60, 7)
+    clip = Clip(skeleton=sk, translations=np.tile(sk.rest_translations, (7, 1, 1)),
+                rotations=rot.from_euler("XYZ", angles), fps=60.0, meters_per_unit=1.0)
+    out = usdemo.write_clip(clip, tmp_path / "over.usda", over=asset)
+    stage, query = composed(out, "/Char/Skel")
+    anim = UsdSkel.Animation(query.GetAnimQuery().GetPrim())
+    assert list(anim.GetRotationsAttr().GetTimeSamples()) == [0, 0.5, 1, 1.5, 2, 2.5, 3]
+    assert stage.GetEndTimeCode() == 3.0
+    assert_world_is(query, np.array([0.5, 2.0]), clip, np.array([1, 4]))
+
+
+def test_transfer_over_the_target_asset(tmp_path, cesium, capsys):
+    """usdemo transfer ... TARGET.usdz --over: the output overrides the target asset."""
+    clip = usdemo.read_clip(cesium)
+    emotional = usdemo.write_clip(new_motion(clip), tmp_path / "emotional.usda", over=cesium)
+    out = tmp_path / "result.usda"
+    before = sha256_file(cesium)
+    assert main(["transfer", "--neutral", str(cesium), "--emotional", str(emotional), str(cesium),
+                 "-o", str(out), "--over"]) == 0
+    assert sha256_file(cesium) == before
+    layer = Sdf.Layer.FindOrOpen(str(out))
+    assert os.path.samefile(os.path.join(tmp_path, layer.subLayerPaths[0]), cesium)
+    result = usdemo.read_clip(out)
+    assert result.skeleton.joint_paths == clip.skeleton.joint_paths
+    # the emotion moved the motion away from the neutral target
+    assert np.max(np.abs(result.world()[0] - clip.world()[0][:result.n_frames])) > 1e-3
+    assert main(["check", str(out)]) == 0

@@ -169,6 +169,9 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
                         rest_rotations=rest_q, bind_transforms=bind, joint_paths=paths)
     facts = dict(grid.facts)
     facts["read"] = how
+    root_layer = stage.GetRootLayer()
+    facts["time_codes_per_second_authored"] = bool(root_layer.HasTimeCodesPerSecond())
+    facts["frames_per_second_authored"] = bool(root_layer.HasFramesPerSecond())
     facts["meters_per_unit_authored"] = stage.HasAuthoredMetadata("metersPerUnit")
     facts["up_axis_authored"] = stage.HasAuthoredMetadata("upAxis")
     metadata: dict[str, Any] = {
@@ -190,9 +193,11 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
 def _timing_warnings(clip: Clip, warn: Callable[[str], None]) -> None:
     facts = clip.metadata["usd_timing"]
     if facts.get("rates_disagree"):
-        warn(f"framesPerSecond {facts['frames_per_second']:g} and timeCodesPerSecond "
-             f"{facts['time_codes_per_second']:g} disagree: usdemo times frames by "
-             f"timeCodesPerSecond ({clip.n_frames} frames at {clip.fps:g} fps)")
+        fallback = "" if facts.get("frames_per_second_authored") else " (unauthored: USD's fallback)"
+        warn(f"framesPerSecond {facts['frames_per_second']:g}{fallback} and timeCodesPerSecond "
+             f"{facts['time_codes_per_second']:g} disagree, so viewers play this stage at "
+             f"{facts['frames_per_second'] / facts['time_codes_per_second']:.3g}x speed; usdemo times "
+             f"frames by timeCodesPerSecond ({clip.n_frames} frames at {clip.fps:g} fps)")
     if facts.get("grid") == "regular" and facts.get("keys_between_frames"):
         warn(f"{facts['keys_between_frames']} key(s) fall between stage frames; the clip samples "
              f"what USD interpolates at each of its {clip.n_frames} frames")
