@@ -480,3 +480,13 @@ def test_api_params_recorded_and_validated(tiny):
     out, c2 = api.transfer(samples.neutral_walk(), samples.tired_walk(), samples.neutral_run(),
                            estimator="tiny", params={"retime": False}, intensity=0.5)
     assert out.n_frames == samples.neutral_run().n_frames and c2.params["retime"] is False
+
+
+def test_resolve_params_coerces_to_the_defaults_types(tiny):
+    from usdemo.emotion_transfer import check_params
+    from usdemo.errors import UsdemoError
+    assert check_params("tiny", {"gain": "0.5", "retime": "no"}) == {"gain": 0.5, "retime": False}
+    assert check_params("tiny", {"gain": 2}) == {"gain": 2.0, "retime": True}
+    for bad in ({"gain": "nan"}, {"gain": True}, {"retime": 1}, {"retime": "maybe"}):
+        with pytest.raises(UsdemoError, match="expects"):
+            check_params("tiny", bad)

@@ -83,6 +83,8 @@ def _coerce(key: str, value: Any, default: Any, estimator: str) -> Any:
 
     if default is None:
         return value
+    if isinstance(value, str) and not isinstance(default, str):
+        value = parse_value(value)  # "0.1" from a job file or a script means the number
     if isinstance(default, bool):
         if isinstance(value, bool):
             return value
@@ -111,7 +113,7 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
     """``spec.default_params`` updated by ``base`` (a component's) then ``params``, validated.
 
     An unknown key is an error listing the known ones; values are coerced to the default's
-    type (an int where a float is expected is fine, a word where a number is expected is not).
+    type (an int or a numeric string where a float is expected is fine, a word is not).
     """
     defaults = dict(spec.default_params)
     out = dict(defaults)
