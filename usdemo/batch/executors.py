@@ -115,7 +115,7 @@ class LocalPool:
         ctx = multiprocessing.get_context(method)
         if method == "forkserver":
             # the fork server imports these once; every worker forked from it starts warm
-            ctx.set_forkserver_preload(["usdemo.batch.tasks", "numpy", "scipy.spatial.transform"])
+            ctx.set_forkserver_preload(["usdemo.batch.warm"])
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
         self._futures: list[cf.Future] = []
 
