@@ -166,3 +166,22 @@ def test_match_target():
     assert len(m.unmatched_dst) == walk.n_joints - 2
     with pytest.raises(InputError, match="component and the target clip have no joint in common"):
         match_target(["Tail"], walk)
+
+
+def test_prefix_shared_by_every_joint_is_ignored():
+    from usdemo.joint_map import common_prefix
+    dst = ["mixamorig_Hips", "mixamorig_Spine", "mixamorig_LeftUpLeg", "mixamorig_LeftLeg"]
+    assert common_prefix(dst) == "mixamorig_"
+    m = match_joints(["Hips", "Spine", "LeftUpLeg", "LeftLeg", "Head"], dst)
+    assert m.pairs == list(zip(["Hips", "Spine", "LeftUpLeg", "LeftLeg"], dst))
+    assert set(m.how) == {"prefix"}
+    assert common_prefix(["Bip01 Pelvis", "Bip01 Spine", "Bip01 Head"]) == "Bip01 "
+    # no shared prefix, too few names, or a name that is only the prefix: nothing is stripped
+    assert common_prefix(["LeftArm", "LeftLeg", "LeftHand"]) == ""
+    assert common_prefix(["a_x", "a_y"]) == ""
+    assert common_prefix(["a_", "a_x", "a_y"]) == ""
+    # a prefix match never overrides an exact or loose one, nor makes an ambiguous one
+    m = match_joints(["Hips", "Spine", "Neck"], ["rig_Hips", "rig_hips", "rig_Spine", "rig_Neck"])
+    assert m.pairs == [("Spine", "rig_Spine"), ("Neck", "rig_Neck")]
+    m = match_joints(["Spine", "rig_Neck", "Head"], ["rig_Spine", "rig_Neck", "rig_Head"])
+    assert m.how == ("prefix", "exact", "prefix")

@@ -1,7 +1,7 @@
 """Joint matching between clips of different files and skeletons.
 
 The neutral (B), emotional (E) and target (T) clips may name their joints differently. A
-match pairs joints of a *source* name list with joints of a *destination* list, in three
+match pairs joints of a *source* name list with joints of a *destination* list, in four
 passes, each only among the joints the previous passes left unmatched:
 
 1. an explicit mapping (``--joint-map map.json``), if given;
@@ -10,7 +10,10 @@ passes, each only among the joints the previous passes left unmatched:
    ``mixamorig:LeftUpLeg`` and the USD path ``Hips/LeftUpLeg`` give ``LeftUpLeg``), lower-cased,
    with ``_``, ``-``, ``.`` and spaces removed: ``LeftUpLeg`` ~ ``left_up_leg`` ~
    ``mixamorig:LeftUpLeg``. A loose key is used only when it is unique on both sides, so two
-   joints that differ only in case or separators never match by guess.
+   joints that differ only in case or separators never match by guess;
+4. the loose key again after removing a prefix that *every* joint of a side shares up to a
+   separator (``mixamorig_LeftUpLeg`` ~ ``LeftUpLeg``, ``Bip01 Spine`` ~ ``spine``): a prefix
+   common to all joints says nothing about which joint it is.
 
 Nothing fancier (no synonyms such as ``Thigh`` ~ ``UpLeg``, no ``L``/``Left`` rules): a wrong
 guess would silently put one limb's emotion on another; use a mapping file instead.
@@ -46,6 +49,17 @@ from .errors import InputError, UsdemoError
 ROLES = ("emotional", "target")
 _NAMESPACE = re.compile(r"^.*[:|/]")
 _SEPARATORS = re.compile(r"[\s_.\-]+")
+
+
+def common_prefix(names: Sequence[str]) -> str:
+    """The prefix all ``names`` share, up to and including its last separator (``_ : | / . -`` or
+    space); "" for fewer than three names or when a name would be left empty."""
+    if len(names) < 3:
+        return ""
+    prefix = os.path.commonprefix(list(names))
+    cut = max(prefix.rfind(c) for c in "_:|/.- ")
+    prefix = prefix[:cut + 1] if cut >= 0 else ""
+    return prefix if prefix and all(len(n) > len(prefix) for n in names) else ""
 
 
 def loose_key(name: str) -> str:
@@ -125,7 +139,7 @@ def as_joint_map(value: JointMap | Mapping | str | os.PathLike | None) -> JointM
 class Match:
     """Pairs of joints: ``src[i]`` ~ ``dst[i]`` (indices), in source order.
 
-    ``how[i]`` is ``"map"``, ``"exact"`` or ``"loose"``; ``src_names``/``dst_names`` are the
+    ``how[i]`` is ``"map"``, ``"exact"``, ``"loose"`` or ``"prefix"``; ``src_names``/``dst_names`` are the
     full name lists matched; the unmatched joints of each side are listed.
     """
 
@@ -185,21 +199,27 @@ def match_joints(src: Sequence[str], dst: Sequence[str], mapping: Mapping[str, s
             pairs[s] = (dst_index[name], "exact")
             taken[dst_index[name]] = s
 
-    def unique_keys(names: Sequence[str], skip: set[int] | dict[int, object]) -> dict[str, int]:
+    def unique_keys(names: Sequence[str], skip: set[int] | dict[int, object], strip: str = "") -> dict[str, int]:
         count: dict[str, int] = {}
         where: dict[str, int] = {}
         for i, n in enumerate(names):
-            k = loose_key(n)
+            k = loose_key(n[len(strip):])
             count[k] = count.get(k, 0) + 1
             where[k] = i
         # keys shared by two joints of one side are ambiguous even if one is already matched
         return {k: where[k] for k, c in count.items() if c == 1 and k and where[k] not in skip}
 
-    src_keys = unique_keys(src, pairs)
-    dst_keys = unique_keys(dst, taken)
-    for k, s in src_keys.items():
-        if k in dst_keys:
-            pairs[s] = (dst_keys[k], "loose")
+    # pass 3, then once more without a prefix that every joint of a side shares
+    # (``mixamorig_Hips`` as some USD exporters rename ``mixamorig:Hips``)
+    for how, strip_src, strip_dst in (("loose", "", ""), ("prefix", common_prefix(src), common_prefix(dst))):
+        if how == "prefix" and not (strip_src or strip_dst):
+            break
+        src_keys = unique_keys(src, pairs, strip_src)
+        dst_keys = unique_keys(dst, taken, strip_dst)
+        for k, s in src_keys.items():
+            if k in dst_keys:
+                pairs[s] = (dst_keys[k], how)
+                taken[dst_keys[k]] = s
     order = sorted(pairs)
     return Match(src=tuple(order), dst=tuple(pairs[s][0] for s in order),
                  how=tuple(pairs[s][1] for s in order), src_names=src, dst_names=dst)
