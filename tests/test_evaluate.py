@@ -10,7 +10,7 @@ import pytest
 import usdemo
 from usdemo import api, samples
 from usdemo.cli import main
-from usdemo.errors import InputError
+from usdemo.errors import InputError, UsdemoError
 from usdemo.evaluate import cases as case_mod
 from usdemo.evaluate import report, runner
 from usdemo.records import EstimatorSpec
@@ -152,9 +152,32 @@ def test_a_failing_estimator_is_a_row_not_a_crash(tmp_path, synth, capsys):
         code = main(["evaluate", str(f), "--estimator", "broken", "-o", str(tmp_path / "rep"), "--no-plots"])
     assert code == 1
     err = capsys.readouterr().err
-    assert "1 (case, estimator) runs failed" in err
+    assert "1 (case, estimator) runs crashed" in err
     md = (tmp_path / "rep" / "report.md").read_text()
-    assert "error: synthetic-0 / broken: ValueError: this estimator always fails" in md
+    assert "error: synthetic-0 / broken: crashed: ValueError: this estimator always fails" in md
+
+
+def _refusing_plugin():
+    def estimate(neutral, emotional, params):
+        raise UsdemoError("clip is not periodic")
+
+    class Plugin:
+        @usdemo.hookimpl
+        def usdemo_estimators(self):
+            return [EstimatorSpec(name="picky", description="refuses", estimate=estimate,
+                                  apply=lambda c, t, i, p: t)]
+    return Plugin()
+
+
+def test_a_refusing_estimator_is_reported_but_not_an_error(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    with registered_plugin(_refusing_plugin(), "picky-plugin"):
+        code = main(["evaluate", str(f), "--estimator", "picky", "-o", str(tmp_path / "rep"), "--no-plots"])
+    assert code == 0
+    assert "refused 1 (case, estimator) runs" in capsys.readouterr().err
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "synthetic-0 / picky: refused: clip is not periodic" in md
+    assert "| picky | – (n=0/1) |" in md
 
 
 def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):

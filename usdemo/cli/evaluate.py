@@ -2,8 +2,9 @@
 
 Runs every case of the case files through the baselines (identity, timing-only) and each
 estimator (default: all registered), writes DIR/report.md, DIR/results.csv and DIR/plots/, and
-prints the headline table (median share of the gap closed). Exit code 1 if an estimator failed
-on some case (the report lists it) or on bad input.
+prints the headline table (median share of the gap closed). An estimator that refuses a case
+(a UsdemoError, e.g. "not periodic") is listed in the report and warned about; exit code 1 if an
+estimator crashed on some case (any other exception; the report lists it) or on bad input.
 """
 from __future__ import annotations
 
@@ -80,9 +81,13 @@ def run(args: argparse.Namespace) -> int:
     start = md.index("## Median share of the gap closed")
     print(md[start:md.index("\n## ", start + 3)].strip())
     print(f"\n{len(result.results)} cases in {result.seconds:.1f} s; report: {out / 'report.md'}")
-    failed = [r for r in result.rows if r["error"]]
-    if failed:
-        print(f"usdemo: error: {len(failed)} (case, estimator) runs failed; see {out / 'report.md'}",
+    refused = [r for r in result.rows if r["error"].startswith("refused:")]
+    crashed = [r for r in result.rows if r["error"].startswith("crashed:")]
+    if refused:
+        print(f"usdemo: warning: an estimator refused {len(refused)} (case, estimator) runs; see "
+              f"{out / 'report.md'}", file=sys.stderr)
+    if crashed:
+        print(f"usdemo: error: {len(crashed)} (case, estimator) runs crashed; see {out / 'report.md'}",
               file=sys.stderr)
         return 1
     return 0

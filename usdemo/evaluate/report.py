@@ -56,9 +56,8 @@ def _fmt(x: Any, digits: int = 2) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
     if isinstance(x, float):
-        if x != 0 and abs(x) < 10 ** -digits:
-            return f"{x:.1e}"
-        return f"{x:.{digits}f}"
+        s = f"{x:.{digits}f}"
+        return s[1:] if s.startswith("-") and float(s) == 0 else s  # no "-0.00"
     return str(x)
 
 

@@ -5,6 +5,10 @@ Methods:
   ``timing-only``  paper eq. 9 alone: T resampled to round(n_E / n_B * n_T) frames at T's fps;
   every estimator name: O = apply(extract(B, E), T) through :func:`usdemo.api.transfer`.
 
+An estimator that raises a UsdemoError (it refuses the input, e.g. a non-periodic clip) gives a
+row whose ``error`` starts with "refused:"; any other exception gives "crashed:" (a bug: the
+command exits 1). Both rows have NaN metrics and the medians skip them.
+
 For every row (see :data:`COLUMNS`; units in the names): the style distance d(O, G) averaged over
 G's takes and its four terms, d(T, G), the share of the gap closed, the take-to-take noise floor
 and the ceiling it allows, DTW errors of O against G's first take, gait periods and durations,
@@ -151,8 +155,13 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
                 warnings.simplefilter("always")
                 o = method(b, e, t)
             row["warnings"] = " | ".join(sorted({str(w.message) for w in caught}))
-        except Exception as exc:  # an estimator's failure is a result, not the end of the run
-            row["error"] = f"{type(exc).__name__}: {exc}" if not isinstance(exc, UsdemoError) else str(exc)
+        except UsdemoError as exc:  # the estimator refused this input (e.g. not periodic): a result
+            row["error"] = f"refused: {exc}"
+            row["seconds"] = time.perf_counter() - start
+            result.rows.append(row)
+            continue
+        except Exception as exc:  # a crash is reported too, and the command exits 1
+            row["error"] = f"crashed: {type(exc).__name__}: {exc}"
             row["seconds"] = time.perf_counter() - start
             result.rows.append(row)
             continue
