@@ -378,3 +378,22 @@ def test_euler_to_quat_equals_scipy_intrinsic(order):
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-14)
     np.testing.assert_allclose(np.abs(np.sum(q * want, axis=1)), 1.0, atol=1e-12)
     assert math.isclose(float(np.abs(np.sum(q * want, axis=1)).min()), 1.0, abs_tol=1e-12)
+
+
+def test_frame_blocks_do_not_change_the_result(data_file):
+    """joint_motion works in frame blocks; tiny blocks must give the same (continuous) clip."""
+    from usdemo.bvh.convert import joint_motion
+    from usdemo.bvh.hierarchy import parse_hierarchy
+    from usdemo.bvh.motion import parse_motion_header, read_rows
+    from usdemo.bvh.tokens import TokenStream
+    path = data_file(f"{QUIRKS}/pybvh__cmu_12_01_walk.bvh")
+    with open(path, encoding="utf-8", newline=None) as f:
+        ts = TokenStream(f, str(path))
+        h = parse_hierarchy(ts)
+        rows = read_rows(f, h.n_channels, parse_motion_header(ts), path)
+    keep, t_big, q_big = joint_motion(h, rows)
+    _, t_small, q_small = joint_motion(h, rows, block=7)
+    np.testing.assert_array_equal(t_small, t_big)
+    np.testing.assert_array_equal(q_small, q_big)
+    assert np.all(np.sum(q_small[1:] * q_small[:-1], axis=-1) >= 0)
+    assert not t_big.flags.writeable and not q_big.flags.writeable

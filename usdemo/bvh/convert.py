@@ -25,34 +25,59 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False
-                 ) -> tuple[list[int], np.ndarray, np.ndarray]:
+def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *,
+                 block: int = 512) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(kept joint indices, translations (F, J, 3), rotations (F, J, 4)) from rows (F, C).
 
-    The arrays are new and read-only, ready to be a Clip's.
+    Works through blocks of ``block`` frames, all joints at once per block (joints that share
+    an Euler order are converted together), so every array touched is a cache-sized block
+    rather than a strided column of the whole clip; rotations stay continuous across blocks.
+    The arrays returned are new and read-only, ready to be a Clip's.
     """
     keep = [i for i, j in enumerate(h.joints) if not (drop_end_sites and j.end_site)]
     starts = h.column_starts()
     n_frames, n_joints = rows.shape[0], len(keep)
+    offsets = np.array([h.joints[i].offset for i in keep]).reshape(n_joints, 3)
+    pos_joint, pos_axis, pos_col = [], [], []
+    groups: dict[str, tuple[list[int], list[list[int]]]] = {}  # Euler order -> joints, columns
+    still = []  # joints without rotation channels
+    for k, i in enumerate(keep):
+        order, cols = "", []
+        for c, name in enumerate(h.joints[i].canonical_channels):
+            if name in _POS:
+                pos_joint.append(k)
+                pos_axis.append(_POS[name])
+                pos_col.append(starts[i] + c)
+            else:
+                order += name[0]
+                cols.append(starts[i] + c)
+        if order:
+            joints, columns = groups.setdefault(order, ([], []))
+            joints.append(k)
+            columns.append(cols)
+        else:
+            still.append(k)
     translations = np.empty((n_frames, n_joints, 3))
     rotations = np.empty((n_frames, n_joints, 4))
-    for k, i in enumerate(keep):
-        joint = h.joints[i]
-        block = rows[:, starts[i]:starts[i] + len(joint.channels)]
-        pos_axes = [(c, _POS[name]) for c, name in enumerate(joint.canonical_channels) if name in _POS]
-        rot_cols = [c for c, name in enumerate(joint.canonical_channels) if name not in _POS]
-        if len(pos_axes) == 3 and [a for _, a in pos_axes] == [0, 1, 2]:
-            translations[:, k] = block[:, [c for c, _ in pos_axes]]
-        else:
-            translations[:, k] = joint.offset
-            for c, axis in pos_axes:
-                translations[:, k, axis] = block[:, c]
-        if rot_cols:
-            order = "".join(joint.canonical_channels[c][0] for c in rot_cols)
-            q = euler_to_quat(order, block[:, rot_cols])
-            rotations[:, k] = rot.make_continuous(q, axis=0)
-        else:
-            rotations[:, k] = rot.IDENTITY
+    last: dict[str, np.ndarray] = {}
+    for f0 in range(0, n_frames, block):
+        f1 = min(n_frames, f0 + block)
+        rb = rows[f0:f1]
+        tb = translations[f0:f1]
+        tb[...] = offsets
+        if pos_joint:  # position channels replace their axis of the OFFSET
+            tb[:, pos_joint, pos_axis] = rb[:, pos_col]
+        if still:
+            rotations[f0:f1, still] = rot.IDENTITY
+        for order, (joints, columns) in groups.items():
+            q = euler_to_quat(order, rb[:, columns].reshape(-1, len(order)))
+            q = q.reshape(f1 - f0, len(joints), 4)
+            if order in last:  # continue the sign from the previous block's last frame
+                q = rot.make_continuous(np.concatenate([last[order][None], q]), axis=0)[1:]
+            else:
+                q = rot.make_continuous(q, axis=0)
+            last[order] = q[-1]
+            rotations[f0:f1, joints] = q
     return keep, _frozen(translations), _frozen(rotations)
 
 

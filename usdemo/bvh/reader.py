@@ -136,6 +136,7 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
         with open(path, "rb", buffering=0) as raw_file:
             text = io.TextIOWrapper(io.BufferedReader(_CheckedRaw(raw_file), 1 << 16),
                                     encoding="utf-8-sig", newline=None)
+            text._CHUNK_SIZE = 1 << 20  # fewer, larger reads through the NUL check
             ts = TokenStream(text, os.fspath(path))
             hierarchy = parse_hierarchy(ts)
             header = parse_motion_header(ts)
