@@ -249,3 +249,11 @@ def test_transfer_over_the_target_asset(tmp_path, cesium, capsys):
     # the emotion moved the motion away from the neutral target
     assert np.max(np.abs(result.world()[0] - clip.world()[0][:result.n_frames])) > 1e-3
     assert main(["check", str(out)]) == 0
+
+
+def test_over_a_file_that_is_not_usd_is_refused(tmp_path, data_file):
+    bvh = data_file("bvh-quirks/bvhanim__test_simple.bvh")
+    clip = usdemo.read_clip(bvh)
+    with pytest.raises(OutputError, match="not one"):
+        usdemo.write_clip(clip, tmp_path / "o.usda", over=bvh)
+    assert list(tmp_path.iterdir()) == []

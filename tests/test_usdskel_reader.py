@@ -1,6 +1,8 @@
 """The UsdSkel reader against UsdSkel's own answers, on the real files and on written ones."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from pxr import Usd, UsdSkel
@@ -76,16 +78,15 @@ def assert_matches_usdskel(clip, path):
     index = {p: i for i, p in enumerate(clip.skeleton.joint_paths)}
     cols = [index[j] for j in anim_joints if j in index]
     keep = [k for k, j in enumerate(anim_joints) if j in index]
-    for f, (tr, r, s) in enumerate(comps):
-        np.testing.assert_allclose(clip.translations[f, cols], tr[keep], atol=1e-6, rtol=1e-6)
-        dots = np.abs(np.sum(clip.rotations[f, cols] * r[keep] / np.linalg.norm(r[keep], axis=-1,
-                                                                             keepdims=True), axis=-1))
-        np.testing.assert_allclose(dots, 1.0, atol=1e-6)
-        np.testing.assert_allclose(clip.scales_or_ones()[f, cols], s[keep], atol=1e-3)
+    tr, r, s = (np.stack([c[i] for c in comps])[:, keep] for i in range(3))
+    np.testing.assert_allclose(clip.translations[:, cols], tr, atol=1e-6, rtol=1e-6)
+    dots = np.abs(np.sum(clip.rotations[:, cols] * r / np.linalg.norm(r, axis=-1, keepdims=True), axis=-1))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-6)
+    np.testing.assert_allclose(clip.scales_or_ones()[:, cols], s, atol=1e-3)
     # every joint, rest-filled ones included, against UsdSkel's local matrices
     # UsdSkel builds matrices from the stored quaternions as they are; the reader normalises
     # them (BrainStem's are up to 1e-5 off unit), so allow for |q|^2 - 1 in the rotation block
-    off_unit = max(float(np.max(np.abs(np.sum(r * r, -1) - 1.0), initial=0.0)) for _, r, _ in comps)
+    off_unit = float(np.max(np.abs(np.sum(r * r, -1) - 1.0), initial=0.0))
     ours = trs_matrices(clip.translations, clip.rotations, clip.scales)
     scale = max(1.0, float(np.max(np.abs(mats[..., 3, :3]))))
     np.testing.assert_allclose(ours, mats, atol=2e-5 * scale + 2 * off_unit)
@@ -122,6 +123,7 @@ def test_every_real_file_reads_as_usdskel_computes_or_is_refused(data_file, rel)
         assert clip.skeleton.joint_paths is not None
         if skeleton:
             assert clip.metadata["usd_skeleton"] == skeleton
+        json.dumps(clip.metadata)  # writers and component files record it
         assert_matches_usdskel(clip, path)
 
 
@@ -320,12 +322,8 @@ def test_round_trip_through_the_writer_keeps_paths_and_values(tmp_path, data_fil
     assert back.n_frames == clip.n_frames and back.fps == clip.fps
 
 
-@pytest.mark.parametrize("rel,skeleton", [
-    ("usd-wg/BrainStem.usdz", None),
-    ("usd-wg/RiggedFigure.usdz", None),
-    ("openusd/usd__usdSkel__doxygen__skinnedArm.usda", None),
-    (ELEPHANT, "/SoC_ElephantWithMonochord/Object/Elefant/_skel"),
-])
+@pytest.mark.parametrize("rel,skeleton", [(rel, s) for rel, v in sorted(REAL.items())
+                                          if not isinstance(v, str) for s in v])
 def test_usd_clip_layer_clip_is_the_same_within_float32(tmp_path, data_file, rel, skeleton):
     clip = usdemo.read_clip(data_file(f"{USDSKEL}/{rel}"), skeleton=skeleton, warn=lambda m: None)
     back = usdemo.read_clip(usdemo.write_clip(clip, tmp_path / "out.usdc"), warn=lambda m: None)
@@ -378,3 +376,20 @@ def test_snap_rate():
     assert snap_rate(37.50004) == 37.5
     assert snap_rate(24000 / 1001 + 1e-7) == pytest.approx(24000 / 1001, abs=1e-12)
     assert snap_rate(41.234567) == 41.234567
+
+
+@pytest.mark.parametrize("ext", [".usda", ".usd", ".usdc", ".usdz"])
+def test_every_usd_container_reads_the_same(tmp_path, ext):
+    from pxr import Sdf, UsdUtils
+    anim = anim_prim("Anim", JOINTS, ".timeSamples = { 0: [(0,0,0), (0,1,0), (0,1,0)], 1: [(1,0,0), (0,1,0), (0,1,0)] }",
+                     " = [(1,0,0,0), (0.7071068,0.7071068,0,0), (1,0,0,0)]", " = [(1,1,1), (1,1,1), (1,1,1)]")
+    text = write_stage(tmp_path, 'def SkelRoot "R"\n{\n' + skeleton_prim("S", JOINTS, "/R/S/Anim", anim) + "}\n")
+    path = tmp_path / f"copy{ext}"
+    if ext == ".usdz":
+        assert UsdUtils.CreateNewUsdzPackage(text, str(path))
+    else:
+        assert Sdf.Layer.FindOrOpen(text).Export(str(path))
+    ref, clip = read_usdskel(text), usdemo.read_clip(path)
+    assert clip.n_frames == 2 and clip.joints == ref.joints
+    np.testing.assert_allclose(clip.translations, ref.translations)
+    np.testing.assert_allclose(clip.rotations, ref.rotations)

@@ -53,6 +53,7 @@ from .opening import open_stage_for_reading
 from .reader import animation_index_map, authored_times, joint_names, sample_animation, stage_units
 
 EXTENSIONS = (".usda", ".usdc", ".usd")
+ASSET_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 ANIMATION_NAME = "Animation"
 #: rotation taking the first axis to the second, applied to root joints
 _AXIS_CHANGE = {("Y", "Z"): rot.from_euler("XYZ", np.array([90.0, 0.0, 0.0])),
@@ -207,6 +208,9 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
     if not options.get("over"):
         raise OutputError("write_over_layer needs the asset path in option 'over'", path=out)
     asset = Path(options["over"])
+    if asset.suffix.lower() not in ASSET_EXTENSIONS:
+        raise OutputError(f"--over overrides a USD asset ({', '.join(ASSET_EXTENSIONS)}); {asset} is not one",
+                          path=out)
     try:
         stage = open_stage_for_reading(asset, warn)
         binding = target_skeleton(find_skeletons(stage), clip, options, warn)
