@@ -4,7 +4,8 @@ Generates, in a temporary directory, a BVH of FRAMES frames and JOINTS joints (a
 channels and limbs of 3-channel joints, each limb ending in an End Site; smooth random motion
 printed with 6 decimals: about 35 MB for 20,000 x 60) and prints one table, best of REPEATS:
 
-- np.loadtxt of the MOTION rows (the yardstick; ``skiprows`` past the header),
+- np.loadtxt of the MOTION rows (the yardstick; ``skiprows`` past the header), and for the
+  record the two other bulk parsers one might use, np.fromstring and float(split()),
 - reading the clip (``usdemo.api.read_clip``),
 - reading + forward kinematics of every frame (``clip.world()``),
 - ``usdemo convert`` to .usdc in-process, when that command exists,
@@ -113,8 +114,13 @@ def main(argv: list[str] | None = None) -> int:
         assert clip.n_frames == args.frames
         np.testing.assert_array_equal(clip.translations[:, 0], baseline[:, :3])
 
+        data = path.read_bytes()
+        block = data[data.index(b"Frame Time") :].split(b"\n", 1)[1]  # the MOTION rows
+        del data
         steps = {
             "np.loadtxt of the MOTION block": lambda: np.loadtxt(path, skiprows=skip),
+            "  (np.fromstring(rows, sep=' '))": lambda: np.fromstring(block, sep=" "),
+            "  (np.array(rows.split(), float))": lambda: np.array(block.split(), dtype=float),
             "read_clip": lambda: read_clip(path),
             "read_clip + clip.world()": lambda: read_clip(path).world(),
         }

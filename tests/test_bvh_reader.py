@@ -397,3 +397,51 @@ def test_frame_blocks_do_not_change_the_result(data_file):
     np.testing.assert_array_equal(q_small, q_big)
     assert np.all(np.sum(q_small[1:] * q_small[:-1], axis=-1) >= 0)
     assert not t_big.flags.writeable and not q_big.flags.writeable
+
+
+def test_joints_without_channels_and_several_roots(tmp_path):
+    text = """HIERARCHY
+ROOT A
+{
+  OFFSET 1 0 0
+  CHANNELS 3 Xrotation Yrotation Zrotation
+  JOINT Fixed
+  {
+    OFFSET 0 2 0
+    CHANNELS 0
+    JOINT Tip
+    {
+      CHANNELS 2 Zrotation Xposition
+      OFFSET 0 3 0
+    }
+  }
+}
+ROOT B
+{
+  OFFSET 5 5 5
+  JOINT NoChannelLine
+  {
+    OFFSET 0 0 1
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.5
+0 0 90 0 7
+10 20 30 45 8
+"""
+    p = _write(tmp_path, text)
+    clip = read_clip(p)
+    assert clip.joints == ("A", "Fixed", "Tip", "B", "NoChannelLine")
+    np.testing.assert_array_equal(clip.skeleton.parents, [-1, 0, 1, -1, 3])
+    assert clip.metadata["bvh_channels"] == [["Xrotation", "Yrotation", "Zrotation"], [],
+                                             ["Zrotation", "Xposition"], [], []]
+    assert clip.fps == 2.0
+    np.testing.assert_array_equal(clip.translations[:, 2], [[7, 3, 0], [8, 3, 0]])
+    np.testing.assert_array_equal(clip.translations[:, 3], [[5, 5, 5], [5, 5, 5]])
+    np.testing.assert_array_equal(clip.rotations[:, [1, 3, 4]], np.tile(rot.IDENTITY, (2, 3, 1)))
+    _assert_matches_reference(clip, p)
+
+
+def test_bvh_warning_is_a_user_warning():
+    assert issubclass(BvhWarning, UserWarning)
