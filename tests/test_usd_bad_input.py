@@ -151,3 +151,28 @@ def test_a_directory_is_refused(tmp_path):
 def test_the_good_file_of_these_cases_reads(tmp_path):
     clip = usdemo.read_clip(skel_file(tmp_path))
     assert clip.n_frames == 2 and clip.joints == ("a", "b")
+
+
+def test_usd_diagnostics_come_back_as_warnings_not_stderr(tmp_path, capfd):
+    # a Skeleton whose bindTransforms has the wrong size: UsdSkel prints a warning in C++
+    text = SKEL.replace("TRANSLATIONS", GOOD_T).replace("ROTATIONS", GOOD_R)
+    text = text.replace("uniform matrix4d[] bindTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1)), ",
+                        "uniform matrix4d[] bindTransforms = [")
+    p = tmp_path / "bind.usda"
+    p.write_text(text)
+    seen: list[str] = []
+    clip = usdemo.read_clip(p, warn=seen.append)
+    assert clip.n_frames == 2 and clip.skeleton.bind_transforms is None
+    assert any("bindTransforms" in w and "USD:" in w for w in seen), seen
+    assert capfd.readouterr().err == ""
+
+
+def test_captures_from_threads_leave_stderr_working(tmp_path, capfd):
+    from concurrent.futures import ThreadPoolExecutor
+    path = skel_file(tmp_path)
+    with ThreadPoolExecutor(4) as pool:
+        clips = list(pool.map(lambda _: usdemo.read_clip(path), range(8)))
+    assert all(c.n_frames == 2 for c in clips)
+    import os
+    os.write(2, b"still here\n")
+    assert "still here" in capfd.readouterr().err

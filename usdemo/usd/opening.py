@@ -15,6 +15,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from pxr import Sdf, Tf, Usd
 
 from ..errors import InputError
 
+_CAPTURE_LOCK = threading.RLock()
 _DIAG = re.compile(r"^(?:Warning|Coding Error|Runtime Error|Error): in \S+ at line \d+ of \S+ -- (.*)$")
 
 
@@ -30,25 +32,28 @@ def captured_stderr() -> Iterator[list[str]]:
     """Capture what C++ code writes to file descriptor 2 while the block runs.
 
     Yields a list that holds the captured lines once the block has finished. Python's own
-    ``sys.stderr`` is flushed first so nothing of ours is swallowed.
+    ``sys.stderr`` is flushed first so nothing of ours is swallowed. fd 2 is process-wide, so
+    captures are serialised by a lock (threaded batch workers); what another thread writes to
+    fd 2 meanwhile is captured too and comes back through ``warn``, not lost.
     """
     lines: list[str] = []
     fd = 2  # C++ diagnostics go to the process's fd 2 whatever sys.stderr is
-    try:
-        sys.stderr.flush()
-        saved = os.dup(fd)
-    except (AttributeError, OSError, ValueError):  # no fd 2 (some embedded interpreters)
-        yield lines
-        return
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        os.dup2(tmp.fileno(), fd)
+    with _CAPTURE_LOCK:
         try:
+            sys.stderr.flush()
+            saved = os.dup(fd)
+        except (AttributeError, OSError, ValueError):  # no fd 2 (some embedded interpreters)
             yield lines
-        finally:
-            os.dup2(saved, fd)
-            os.close(saved)
-            tmp.seek(0)
-            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+            return
+        with tempfile.TemporaryFile(mode="w+b") as tmp:
+            os.dup2(tmp.fileno(), fd)
+            try:
+                yield lines
+            finally:
+                os.dup2(saved, fd)
+                os.close(saved)
+                tmp.seek(0)
+                lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
 
 
 def usd_diagnostics(lines: list[str]) -> list[str]:
