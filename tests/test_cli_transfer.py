@@ -490,3 +490,19 @@ def test_resolve_params_coerces_to_the_defaults_types(tiny):
     for bad in ({"gain": "nan"}, {"gain": True}, {"retime": 1}, {"retime": "maybe"}):
         with pytest.raises(UsdemoError, match="expects"):
             check_params("tiny", bad)
+
+
+def test_unmatched_target_joint_keeps_its_motion_with_the_default_estimator():
+    from scipy.spatial.transform import Rotation
+    run = samples.neutral_run()
+    jaw = Rotation.from_euler("x", np.linspace(0.0, 20.0, run.n_frames)[:, None], degrees=True).as_quat()
+    target = _with_jaw(run)
+    target = target.replace(rotations=np.concatenate([run.rotations, jaw[:, None]], axis=1))
+    component = api.extract(samples.neutral_walk(), samples.tired_walk())
+    with pytest.warns(UsdemoWarning, match=r"keep their motion: Jaw$"):
+        out = api.apply(component, target)
+    j = out.skeleton.index("Jaw")
+    retimed = target.resample(out.n_frames)  # the whole clip is retimed, the jaw with it
+    assert out.n_frames != target.n_frames
+    assert np.degrees(rot.angle_between(out.rotations[:, j], retimed.rotations[:, j])).max() < 1e-6
+    assert np.degrees(rot.angle_between(out.rotations[:, 1:22], retimed.rotations[:, 1:22])).max() > 1.0
