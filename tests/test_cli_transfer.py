@@ -506,3 +506,20 @@ def test_unmatched_target_joint_keeps_its_motion_with_the_default_estimator():
     assert out.n_frames != target.n_frames
     assert np.degrees(rot.angle_between(out.rotations[:, j], retimed.rotations[:, j])).max() < 1e-6
     assert np.degrees(rot.angle_between(out.rotations[:, 1:22], retimed.rotations[:, 1:22])).max() > 1.0
+
+
+def test_flat_joint_map_maps_component_joints_to_the_target(tmp_path, files, tiny, capsys):
+    import json
+    comp = tmp_path / "c.emotion.usda"
+    assert _run(["extract", "--neutral", files["walk"], "--emotional", files["tired"], "-o", comp,
+                 "--estimator", "tiny"], capsys)[0] == 0
+    names = {n: f"bone{i:02d}" for i, n in enumerate(humanoid_skeleton().joints)}
+    jm = tmp_path / "map.json"
+    jm.write_text(json.dumps(names))
+    out = tmp_path / "o.usda"
+    # the target's joints (boneNN) share nothing with the component's names but through the map
+    rc, _, err = _run(["apply", comp, files["alien"], "-o", out, "--joint-map", jm], capsys)
+    assert rc == 0, err
+    assert err == ""  # every joint matched: no warning
+    _refused(["apply", comp, files["alien"], "-o", tmp_path / "o2.usda"], tmp_path, capsys,
+             "the emotion component and the target clip have no joint in common")
