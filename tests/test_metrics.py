@@ -234,3 +234,25 @@ def test_metrics_use_only_shared_joints():
     fewer = c.with_joints([n for n in c.joints if n not in ("LowerArm_L", "LowerArm_R")])
     assert distance.style_distance(c, fewer).d < 1e-9
     assert alignment.align(c, fewer).position_error < 1e-9
+
+
+def _z_up(clip: Clip) -> Clip:
+    """The same motion in a Z-up frame (Y -> Z, Z -> -Y: a quarter turn about X)."""
+    r = _about(np.array(math.pi / 2), 0)
+    q = np.array(clip.rotations)
+    t = np.array(clip.translations)
+    q[:, 0] = rot.compose(r, q[:, 0])
+    t[:, 0] = rot.rotate(r, t[:, 0])
+    return clip.replace(rotations=q, translations=t, up_axis="Z")
+
+
+def test_metrics_do_not_depend_on_the_up_axis():
+    y = biped(lean_deg=9.0, speed=1.1, yaw_deg=30.0)
+    z = _z_up(y)
+    assert common.body(z).sided and common.body(z).hip_l == common.body(y).hip_l
+    assert np.allclose(common.heading_frame_positions(z), common.heading_frame_positions(y), atol=1e-9)
+    assert style.mean_trunk_lean(z) == pytest.approx(style.mean_trunk_lean(y), abs=1e-9)
+    assert distance.style_distance(y, z).d < 1e-6
+    assert timing.gait_period(z) == pytest.approx(timing.gait_period(y))
+    assert plausibility.foot_skating(z) == pytest.approx(plausibility.foot_skating(y))
+    assert alignment.align(y, z).position_error < 1e-9

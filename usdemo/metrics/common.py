@@ -215,29 +215,37 @@ def heading_forward(clip: Clip) -> np.ndarray:
 _any_horizontal = heading_forward
 
 
+def canonical_basis(clip: Clip) -> np.ndarray:
+    """(3, 3) rows: the clip-space unit vectors of the canonical (left, up, forward) axes.
+
+    Forward is :func:`heading_forward`, up the up axis, left = up x forward: X, Y, Z for a Y-up
+    clip; -X, Z, Y for a Z-up clip. ``canonical_basis(clip) @ v`` gives v in canonical
+    coordinates, the same for a Y-up and a Z-up version of one motion.
+    """
+    up = up_vector(clip)
+    fwd = heading_forward(clip)
+    return np.stack([np.cross(up, fwd), up, fwd])
+
+
 def heading_frame_positions(clip: Clip, names: list[str] | None = None) -> np.ndarray:
     """Root-relative joint positions in metres in each frame's heading frame, (F, K, 3).
 
-    The pelvis's horizontal position is subtracted (its height is kept) and every frame is
-    turned about the up axis so that the facing points along a fixed horizontal axis (+Z for
-    Y up, +Y for Z up): two clips that differ only by where they stand and which way they
-    face give the same array. ``names`` selects and orders joints (default: all).
+    Coordinates are (left, up, forward) whatever the clip's up axis: the pelvis's horizontal
+    position is subtracted (its height is kept, so a crouch is part of the pose) and every frame
+    is turned about the up axis so that the facing is the forward axis. Two clips that differ
+    only by where they stand, which way they face, or their up axis give the same array.
+    ``names`` selects and orders joints (default: all).
     """
     pos, _ = world_m(clip)
     b = body(clip)
-    ui = up_index(clip)
     up = up_vector(clip)
     fwd = facing(clip, pos)
-    # the side axis completes a right-handed frame: X for (Y up, +Z forward) and (Z up, +Y forward)
-    side = np.cross(up, fwd) if ui == 1 else np.cross(fwd, up)
+    left = np.cross(up, fwd)
     rel = pos - pos[:, b.pelvis:b.pelvis + 1]
-    rel[..., ui] = pos[..., ui]  # keep heights: a crouch is part of the pose
-    # coordinates in the (side, up, fwd) basis, written back into the clip's axis layout
     out = np.empty_like(rel)
-    fi = 2 if ui == 1 else 1
-    out[..., 0] = np.einsum("fjk,fk->fj", rel, side)
-    out[..., ui] = rel[..., ui]
-    out[..., fi] = np.einsum("fjk,fk->fj", rel, fwd)
+    out[..., 0] = np.einsum("fjk,fk->fj", rel, left)
+    out[..., 1] = pos @ up
+    out[..., 2] = np.einsum("fjk,fk->fj", rel, fwd)
     if names is not None:
         out = out[:, indices(clip, names)]
     return out

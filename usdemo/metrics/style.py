@@ -32,6 +32,7 @@ Mean posture: the chordal mean (Markley) of each joint's local rotation over the
 the distance between two clips' mean postures is the geodesic angle, per joint, in radians.
 For the style posture (:func:`style_posture`) the pelvis's local rotation, which carries the
 direction of travel, is replaced by its world rotation with each frame's facing yaw removed,
+expressed in the canonical (left, up, forward) axes (:func:`usdemo.metrics.common.canonical_basis`),
 and the pelvis's ancestors (static BVH roots) are left out (NaN), so that two clips walking in
 different directions are not called different in style.
 
@@ -163,7 +164,10 @@ def style_posture(clip: Clip) -> np.ndarray:
     b = common.body(clip)
     _, wq = common.world_m(clip)
     q = np.array(clip.rotations)
-    q[:, b.pelvis] = rot.make_continuous(rot.compose(rot.inverse(heading_yaw(clip)), wq[:, b.pelvis]), axis=0)
+    # canonical (left, up, forward) coordinates, so that Y-up and Z-up clips compare
+    to_canon = rot.from_matrix(common.canonical_basis(clip))
+    rel = rot.compose(to_canon, rot.compose(rot.inverse(heading_yaw(clip)), wq[:, b.pelvis]))
+    q[:, b.pelvis] = rot.make_continuous(rel, axis=0)
     out = rot.mean_rotation(q, axis=0)
     anc = clip.skeleton.parents[b.pelvis]
     while anc >= 0:
