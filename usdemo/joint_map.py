@@ -308,17 +308,13 @@ def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None
             "the neutral and emotional clips have no joint in common (neutral: "
             f"{_describe(neutral.joints, 6)}; emotional: {_describe(emotional.joints, 6)}); "
             "give a joint map with --joint-map", path=emotional.source.path)
-    # the emotional joints, in the neutral's (ancestral) order, must still be ancestral for E
+    # each matched joint's nearest matched ancestor, as a pair index (-1: none), in N and in E
     n_par = reduced_skeleton_parents(neutral.skeleton.parents, list(m.src))
-    e_order = np.argsort(m.dst, kind="stable")
+    e_order = np.argsort(m.dst, kind="stable")  # E's p-th matched joint (in E's order) is pair e_order[p]
     e_sorted = [m.dst[i] for i in e_order]
     e_par_sorted = reduced_skeleton_parents(emotional.skeleton.parents, e_sorted)
-    # parent of each matched pair in E, expressed as an index into the pair list
-    e_pos_to_pair = {int(p): i for p, i in zip(range(len(e_sorted)), e_order)}
     e_par = np.full(len(m.src), -1, dtype=np.int64)
-    for pos, pair in e_pos_to_pair.items():
-        pp = e_par_sorted[pos]
-        e_par[pair] = e_pos_to_pair[int(pp)] if pp >= 0 else -1
+    e_par[e_order] = np.where(e_par_sorted >= 0, e_order[np.maximum(e_par_sorted, 0)], -1)
     bad = np.nonzero(n_par != e_par)[0]
     if len(bad):
         k = int(bad[0])
@@ -338,8 +334,8 @@ def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None
 
 
 def _reorder(clip: Clip, order: np.ndarray, names: Sequence[str], parents: np.ndarray) -> Clip:
-    """``clip`` (joints in its own order) rearranged so that new joint i is old ``inverse(order)``..."""
-    # clip's joint p holds pair order[p]; we need pair i at position i
+    """``clip`` with its joints rearranged and renamed: its joint ``p`` holds pair ``order[p]``;
+    the result holds pair ``i`` at position ``i``, named ``names[i]``, with ``parents``."""
     perm = np.empty(len(order), dtype=np.int64)
     perm[np.asarray(order)] = np.arange(len(order))
     sk = clip.skeleton
