@@ -85,6 +85,15 @@ def test_landmarks_found_by_name_and_structure():
     assert common.side_of("RightFoot") == "R" and common.side_of("mixamorig:LeftArm") == "L"
 
 
+def test_unnamed_sides_take_the_facing_from_the_travel():
+    c = biped(speed=1.0, lean_deg=10.0)
+    renamed = c.replace(skeleton=c.skeleton.__class__(
+        joints=tuple(f"j{i}" for i in range(c.n_joints)), parents=c.skeleton.parents,
+        rest_translations=c.skeleton.rest_translations, rest_rotations=c.skeleton.rest_rotations))
+    assert not common.body(renamed).sided
+    assert math.degrees(style.mean_trunk_lean(renamed)) == pytest.approx(10.0, abs=1e-6)
+
+
 def test_clip_against_itself_is_zero_everywhere():
     c = biped(lean_deg=7.0, speed=1.2)
     d = distance.style_distance(c, c)

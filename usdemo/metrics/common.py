@@ -100,8 +100,8 @@ class Body:
     hip_l, hip_r: the first joint of each leg that is away from the pelvis (for the facing).
     feet: ground-contact joints (ankle and toe of each leg; the two lowest of each leg chain).
     legs: for each leg, the joint indices of its subtree.
-    sided: whether left and right were told apart by name (else hip_l/hip_r are a guess and
-      the facing direction's sign is arbitrary).
+    sided: whether left and right were told apart by name; if not, hip_l/hip_r are chosen so
+      that the facing agrees with the direction of travel (arbitrary for a clip in place).
     """
 
     pelvis: int
@@ -160,6 +160,10 @@ def _find_body(clip: Clip) -> Body:
     if sided and sides[0] == "R":
         h0, h1 = h1, h0
         legs = [legs[1], legs[0]]
+    elif not sided and _faces_backwards(clip, pos, pelvis, h0, h1):
+        # no side names: take the facing that agrees with the direction of travel
+        h0, h1 = h1, h0
+        legs = [legs[1], legs[0]]
     feet: list[int] = []
     for leg in legs:
         # the two lowest joints of the leg on average: ankle and toe (ignoring zero-length end joints
@@ -170,6 +174,17 @@ def _find_body(clip: Clip) -> Body:
     return Body(pelvis=int(pelvis), head=int(head), hip_l=int(h0), hip_r=int(h1),
                 feet=tuple(int(f) for f in feet), legs=tuple(tuple(int(j) for j in leg) for leg in legs),
                 sided=sided)
+
+
+def _faces_backwards(clip: Clip, pos: np.ndarray, pelvis: int, h0: int, h1: int) -> bool:
+    """Whether cross(x_h0 - x_h1, up) points against the pelvis's net horizontal travel (> 0.2 m)."""
+    up = up_vector(clip)
+    travel = pos[-1, pelvis] - pos[0, pelvis]
+    travel = travel - (travel @ up) * up
+    if np.linalg.norm(travel) < 0.2:
+        return False
+    fwd = np.cross(pos[:, h0] - pos[:, h1], up).sum(axis=0)
+    return bool(fwd @ travel < 0)
 
 
 def _leg_side(names: tuple[str, ...], leg: list[int]) -> str | None:
