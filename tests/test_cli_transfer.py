@@ -523,3 +523,10 @@ def test_flat_joint_map_maps_component_joints_to_the_target(tmp_path, files, tin
     assert err == ""  # every joint matched: no warning
     _refused(["apply", comp, files["alien"], "-o", tmp_path / "o2.usda"], tmp_path, capsys,
              "the emotion component and the target clip have no joint in common")
+
+
+def test_refuses_a_clip_output_named_like_a_component(tmp_path, files, tiny, capsys):
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", tmp_path / "tired.emotion.usda", "--estimator", "tiny"], tmp_path, capsys,
+             "is a component file name (*.emotion.usda); name the animation layer otherwise "
+             "(the component goes to --component-out)")

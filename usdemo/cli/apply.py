@@ -6,8 +6,8 @@ import argparse
 from .. import api
 from ..emotion_transfer import component_summary, effective_params
 from . import common
-from .extract import add_estimator_options, add_intensity_option, estimator_record, intensity_of, \
-    joint_map_of, params_of
+from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
+    intensity_of, joint_map_of, params_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,6 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_clip_output_name(args.output, "")
     out = common.check_output(args, inputs=[args.component, args.target])
     intensity = intensity_of(args)
     params = params_of(args)

@@ -71,6 +71,15 @@ def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os
     return check_output_path(out, inputs=inputs, force=force)
 
 
+def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
+    """Refuse a clip output named like a component file (``*.emotion.usda``): ``inspect`` and
+    ``apply`` would take it for one."""
+    name = Path(path).name.lower()
+    if any(name.endswith(".emotion" + s) for s in USD_SUFFIXES):
+        raise OutputError(f"{Path(path).name!r} is a component file name (*{COMPONENT_SUFFIX}); "
+                          f"name the animation layer otherwise{hint}")
+
+
 def estimator_record(component: EmotionComponent) -> dict[str, str]:
     return {"name": component.estimator, "version": component.estimator_version}
 

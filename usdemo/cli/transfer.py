@@ -9,8 +9,8 @@ from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summar
 from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
-from .extract import add_estimator_options, add_intensity_option, check_component_output, \
-    estimator_record, intensity_of, joint_map_of, params_of
+from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, \
+    check_component_output, estimator_record, intensity_of, joint_map_of, params_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional, args.target]
+    check_clip_output_name(args.output, " (the component goes to --component-out)")
     out = common.check_output(args, inputs=inputs)
     comp_out = None
     if args.component_out:
