@@ -188,7 +188,9 @@ def entry_point_distribution(project: str | os.PathLike) -> Iterator[importlib.m
     project's pyproject.toml) to a temporary folder and puts it, and the project folder (its
     packages), first on ``sys.path``: ``importlib.metadata`` and so the plugin host then find
     the project's ``usdemo`` entry points as they would after ``pip install``. Restores
-    ``sys.path`` and unloads the project's top-level modules on exit. Yields the Distribution.
+    ``sys.path`` and unloads the project's top-level modules on exit. The process-wide plugin
+    host is rebuilt inside the block and the previous one restored after it. Yields the
+    Distribution.
     """
     project = Path(project).resolve()
     meta = _read_pyproject(project)["project"]
@@ -208,9 +210,11 @@ def entry_point_distribution(project: str | os.PathLike) -> Iterator[importlib.m
         before = list(sys.path)
         sys.path[:0] = [tmp, str(project)]
         importlib.invalidate_caches()
+        old_host = reset_host(None)  # the process host is rebuilt, with the distribution, on use
         try:
             yield importlib.metadata.PathDistribution(info)
         finally:
+            reset_host(old_host)
             sys.path[:] = before
             for mod in list(sys.modules):
                 if mod.split(".")[0] in modules:
