@@ -14,6 +14,9 @@ def test_success_renames_and_leaves_no_temp(tmp_path):
         tmp.write_text("x")
     assert out.read_text() == "x"
     assert [p.name for p in tmp_path.iterdir()] == ["a.usda"]
+    plain = tmp_path / "plain"
+    plain.write_text("y")
+    assert out.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777  # not mkstemp's 0600
 
 
 def test_failure_leaves_previous_content(tmp_path):

@@ -14,6 +14,17 @@ from pathlib import Path
 from .errors import OutputError
 
 
+def _default_file_mode() -> int:
+    """The mode ``open()`` would give a new file: 0o666 less the process umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+# mkstemp creates 0600 files; outputs must get the permissions an ordinary new file would get
+_FILE_MODE = _default_file_mode()
+
+
 def _same_file(a: Path, b: Path) -> bool:
     try:
         return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
@@ -50,6 +61,7 @@ def atomic_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike
                                     if out.suffix == "" else out.suffix, dir=out.parent)
     os.close(fd)
     tmp = Path(tmp_name)
+    os.chmod(tmp, _FILE_MODE)
     try:
         yield tmp
         os.replace(tmp, out)
