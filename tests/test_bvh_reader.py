@@ -445,3 +445,12 @@ Frame Time: 0.5
 
 def test_bvh_warning_is_a_user_warning():
     assert issubclass(BvhWarning, UserWarning)
+
+
+def test_forward_kinematics_blocks_do_not_change_the_result(data_file):
+    from usdemo.kinematics import forward_kinematics
+    clip = read_clip(data_file(f"{QUIRKS}/pybvh__cmu_12_01_walk.bvh"))
+    pos, q = clip.world()
+    pos7, q7 = forward_kinematics(clip.skeleton.parents, clip.translations, clip.rotations, block=7)
+    np.testing.assert_array_equal(pos7, pos)
+    np.testing.assert_array_equal(q7, q)

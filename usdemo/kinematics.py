@@ -7,7 +7,8 @@ from . import rotations as rot
 
 
 def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations: np.ndarray,
-                       scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                       scales: np.ndarray | None = None, *, block: int = 2048
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """World positions and rotations of every joint at every frame.
 
     parents: (J,) ancestral order, -1 for roots.
@@ -15,6 +16,7 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     rotations: (F, J, 4) joint-local quaternions (x, y, z, w).
     scales: optional (F, J, 3) joint-local scales; a parent's scale scales its children's
       translations (expressed in the parent's rotated frame).
+    block: frames per block of work (a speed knob; the result does not depend on it).
     Returns (positions (F, J, 3), rotations (F, J, 4)) in the clip's space.
     """
     translations = np.asarray(translations, dtype=np.float64)
@@ -22,24 +24,21 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     f, j = translations.shape[:2]
     pos = np.empty((f, j, 3))
     wq = np.empty((f, j, 4))
-    # A joint's column of an (F, J, k) array is strided; work on contiguous (F, k) copies and
-    # keep a parent's only until its last child is done (memory stays ~ one chain).
-    last_child = {int(p): k for k, p in enumerate(parents) if p >= 0}
-    world: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for k in range(j):
-        p = int(parents[k])
-        t = np.ascontiguousarray(translations[:, k])
-        q = np.ascontiguousarray(rotations[:, k])
-        if p >= 0:
-            ppos, pq = world[p]
-            if scales is not None:
-                t = t * scales[:, p]
-            t = ppos + rot.rotate(pq, t)
-            q = rot.compose(pq, q)
-            if last_child[p] == k:
-                del world[p]
-        pos[:, k] = t
-        wq[:, k] = q
-        if k in last_child:
-            world[k] = (t, q)
+    parent_of = [int(p) for p in parents]
+    # Blocks of frames: a joint's column of a whole (F, J, k) clip is a strided gather that
+    # misses the cache at every frame; within a block of frames it stays in cache.
+    for f0 in range(0, f, block):
+        f1 = min(f, f0 + block)
+        tb, qb, pb, wb = translations[f0:f1], rotations[f0:f1], pos[f0:f1], wq[f0:f1]
+        sb = None if scales is None else scales[f0:f1]
+        for k, p in enumerate(parent_of):
+            if p < 0:
+                pb[:, k] = tb[:, k]
+                wb[:, k] = qb[:, k]
+                continue
+            offset = tb[:, k]
+            if sb is not None:
+                offset = offset * sb[:, p]
+            pb[:, k] = pb[:, p] + rot.rotate(wb[:, p], offset)
+            wb[:, k] = rot.compose(wb[:, p], qb[:, k])
     return pos, wq
