@@ -355,7 +355,9 @@ def test_refuses_bad_params(tmp_path, files, tiny, capsys, param, match):
 
 def test_refuses_overwriting(tmp_path, files, tiny, capsys):
     comp = _component_file(tmp_path)
-    _refused(["apply", comp, files["run"], "-o", comp], tmp_path, capsys, "is also an input")
+    before = files["run"].read_bytes()
+    _refused(["apply", comp, files["run"], "-o", files["run"], "--force"], tmp_path, capsys, "is also an input")
+    assert files["run"].read_bytes() == before
     existing = tmp_path / "exists.usda"
     existing.write_text("#usda 1.0\n")
     _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
