@@ -185,3 +185,18 @@ def test_prefix_shared_by_every_joint_is_ignored():
     assert m.pairs == [("Spine", "rig_Spine"), ("Neck", "rig_Neck")]
     m = match_joints(["Spine", "rig_Neck", "Head"], ["rig_Spine", "rig_Neck", "rig_Head"])
     assert m.how == ("prefix", "exact", "prefix")
+
+
+def test_subset_clip_with_scales_and_a_dropped_root():
+    walk = neutral_walk(n_cycles=0.5)
+    rng = np.random.default_rng(3)
+    scales = rng.uniform(0.8, 1.25, size=walk.translations.shape)
+    walk = walk.replace(scales=scales)
+    keep = [i for i, n in enumerate(walk.joints) if n not in ("Hips", "Spine1", "LeftForeArm")]
+    sub = subset_clip(walk, keep)
+    assert [p for p in sub.skeleton.parents].count(-1) == 3  # Spine and both UpLegs become roots
+    wp, wq = walk.world()
+    sp, sq = sub.world()
+    np.testing.assert_allclose(sp, wp[:, keep], atol=1e-9)
+    assert np.all(rot.angle_between(sq, wq[:, keep]) < 1e-7)
+    np.testing.assert_array_equal(sub.scales, scales[:, keep])
