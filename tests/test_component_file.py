@@ -185,3 +185,18 @@ def test_usdemo_inspect_shows_a_table(tmp_path, capsys):
     assert data["joints"][0]["alpha"] == 1 / 3
     assert data["joints"][3]["fallbacks"] == ["gamma: hinge"]
     assert data["values"]["axes"] == [4, 2, 3]
+
+
+def test_duplicate_or_non_finite_values_are_refused(tmp_path):
+    from pxr import Vt
+    path = save_component(_component(), tmp_path / "c.emotion.usda")
+    layer = Sdf.Layer.FindOrOpen(os.fspath(path))
+    layer.GetAttributeAtPath("/EmotionComponent.joints").default = Vt.StringArray(["Hips", "Hips", "A", "B"])
+    layer.Save()
+    with pytest.raises(InputError, match="'Hips' is listed twice"):
+        load_component(path)
+    path2 = save_component(_component(), tmp_path / "d.emotion.usda")
+    text = path2.read_text().replace("[0.3333333333333333,", "[nan,", 1)
+    path2.write_text(text)
+    with pytest.raises(InputError, match="invalid component: component value 'alpha' holds non-finite"):
+        load_component(path2)

@@ -241,6 +241,9 @@ def load_component(path: str | os.PathLike) -> EmotionComponent:
         raise InputError(f"component prim /{prim_name} has no 'joints' attribute", path=p)
     joints = tuple(str(j) for j in attrs["joints"].default)
     n = len(joints)
+    if len(set(joints)) != n:
+        dup = next(j for j in joints if joints.count(j) > 1)
+        raise InputError(f"component joint {dup!r} is listed twice", path=p)
     values: dict[str, np.ndarray] = {}
     for a in attrs:
         if not a.name.startswith(VALUE_NAMESPACE):
