@@ -288,3 +288,32 @@ def test_real_non_periodic_and_loop_clips(data_file):
         period.detect_cycle(bow, **DETECT)
     loop = usdemo.read_clip(data_file("bandai/dataset-1/dataset-1_walk_normal_002.bvh"))
     assert period.detect_cycle(loop, **DETECT).period == pytest.approx(30.0, abs=0.01)
+
+
+def test_usdemo_evaluate_judges_fourier(data_dir, data_file, tmp_path, capsys):
+    from usdemo.evaluate.runner import default_estimators
+    assert "fourier" in default_estimators()
+    for n in ("walk_normal_001", "walk_exhausted_001", "run_normal_001", "run_exhausted_001",
+              "run_exhausted_002"):
+        data_file(D2.format(n))
+    cases = tmp_path / "cases.toml"
+    cases.write_text(f"""
+data_root = "{data_dir}"
+[[case]]
+name = "walk-run-exhausted"
+group = "walk -> run"
+style = "exhausted"
+B = "{D2.format('walk_normal_001')}"
+E = "{D2.format('walk_exhausted_001')}"
+T = "{D2.format('run_normal_001')}"
+G = ["{D2.format('run_exhausted_001')}", "{D2.format('run_exhausted_002')}"]
+""", encoding="utf-8")
+    out = tmp_path / "report"
+    assert main(["evaluate", str(cases), "--estimator", "fourier", "-o", str(out), "--no-plots",
+                 "--no-dtw"]) == 0
+    capsys.readouterr()
+    report = (out / "report.md").read_text(encoding="utf-8")
+    row = next(line for line in report.splitlines() if line.startswith("| fourier |"))
+    assert "nan" not in row.lower()
+    csv = (out / "results.csv").read_text(encoding="utf-8")
+    assert "fourier" in csv
