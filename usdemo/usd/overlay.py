@@ -152,7 +152,7 @@ def _current_values(binding: SkelBinding, anim_paths: list[str], times: np.ndarr
     base_s = np.where(idx[:, None] >= 0, rest_s[np.maximum(idx, 0)], 1.0) if a else np.zeros((0, 3))
     if binding.animated and a:
         t, q, s, _ = sample_animation(binding.animation, times)
-        return t, q, s
+        return t.astype(np.float64), q, s.astype(np.float64)  # copies: the caller writes into them
     return (np.broadcast_to(base_t, (f, a, 3)).copy(), np.broadcast_to(base_q, (f, a, 4)).copy(),
             np.broadcast_to(base_s, (f, a, 3)).copy())
 

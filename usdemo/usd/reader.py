@@ -94,7 +94,9 @@ def authored_times(anim: UsdSkel.Animation) -> list[np.ndarray]:
 def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, str]]:
     """The animation's own arrays at ``times``: translations (F, A, 3), rotations (F, A, 4)
-    xyzw, scales (F, A, 3), float64, in the animation's joint order; and how each was read."""
+    xyzw normalised (float64), scales (F, A, 3), in the animation's joint order; and how each
+    was read. Translations and scales keep their stored dtype (float32, float16) and may be
+    read-only broadcast views of a default value: copy before writing to them."""
     n = len(anim.GetJointsAttr().Get())
     how: dict[str, str] = {}
     t, how["translations"] = sample_array(anim.GetTranslationsAttr(), times, n)
@@ -106,7 +108,8 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
         f, j = (int(i) for i in np.argwhere(norms < 1e-6)[0])
         raise InputError(f"attribute <{anim.GetRotationsAttr().GetPath()}> holds a zero quaternion "
                          f"for joint {j} at time code {times[f]:g}")
-    return t.astype(np.float64), q / norms[..., None], s.astype(np.float64), how
+    q /= norms[..., None]
+    return t, q, s, how
 
 
 def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarray) -> np.ndarray:
@@ -114,7 +117,7 @@ def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarr
     covered = index >= 0
     if np.all(covered) and len(index) == anim_values.shape[1] and np.array_equal(index, np.arange(len(index))):
         return anim_values
-    out = np.take(anim_values, np.where(covered, index, 0), axis=1)
+    out = np.take(anim_values, np.where(covered, index, 0), axis=1).astype(np.float64)
     if not np.all(covered):
         out[:, ~covered] = rest[~covered]
     return out
