@@ -532,3 +532,11 @@ def test_refuses_a_clip_output_named_like_a_component(tmp_path, files, tiny, cap
               "-o", tmp_path / "tired.emotion.usda", "--estimator", "tiny"], tmp_path, capsys,
              "is a component file name (*.emotion.usda); name the animation layer otherwise "
              "(the component goes to --component-out)")
+
+
+def test_refuses_a_component_given_as_a_clip(tmp_path, files, tiny, capsys):
+    comp = _component_file(tmp_path)
+    _refused(["apply", comp, comp, "-o", tmp_path / "o.usda"], tmp_path, capsys,
+             f"{comp}: is an emotion component, not a clip; the target must be an animation")
+    _refused(["transfer", "--neutral", comp, "--emotional", files["tired"], files["run"], "-o",
+              tmp_path / "o.usda", "--estimator", "tiny"], tmp_path, capsys, "the neutral must be an animation")

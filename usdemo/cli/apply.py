@@ -7,7 +7,7 @@ from .. import api
 from ..emotion_transfer import component_summary, effective_params
 from . import common
 from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
-    intensity_of, joint_map_of, params_of
+    intensity_of, joint_map_of, params_of, read_clip_input
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     jm = joint_map_of(args)
     component = api.load_component(args.component)
     merged = effective_params(component, params, estimator=args.estimator)
-    target = common.read_input(args, args.target)
+    target = read_clip_input(args, args.target, "target")
     result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
                        estimator=args.estimator)
     common.write_output(

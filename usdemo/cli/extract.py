@@ -14,10 +14,11 @@ from typing import Any
 
 from .. import api
 from ..atomic import check_output_path
+from ..clip import Clip
 from ..component_file import USD_SUFFIXES, is_component_file
 from ..emotion import EmotionComponent
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, check_params, parse_params
-from ..errors import OutputError
+from ..errors import InputError, OutputError
 from ..joint_map import JointMap, load_joint_map
 from ..provenance import make_provenance
 from . import common
@@ -80,6 +81,14 @@ def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
                           f"name the animation layer otherwise{hint}")
 
 
+def read_clip_input(args: argparse.Namespace, path: str | os.PathLike, role: str) -> Clip:
+    """Read the ``role`` clip (neutral, emotional, target), refusing a component file clearly."""
+    if is_component_file(path):
+        raise InputError(f"is an emotion component, not a clip; the {role} must be an animation "
+                         "(a component is applied with 'usdemo apply COMPONENT TARGET')", path=path)
+    return common.read_input(args, path)
+
+
 def estimator_record(component: EmotionComponent) -> dict[str, str]:
     return {"name": component.estimator, "version": component.estimator_version}
 
@@ -108,8 +117,8 @@ def run(args: argparse.Namespace) -> int:
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)
-    neutral = common.read_input(args, args.neutral)
-    emotional = common.read_input(args, args.emotional)
+    neutral = read_clip_input(args, args.neutral, "neutral")
+    emotional = read_clip_input(args, args.emotional, "emotional")
     component = api.extract(neutral, emotional, estimator=args.estimator or DEFAULT_ESTIMATOR,
                             params=params, joint_map=jm)
     prov = make_provenance((), argv=getattr(args, "argv", None))

@@ -10,7 +10,7 @@ from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
 from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, \
-    check_component_output, estimator_record, intensity_of, joint_map_of, params_of
+    check_component_output, estimator_record, intensity_of, joint_map_of, params_of, read_clip_input
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,9 +45,9 @@ def run(args: argparse.Namespace) -> int:
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)
-    neutral = common.read_input(args, args.neutral)
-    emotional = common.read_input(args, args.emotional)
-    target = common.read_input(args, args.target)
+    neutral = read_clip_input(args, args.neutral, "neutral")
+    emotional = read_clip_input(args, args.emotional, "emotional")
+    target = read_clip_input(args, args.target, "target")
     result, component = api.transfer(neutral, emotional, target,
                                      estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
                                      intensity=intensity, joint_map=jm)
