@@ -80,6 +80,29 @@ def best_interleaved(steps: dict, repeats: int) -> dict:
     return {name: min(ts) for name, ts in times.items()}
 
 
+def _breakdown_steps(path: Path) -> dict:
+    """The reader's stages on their own: parsing, channel conversion, Clip construction."""
+    from usdemo.bvh.convert import joint_motion, make_clip
+    from usdemo.bvh.hierarchy import parse_hierarchy
+    from usdemo.bvh.motion import parse_motion_header, read_rows
+    from usdemo.bvh.tokens import TokenStream
+
+    def parse():
+        with open(path, encoding="utf-8", newline=None) as f:
+            ts = TokenStream(f, str(path))
+            h = parse_hierarchy(ts)
+            return h, read_rows(f, h.n_channels, parse_motion_header(ts), path)
+
+    h, rows = parse()
+    keep, t, q = joint_motion(h, rows)
+    return {
+        "  of which: hierarchy + rows (np.loadtxt)": parse,
+        "  of which: channels -> arrays": lambda: joint_motion(h, rows),
+        "  of which: Clip construction + checks": lambda: make_clip(h, keep, t, q, 30.0,
+                                                                   meters_per_unit=0.01),
+    }
+
+
 def peak_bytes(fn) -> int:
     tracemalloc.start()
     try:
@@ -122,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             "  (np.fromstring(rows, sep=' '))": lambda: np.fromstring(block, sep=" "),
             "  (np.array(rows.split(), float))": lambda: np.array(block.split(), dtype=float),
             "read_clip": lambda: read_clip(path),
+            **_breakdown_steps(path),
             "read_clip + clip.world()": lambda: read_clip(path).world(),
         }
         if "convert" in COMMANDS:
