@@ -90,6 +90,10 @@ def no_skeleton(tmp_path):
     return p
 
 
+def non_finite_value(tmp_path):
+    return skel_file(tmp_path, "nan.usda", translations="[(0,0,0), (0,nan,0)]")
+
+
 CASES = {
     # name: (make file, substrings the message must hold, line)
     "missing file": (lambda tmp: tmp / "nowhere.usda", ["nowhere.usda", "no such file"], None),
@@ -99,6 +103,7 @@ CASES = {
     "unresolved sublayer": (unresolved_sublayer, ["sub.usda", "gone.usda"], None),
     "sample of wrong length": (wrong_length_sample, ["len.usda", "</R/S/A.rotations>", "time code 2", "2 joint"], None),
     "default of wrong length": (wrong_length_default, ["lend.usda", "</R/S/A.translations>", "default value"], None),
+    "non-finite value": (non_finite_value, ["nan.usda", "</R/S/A.translations>", "non-finite"], None),
     "blend shapes only": (blend_shape_only, ["bs.usda", "only blend shapes"], None),
     "no skeleton": (no_skeleton, ["mesh.usda", "no Skeleton"], None),
 }

@@ -393,3 +393,18 @@ def test_every_usd_container_reads_the_same(tmp_path, ext):
     assert clip.n_frames == 2 and clip.joints == ref.joints
     np.testing.assert_allclose(clip.translations, ref.translations)
     np.testing.assert_allclose(clip.rotations, ref.rotations)
+
+
+def test_a_layer_offset_is_applied_and_the_bulk_path_steps_aside(tmp_path):
+    anim = anim_prim("Anim", JOINTS, ".timeSamples = { 0: [(0,0,0), (0,1,0), (0,1,0)], 1: [(1,0,0), (0,1,0), (0,1,0)], 2: [(2,0,0), (0,1,0), (0,1,0)] }",
+                     " = [(1,0,0,0), (1,0,0,0), (1,0,0,0)]", " = [(1,1,1), (1,1,1), (1,1,1)]")
+    write_stage(tmp_path, 'def SkelRoot "R"\n{\n' + skeleton_prim("S", JOINTS, "/R/S/Anim", anim) + "}\n",
+                name="inner.usda")
+    outer = tmp_path / "outer.usda"
+    outer.write_text('#usda 1.0\n(\n    subLayers = [@./inner.usda@ (offset = 10)]\n)\n')
+    clip = read_usdskel(outer)
+    t = clip.metadata["usd_timing"]
+    assert t["first_time_code"] == 10.0 and clip.n_frames == 3
+    assert t["read"]["translations"] == "interpolated"  # the layer's own times are not the stage's
+    np.testing.assert_allclose(clip.translations[:, 0, 0], [0, 1, 2])
+    assert_matches_usdskel(clip, outer)

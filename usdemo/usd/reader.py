@@ -102,6 +102,12 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
     t, how["translations"] = sample_array(anim.GetTranslationsAttr(), times, n)
     q, how["rotations"] = sample_array(anim.GetRotationsAttr(), times, n)
     s, how["scales"] = sample_array(anim.GetScalesAttr(), times, n)
+    for name, arr in (("translations", t), ("rotations", q), ("scales", s)):
+        finite = np.isfinite(arr)
+        if not finite.all():
+            f, j, _ = (int(i) for i in np.argwhere(~finite)[0])
+            raise InputError(f"attribute <{anim.GetPrim().GetPath()}.{name}> holds a non-finite value "
+                             f"for joint {j} at time code {times[f]:g}")
     q = q.astype(np.float64)
     norms = np.sqrt(np.einsum("...i,...i->...", q, q))
     if np.any(norms < 1e-6):
