@@ -22,9 +22,9 @@ from usdemo.atomic import sha256_file
 from usdemo.cli import main
 from usdemo.clip import Clip, Skeleton
 from usdemo.emotion import FORMAT_VERSION, EmotionComponent
-from usdemo.errors import UsdemoWarning
+from usdemo.errors import OutputError, UsdemoWarning
 from usdemo.plugins import PluginHost, reset_host
-from usdemo.records import EstimatorSpec
+from usdemo.records import EstimatorSpec, WriterSpec
 from usdemo.samples import humanoid_skeleton
 
 
@@ -57,11 +57,20 @@ def _tiny_apply(component: EmotionComponent, target: Clip, intensity: float, par
     return out
 
 
+def _failing_write(clip, path, options):
+    Path(path).write_text("half")
+    raise OutputError("disk full (test writer)")
+
+
 class TinyPlugin:
     @hookimpl
     def usdemo_estimators(self):
         return [EstimatorSpec("tiny", "test estimator", _tiny_estimate, _tiny_apply, version="1.3",
                               default_params={"gain": 1.0, "retime": True})]
+
+    @hookimpl
+    def usdemo_writers(self):
+        return [WriterSpec("failing", (".fail",), _failing_write, "always fails halfway")]
 
 
 @pytest.fixture
@@ -540,3 +549,17 @@ def test_refuses_a_component_given_as_a_clip(tmp_path, files, tiny, capsys):
              f"{comp}: is an emotion component, not a clip; the target must be an animation")
     _refused(["transfer", "--neutral", comp, "--emotional", files["tired"], files["run"], "-o",
               tmp_path / "o.usda", "--estimator", "tiny"], tmp_path, capsys, "the neutral must be an animation")
+
+
+def test_a_failed_layer_write_leaves_no_component_either(tmp_path, files, tiny, capsys):
+    comp = tmp_path / "c.emotion.usda"
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", tmp_path / "o.fail", "--component-out", comp, "--estimator", "tiny"], tmp_path, capsys,
+             "disk full (test writer)")
+    # an existing component is kept as it was
+    old = _component_file(tmp_path)
+    before = old.read_bytes()
+    _refused(["transfer", "--neutral", files["walk"], "--emotional", files["tired"], files["run"],
+              "-o", tmp_path / "o.fail", "--component-out", old, "--force", "--estimator", "tiny"], tmp_path,
+             capsys, "disk full (test writer)")
+    assert old.read_bytes() == before

@@ -180,11 +180,17 @@ def save_component(component: EmotionComponent, path: str | os.PathLike, force: 
     if out.suffix.lower() not in USD_SUFFIXES:
         raise OutputError(f"a component file must end in .emotion.usda (or .usdc/.usd), got {out.name!r}",
                           path=out)
-    layer = component_layer(component, provenance)
     with atomic_output(out, inputs=inputs, force=force) as tmp:
-        if not layer.Export(os.fspath(tmp)):
-            raise OutputError("USD could not write the component layer", path=out)
+        export_component(component, tmp, provenance)
     return out
+
+
+def export_component(component: EmotionComponent, path: str | os.PathLike,
+                     provenance: Mapping[str, Any] | None = None) -> None:
+    """Write ``component`` straight to ``path`` (no checks, not atomic: for a temporary file
+    from :func:`usdemo.atomic.atomic_output`, e.g. to commit a component with another output)."""
+    if not component_layer(component, provenance).Export(os.fspath(path)):
+        raise OutputError("USD could not write the component layer", path=path)
 
 
 # -- reading ----------------------------------------------------------------------------------

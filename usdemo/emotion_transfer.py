@@ -303,11 +303,11 @@ def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFA
 
 
 def component_summary(component: EmotionComponent, *, path: str | os.PathLike | None = None,
-                      include_values: bool = False) -> dict[str, Any]:
+                      sha256: str | None = None, include_values: bool = False) -> dict[str, Any]:
     """What an output layer records about the component it was made with (JSON-able).
 
-    ``path``: the component file (its SHA-256 is recorded with it); ``include_values`` embeds
-    the per-joint values instead (for ``transfer`` without ``--component-out``).
+    ``path``: the component file, recorded with its SHA-256 (``sha256``, or read from ``path``);
+    ``include_values`` embeds the per-joint values instead (``transfer`` without ``--component-out``).
     """
     out: dict[str, Any] = {"estimator": component.estimator, "estimatorVersion": component.estimator_version,
                            "frameRatio": component.frame_ratio,
@@ -316,7 +316,7 @@ def component_summary(component: EmotionComponent, *, path: str | os.PathLike | 
         out["fallbacks"] = [dict(f) for f in component.fallbacks]
     if path is not None:
         out["path"] = os.fspath(path)
-        out["sha256"] = sha256_file(path)
+        out["sha256"] = sha256 or sha256_file(path)
     if include_values:
         out["joints"] = list(component.joints)
         out["values"] = {k: v.ravel().tolist() for k, v in component.values.items()}

@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 
 from .. import api
+from ..atomic import atomic_output, sha256_file
+from ..component_file import export_component
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
 from ..errors import OutputError
 from ..provenance import make_provenance
@@ -51,19 +54,23 @@ def run(args: argparse.Namespace) -> int:
     result, component = api.transfer(neutral, emotional, target,
                                      estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
                                      intensity=intensity, joint_map=jm)
-    if comp_out is not None:
-        prov = make_provenance((), argv=getattr(args, "argv", None))
-        prov.pop("sources", None)
-        api.save_component(component, comp_out, force=args.force, inputs=inputs, provenance=prov)
-        summary = component_summary(component, path=comp_out)
-    else:
-        summary = component_summary(component, include_values=True)
-    common.write_output(
-        args, result, out,
-        inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
-        over_asset=args.target,
-        provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
-                          "intensity": intensity, "component": summary})
+    with contextlib.ExitStack() as commit:
+        # the component and the layer are committed together: if writing the layer fails, the
+        # component file is left as it was
+        if comp_out is not None:
+            prov = make_provenance((), argv=getattr(args, "argv", None))
+            prov.pop("sources", None)
+            tmp = commit.enter_context(atomic_output(comp_out, inputs=inputs, force=args.force))
+            export_component(component, tmp, prov)
+            summary = component_summary(component, path=comp_out, sha256=sha256_file(tmp))
+        else:
+            summary = component_summary(component, include_values=True)
+        common.write_output(
+            args, result, out,
+            inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
+            over_asset=args.target,
+            provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
+                              "intensity": intensity, "component": summary})
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
     print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
