@@ -131,7 +131,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
     cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
     offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
-    out = target
+    q = target.rotations
     if len(idx):
         a = component.value("alpha")[cidx] ** s
         b = component.value("beta")[cidx] ** s
@@ -140,19 +140,20 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         q = synthesis.modified_rotations(target, idx, a, b, c, offset,
                                          axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
                                          drift_window=p["drift_window"])
-        out = target.replace(rotations=q)
     n_o = target.n_frames
     if p["timing"] == "eq9":
         n_o = timing.output_frames(target.n_frames, component.frame_ratio, s)
-    out = timing.retime(out, n_o)
+    t, sc = target.translations, target.scales
+    if n_o != target.n_frames:
+        t, q, sc = timing.retime_arrays(t, q, sc, n_o)
     in_target = set(target.joints)
-    meta = dict(out.metadata)
+    meta = dict(target.metadata)
     meta["variance_bbox"] = {
         "intensity": s, "frames": {"target": target.n_frames, "output": n_o},
         "passthrough_joints": [n for n in target.joints if n not in pos],
         "ignored_component_joints": [n for n in component.joints if n not in in_target],
         "params": dict(p)}
-    return out.replace(metadata=meta)
+    return target.replace(translations=t, rotations=q, scales=sc, metadata=meta)
 
 
 @hookimpl

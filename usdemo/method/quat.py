@@ -124,14 +124,15 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
     pad = nb * k - n
     rest = q.shape[1:]
     blocks = np.concatenate([q, np.broadcast_to(_IDENTITY, (pad,) + rest)], axis=0) if pad else q
-    blocks = blocks.reshape((nb, k) + rest)
+    # (k, nb, ...): position in block first, so every step of the inner scan is contiguous
+    blocks = np.ascontiguousarray(blocks.reshape((nb, k) + rest).swapaxes(0, 1))
     inner = np.empty_like(blocks)
-    inner[:, 0] = blocks[:, 0]
+    inner[0] = blocks[0]
     for i in range(1, k):  # scan within every block at once
-        inner[:, i] = mul(blocks[:, i], inner[:, i - 1])
+        inner[i] = mul(blocks[i], inner[i - 1])
     carry = np.empty((nb,) + rest)  # product of all steps before block b
     carry[0] = _IDENTITY
     for b in range(1, nb):
-        carry[b] = mul(inner[b - 1, -1], carry[b - 1])
-    out = mul(inner, carry[:, None])
+        carry[b] = mul(inner[-1, b - 1], carry[b - 1])
+    out = mul(inner, carry[None]).swapaxes(0, 1)
     return normalize(out.reshape((nb * k,) + rest)[:n])

@@ -39,7 +39,7 @@ from scipy.ndimage import uniform_filter1d
 from .. import rotations as rot
 from ..clip import Clip
 from . import quat
-from .component import measure
+from .component import CHUNK, measure
 from .features import from_lat_lon
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -67,9 +67,20 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     if not np.any(active):
         return out
     idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
+    window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
+    for start in range(0, len(idx), CHUNK):  # a loop over groups of joints, vectorised over frames
+        part = slice(start, start + CHUNK)
+        out[:, idx[part]] = _rebuild(target, idx[part], a[part], b[part], c[part], offset[part],
+                                     axis_min_ratio=axis_min_ratio, box_trim=box_trim, window=window)
+    return out
+
+
+def _rebuild(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+             offset: np.ndarray, *, axis_min_ratio: float, box_trim: float, window: int) -> np.ndarray:
+    """O's rotations (F, K, 4) of the target's joints ``idx`` (K,); see the module docstring."""
     m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx)
     f = m.feats
-    q_t = out[:, idx]
+    q_t = np.array(target.rotations[:, idx])
     theta, axis, defined, d = f.theta, f.axis, f.defined, f.dirs
     centre = m.centre
 
@@ -82,11 +93,12 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     r_o = from_lat_lon(lat_o, lon_o, m.frames)
     unchanged = (b == 1.0) & (c == 1.0)
     r_o = np.where(unchanged[None, :, None], m.sign[..., None] * axis, r_o)  # exact when nothing to scale
-    s_o = np.where(defined[..., None], quat.from_axis_angle(r_o, a * m.sign * theta), IDENTITY)
+    theta = np.where(defined, theta, 0.0)  # an undefined axis: no step (the identity)
+    s_o = quat.from_axis_angle(r_o, a * m.sign * theta)
 
     # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
     # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    s_t = np.where(defined[..., None], quat.from_axis_angle(axis, theta), IDENTITY)
+    s_t = quat.from_axis_angle(axis, theta)
     p = quat.mul(quat.conj(s_t), q_t[1:])
     td = quat.mul(q_t[:-1], np.concatenate([d, np.zeros((len(idx), 1))], axis=-1))
     tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))
@@ -100,10 +112,9 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     o[0] = right[0]
     o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
     o = quat.normalize(o)
-    if drift_window > 0:
-        o = contain_drift(o, q_t, offset, max(1, int(round(drift_window * target.fps))))
-    out[:, idx] = rot.make_continuous(o, axis=0)
-    return out
+    if window:
+        o = contain_drift(o, q_t, offset, window)
+    return rot.make_continuous(o, axis=0)
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:

@@ -29,21 +29,39 @@ def output_frames(n_target: int, ratio: float, intensity: float) -> int:
     return max(2, int(round(float(ratio) ** float(intensity) * n_target)))
 
 
+def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None,
+                  n_frames: int, chunk: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Translations (N, J, 3), rotations (N, J, 4), scales of ``n_frames`` = N frames over the same span.
+
+    Inputs are (F, J, ...) arrays; rotations continuous over frames. Joints are slerped
+    ``chunk`` at a time (arrays that fit in cache).
+    """
+    f, j = rotations.shape[:2]
+    src = np.linspace(0.0, f - 1, int(n_frames))
+    i0 = np.minimum(np.floor(src).astype(np.int64), f - 1)
+    i1 = np.minimum(i0 + 1, f - 1)
+    w = (src - i0)[:, None]
+    const = np.all(translations == translations[:1], axis=(0, 2))
+    tr = np.empty((len(src), j, 3))
+    tr[:, const] = translations[0, const]
+    moving = ~const
+    tm = translations[:, moving]
+    tr[:, moving] = tm[i0] * (1.0 - w[..., None]) + tm[i1] * w[..., None]
+    q = np.empty((len(src), j, 4))
+    for start in range(0, j, chunk):
+        part = slice(start, start + chunk)
+        qp = rotations[:, part]
+        q[:, part] = rot.make_continuous(quat.slerp(qp[i0], qp[i1], np.broadcast_to(w, (len(src), qp.shape[1]))),
+                                         axis=0)
+    sc = None
+    if scales is not None:
+        sc = scales[i0] * (1.0 - w[..., None]) + scales[i1] * w[..., None]
+    return tr, q, sc
+
+
 def retime(clip: Clip, n_frames: int) -> Clip:
     """``clip`` resampled to ``n_frames`` frames over the same span, constant translations exact."""
     if n_frames == clip.n_frames:
         return clip
-    src = np.linspace(0.0, clip.n_frames - 1, int(n_frames))
-    i0 = np.minimum(np.floor(src).astype(np.int64), clip.n_frames - 1)
-    i1 = np.minimum(i0 + 1, clip.n_frames - 1)
-    w = (src - i0)[:, None]
-    t = clip.translations
-    tr = t[i0] * (1.0 - w[..., None]) + t[i1] * w[..., None]
-    const = np.all(t == t[:1], axis=(0, 2))
-    tr[:, const] = t[0, const]
-    q = rot.make_continuous(quat.slerp(clip.rotations[i0], clip.rotations[i1],
-                                       np.broadcast_to(w, (len(src), clip.n_joints))), axis=0)
-    scales = None
-    if clip.scales is not None:
-        scales = clip.scales[i0] * (1.0 - w[..., None]) + clip.scales[i1] * w[..., None]
-    return clip.replace(translations=tr, rotations=q, scales=scales)
+    tr, q, sc = retime_arrays(clip.translations, clip.rotations, clip.scales, n_frames)
+    return clip.replace(translations=tr, rotations=q, scales=sc)
