@@ -6,7 +6,10 @@ The components are extracted once first (not timed: a library), then the same ap
 job runs as ``usdemo batch JOB --force`` with 1 local worker (in-process), 2 local workers
 (process pool) and a 2-worker Dask LocalCluster (processes), each in its own directory. Items
 per second = layers written / wall-clock seconds of the whole command (interpreter start,
-imports, pool or cluster start-up included: what a farm job pays). The outputs of the three runs are compared byte for byte. Prints a table.
+imports, pool or cluster start-up included: what a farm job pays). ``item cpu s`` is the CPU time the workers spent in the items (from the
+JSON report; imports and start-up excluded) and ``cpu/wall`` the cores the items actually got:
+near 1 and 2 on an idle machine, lower when other processes share the cores. ``steady items/s``
+counts from the first result to the last (start-up and the first task excluded). The outputs of the three runs are compared byte for byte. Prints a table.
 
 Speed goal (issue 7): 2 workers at least 1.7x the throughput of 1. On a shared machine other
 processes take cores too: the table prints the load average before and after each run.
@@ -97,8 +100,13 @@ def main() -> int:
         load1 = os.getloadavg()[0]
         if proc.returncode not in (0, 1):
             sys.exit(f"bench_batch: {' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
-        s = json.loads(report.read_text())["summary"]["total"]
-        rows.append((label, workers, s["done"], s["failed"], wall, s["done"] / wall, load0, load1))
+        rep = json.loads(report.read_text())
+        s = rep["summary"]["total"]
+        ends = sorted(i["finished_at"] for i in rep["items"] if i["finished_at"] is not None)
+        # after the first result: pool/cluster start-up and the first task excluded
+        steady = (len(ends) - 1) / (ends[-1] - ends[0]) if len(ends) > 1 and ends[-1] > ends[0] else 0.0
+        rows.append((label, workers, s["done"], s["failed"], wall, s["done"] / wall, load0, load1,
+                     s["cpu_seconds"], steady))
         outputs[label] = {p.relative_to(run_dir / "out").as_posix(): p.read_bytes()
                           for p in sorted((run_dir / "out").rglob("*.usda"))}
 
@@ -107,16 +115,20 @@ def main() -> int:
     print(f"apply {len(pairs)} components to {len(targets)} Bandai dataset-1 clips "
           f"({n_frames} frames in all); {len(os.sched_getaffinity(0))} cores; "
           f"library extracted in {t_lib:.2f} s")
-    head = ("executor", "workers", "items", "failed", "wall s", "items/s", "vs 1", "load before", "load after")
+    head = ("executor", "workers", "items", "failed", "wall s", "items/s", "vs 1", "steady items/s",
+            "vs 1", "item cpu s", "cpu/wall", "load before", "load after")
     table = [head] + [(r[0], str(r[1]), str(r[2]), str(r[3]), f"{r[4]:.2f}", f"{r[5]:.2f}",
-                       f"{r[5] / base:.2f}x", f"{r[6]:.2f}", f"{r[7]:.2f}") for r in rows]
+                       f"{r[5] / base:.2f}x", f"{r[9]:.2f}", f"{r[9] / rows[0][9]:.2f}x", f"{r[8]:.2f}",
+                       f"{r[8] / r[4]:.2f}", f"{r[6]:.2f}", f"{r[7]:.2f}")
+                      for r in rows]
     widths = [max(len(r[i]) for r in table) for i in range(len(head))]
     for r in table:
         print("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))))
     ref = outputs[rows[0][0]]
     same = all(o == ref for o in outputs.values())
     print(f"outputs byte-identical across executors: {'yes' if same else 'NO'} ({len(ref)} layers each)")
-    print(f"goal: 2 local workers >= 1.7x of 1 -> {rows[1][5] / base:.2f}x")
+    print(f"goal: 2 local workers >= 1.7x of 1 -> {rows[1][5] / base:.2f}x end to end, "
+          f"{rows[1][9] / rows[0][9]:.2f}x steady state")
     if not args.keep:
         import shutil
         shutil.rmtree(work, ignore_errors=True)

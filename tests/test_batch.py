@@ -135,8 +135,10 @@ def test_one_failing_item_is_reported_and_does_not_stop_the_others(tree, capsys)
     failed = [i for i in data["items"] if i["status"] == "failed"]
     assert len(failed) == 4 and all("run_broken" in i["id"] for i in failed)
     assert all("run_broken.bvh:4:" in i["error"] for i in failed)  # file and line of the problem
-    assert data["summary"]["total"] == {"done": 14, "skipped": 0, "failed": 4, "cancelled": 0,
-                                        "seconds": data["summary"]["total"]["seconds"]}
+    total = data["summary"]["total"]
+    assert {k: total[k] for k in ("done", "skipped", "failed", "cancelled")} == \
+        {"done": 14, "skipped": 0, "failed": 4, "cancelled": 0}
+    assert total["seconds"] > 0 and total["cpu_seconds"] > 0
     assert "failed" in out.splitlines()[0] and out.splitlines()[3].split()[:4] == ["total", "14", "0", "4"]
     assert err.count("usdemo: error: apply") == 4 and "Traceback" not in err
     assert not (tree / "out/tired/run_broken_x1.0.usda").exists()

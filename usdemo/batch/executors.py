@@ -106,16 +106,29 @@ class InProcess:
         self.cancel()
 
 
+def _pool_context() -> Any:
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    ctx = multiprocessing.get_context(method)
+    if method == "forkserver":
+        # the fork server imports this once; every worker forked from it starts warm
+        ctx.set_forkserver_preload(["usdemo.batch.warm"])
+    return ctx
+
+
+def prestart_local_pool() -> None:
+    """Start the fork server now, so its imports overlap the coordinator's planning and hashing."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        _pool_context()
+        from multiprocessing import forkserver
+        forkserver.ensure_running()
+
+
 class LocalPool:
     name = "local"
 
     def __init__(self, workers: int):
         self.workers = workers
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-        ctx = multiprocessing.get_context(method)
-        if method == "forkserver":
-            # the fork server imports these once; every worker forked from it starts warm
-            ctx.set_forkserver_preload(["usdemo.batch.warm"])
+        ctx = _pool_context()
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
         self._futures: list[cf.Future] = []
 

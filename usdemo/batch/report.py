@@ -8,9 +8,11 @@ JSON report (unlike outputs, it may record the executor, workers and times)::
 
     {"format_version": 1, "job": "...", "executor": "local", "workers": 2, "force": false,
      "dry_run": false, "interrupted": false, "wall_seconds": 12.3,
-     "summary": {"extract": {"done": 2, "skipped": 0, "failed": 0, "cancelled": 0, "seconds": 1.2}, ...},
+     "summary": {"extract": {"done": 2, "skipped": 0, "failed": 0, "cancelled": 0, "seconds": 1.2,
+                              "cpu_seconds": 1.1}, ...},
      "items": [{"id": "tired/run_x1.0.usda", "kind": "apply", "label": "...", "output": "/abs/path",
-                "status": "done", "reason": "output missing", "seconds": 0.4, "error": null,
+                "status": "done", "reason": "output missing", "seconds": 0.4, "cpu_seconds": 0.38,
+                "error": null,
                 "warnings": [], "traceback": null}, ...]}
 """
 from __future__ import annotations
@@ -39,20 +41,24 @@ class Outcome:
     status: str = "cancelled"        # done | skipped | failed | cancelled (never ran)
     reason: str = ""                 # why it ran or was skipped
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
+    finished_at: float | None = None  # seconds from the start of the run to its result arriving
     error: str | None = None
     traceback: str | None = None
     warnings: list[str] = field(default_factory=list)
 
 
 def summarize(outcomes: Iterable[Outcome]) -> dict[str, dict[str, Any]]:
-    rows: dict[str, dict[str, Any]] = {k: {s: 0 for s in STATUSES} | {"seconds": 0.0}
+    rows: dict[str, dict[str, Any]] = {k: {s: 0 for s in STATUSES} | {"seconds": 0.0, "cpu_seconds": 0.0}
                                        for k in (*KINDS, "total")}
     for o in outcomes:
         for k in (o.kind, "total"):
             rows[k][o.status] = rows[k].get(o.status, 0) + 1
             rows[k]["seconds"] += o.seconds
+            rows[k]["cpu_seconds"] += o.cpu_seconds
     for r in rows.values():
         r["seconds"] = round(r["seconds"], 3)
+        r["cpu_seconds"] = round(r["cpu_seconds"], 3)
     return rows
 
 
@@ -80,7 +86,10 @@ def report_dict(job: str, outcomes: list[Outcome], *, executor: str, workers: in
             "force": force, "dry_run": dry_run, "interrupted": interrupted, "wall_seconds": round(wall, 3),
             "summary": summarize(outcomes),
             "items": [{"id": o.id, "kind": o.kind, "label": o.label, "output": o.output, "status": o.status,
-                       "reason": o.reason, "seconds": round(o.seconds, 4), "error": o.error,
+                       "reason": o.reason, "seconds": round(o.seconds, 4),
+                       "cpu_seconds": round(o.cpu_seconds, 4),
+                       "finished_at": None if o.finished_at is None else round(o.finished_at, 4),
+                       "error": o.error,
                        "warnings": o.warnings, "traceback": o.traceback} for o in outcomes]}
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..errors import OutputError
-from .executors import make_executor, plugin_modules
+from .executors import default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import load_job
 from .manifest import Manifests, stale_temporaries
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
@@ -110,15 +110,18 @@ class _Run:
         self.plan, self.opts, self.outcomes = plan, opts, outcomes
         self.manifests, self.progress = manifests, progress
         self.items = {it.id: it for it in plan.items}
+        self.t0 = time.monotonic()
         self.failed_components: dict[str, str] = {}
 
     def record(self, res: ItemResult) -> None:
         it = self.items[res.id]
         o = self.outcomes[res.id]
         o.status, o.seconds, o.error, o.traceback = res.status, res.seconds, res.error, res.traceback
+        o.cpu_seconds = res.cpu_seconds
+        o.finished_at = time.monotonic() - self.t0
         o.warnings = list(res.warnings)
-        if res.status == "done" and res.output_sha256:
-            self.manifests.of(it).mark_done(it, res.output_sha256)
+        if res.status == "done":
+            self.manifests.of(it).mark_done(it, res.output_sha256 or "")
         elif isinstance(it, ExtractItem):
             self.failed_components[it.component] = res.error or "failed"
         for w in res.warnings:
@@ -210,6 +213,8 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
     """Run the job at ``job_path``; see the module docstring. Raises UsdemoError before any work."""
     opts = opts or BatchOptions()
     t0 = time.monotonic()
+    if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
+        prestart_local_pool()
     job = load_job(job_path)
     plan = build_plan(job)
     if on_plan:
@@ -257,6 +262,7 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
         ex = make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
         ex_name, workers = ex.name, ex.workers
         run = _Run(plan, opts, outcomes, manifests, progress)
+        run.t0 = t0
         try:
             interrupted = run.execute(ex, tasks)
         finally:

@@ -47,7 +47,8 @@ class Task:
 class ItemResult:
     id: str
     status: str                       # "done" | "failed"
-    seconds: float = 0.0
+    seconds: float = 0.0             # wall-clock seconds in the worker
+    cpu_seconds: float = 0.0         # CPU seconds of the worker (the task's, split evenly)
     output_sha256: str | None = None
     error: str | None = None
     traceback: str | None = None      # for errors that are not UsdemoErrors (bugs)
@@ -144,7 +145,7 @@ def _extract(task: Task, item: ExtractItem) -> ItemResult:
                 estimator=item.estimator, params=dict(sorted(item.params.items())) or None)
             save_component(comp, item.output, force=True, inputs=[item.neutral.path, item.emotional.path],
                            provenance=prov)
-        return ItemResult(item.id, "done", time.perf_counter() - t0, sha256_file(item.output),
+        return ItemResult(item.id, "done", time.perf_counter() - t0, output_sha256=sha256_file(item.output),
                           warnings=notes)
     except Exception as exc:  # noqa: BLE001 - one failing item must not stop the others
         return _failure(item, exc, time.perf_counter() - t0, notes)
@@ -182,7 +183,8 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
                     opts["over"] = it.over
                 write_clip(clip, it.output, it.writer, force=True,
                            inputs=[it.target.path, it.component_path], **opts)
-            out.append(ItemResult(it.id, "done", share + time.perf_counter() - t1, sha256_file(it.output),
+            out.append(ItemResult(it.id, "done", share + time.perf_counter() - t1,
+                                  output_sha256=sha256_file(it.output),
                                   warnings=notes))
         except Exception as exc:  # noqa: BLE001
             out.append(_failure(it, exc, share + time.perf_counter() - t1, notes))
@@ -192,9 +194,15 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
 def run_task(task: Task) -> list[ItemResult]:
     """Run every item of ``task``; one result per item, in order."""
     ensure_plugins(task.plugins)
+    cpu0 = time.process_time()
     if task.kind == "extract":
-        return [_extract(task, it) for it in task.items]  # type: ignore[arg-type]
-    return _apply_all(task, task.items)  # type: ignore[arg-type]
+        results = [_extract(task, it) for it in task.items]  # type: ignore[arg-type]
+    else:
+        results = _apply_all(task, task.items)  # type: ignore[arg-type]
+    cpu = (time.process_time() - cpu0) / max(1, len(results))
+    for r in results:
+        r.cpu_seconds = cpu
+    return results
 
 
 __all__ = ["Task", "ItemResult", "run_task", "init_worker", "ensure_plugins"]
