@@ -28,6 +28,7 @@ clip.metadata gets (all JSON-able):
 from __future__ import annotations
 
 import os
+import threading
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -102,14 +103,16 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
     t, how["translations"] = sample_array(anim.GetTranslationsAttr(), times, n)
     q, how["rotations"] = sample_array(anim.GetRotationsAttr(), times, n)
     s, how["scales"] = sample_array(anim.GetScalesAttr(), times, n)
-    for name, arr in (("translations", t), ("rotations", q), ("scales", s)):
-        finite = np.isfinite(arr)
-        if not finite.all():
-            f, j, _ = (int(i) for i in np.argwhere(~finite)[0])
+    norms = np.sqrt(np.einsum("...i,...i->...", q, q, dtype=np.float64))
+    for name, arr, total in (("translations", t, None), ("rotations", q, norms), ("scales", s, None)):
+        # one pass: a float64 sum of float32/16 values is finite unless a value is not
+        if total is None:
+            total = np.add.reduce(arr, axis=None, dtype=np.float64)
+        if not np.all(np.isfinite(total)):
+            f, j, _ = (int(i) for i in np.argwhere(~np.isfinite(arr))[0])
             raise InputError(f"attribute <{anim.GetPrim().GetPath()}.{name}> holds a non-finite value "
                              f"for joint {j} at time code {times[f]:g}")
     q = q.astype(np.float64)
-    norms = np.sqrt(np.einsum("...i,...i->...", q, q))
     if np.any(norms < 1e-6):
         f, j = (int(i) for i in np.argwhere(norms < 1e-6)[0])
         raise InputError(f"attribute <{anim.GetRotationsAttr().GetPath()}> holds a zero quaternion "
@@ -212,6 +215,29 @@ def _timing_warnings(clip: Clip, warn: Callable[[str], None]) -> None:
              f"what USD interpolates at each of its {clip.n_frames} frames")
 
 
+class _HashInBackground:
+    """SHA-256 of a file computed in a thread while the stage is read."""
+
+    def __init__(self, path: Path):
+        self._value: str | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=(path,), daemon=True)
+        self._thread.start()
+
+    def _run(self, path: Path) -> None:
+        try:
+            self._value = sha256_file(path)
+        except BaseException as exc:  # re-raised in the reading thread
+            self._error = exc
+
+    def result(self) -> str:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        assert self._value is not None
+        return self._value
+
+
 def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = None) -> Clip:
     """Read the joint animation of a USD file as a Clip (see the module docstring).
 
@@ -222,14 +248,15 @@ def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = No
     options = dict(options or {})
     warn = _warner(options)
     p = Path(path)
+    digest = _HashInBackground(p) if p.is_file() else None  # hashlib releases the GIL
     stage = open_stage_for_reading(p, warn)
     try:
         # UsdSkel reports problems (e.g. a bindTransforms of the wrong size) on the C stderr
         with captured_stderr() as noise:
             bindings = find_skeletons(stage)
             binding = choose_skeleton(bindings, options.get("skeleton"))
-            source = ClipSource(path=os.fspath(path), format=FORMAT, sha256=sha256_file(p),
-                                producer=_producer(stage))
+            sha = digest.result() if digest is not None else sha256_file(p)
+            source = ClipSource(path=os.fspath(path), format=FORMAT, sha256=sha, producer=_producer(stage))
             clip = clip_from_binding(stage, binding, source=source, warn=warn,
                                      extra_metadata={"usd_skeletons": [b.path for b in bindings]})
     except UsdemoError as exc:
