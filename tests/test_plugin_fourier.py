@@ -317,3 +317,23 @@ G = ["{D2.format('run_exhausted_001')}", "{D2.format('run_exhausted_002')}"]
     assert "nan" not in row.lower()
     csv = (out / "results.csv").read_text(encoding="utf-8")
     assert "fourier" in csv
+
+
+def test_procedural_humanoid_tired_walk_onto_run():
+    estimator, period = _modules()
+    from usdemo import samples
+    walk, tired, run = testing.humanoid_clips(n_cycles=3)
+    c = estimator.estimate(walk, tired, {})
+    cadence = samples.TIRED_WALK.cadence / samples.NEUTRAL_WALK.cadence
+    assert c.extra["frequency_ratio"] == pytest.approx(cadence, rel=5e-3)
+    out = estimator.apply(c, run, 1.0, {})
+    assert out.n_frames == run.n_frames
+    # the run's cadence slows by the walk's ratio
+    p = period.detect_cycle(out, **DETECT).period / out.fps
+    assert 1.0 / p == pytest.approx(samples.NEUTRAL_RUN.cadence * cadence, rel=1e-2)
+    # and the trunk leans forward by what the tired walk adds (16 - 3 degrees, which the
+    # samples split 15 % on the hips and 85 % over the three spine joints)
+    trunk = [walk.joints.index(j) for j in ("Hips", "Spine", "Spine1", "Spine2")]
+    lean = np.degrees(c.values["delta_posture"][trunk, 0])
+    assert lean.sum() == pytest.approx(samples.TIRED_WALK.lean - samples.NEUTRAL_WALK.lean, abs=0.05)
+    np.testing.assert_allclose(np.degrees(c.values["delta_posture"][trunk, 1:]), 0.0, atol=0.05)

@@ -2,6 +2,8 @@
 
 - :func:`swinging_chain`: a synthetic clip with known answers (period, amplitude, posture,
   travel) to test readers, writers and estimators against;
+- :func:`humanoid_clips`: the procedural neutral walk, tired walk and neutral run of
+  :mod:`usdemo.samples` (a 20-odd joint humanoid with known cadences, swings and lean);
 - :func:`assert_clips_close`: compare two clips rotation by rotation (geodesic angle), with
   translations, fps and joint names;
 - :func:`registered_plugin`: a context manager that makes a plugin object (a module, a class
@@ -41,7 +43,7 @@ from . import rotations as rot
 from .clip import Clip, ClipSource, Skeleton
 from .plugins import PluginHost, reset_host
 
-__all__ = ["swinging_chain", "assert_clips_close", "registered_plugin", "entry_point_distribution",
+__all__ = ["swinging_chain", "humanoid_clips", "assert_clips_close", "registered_plugin", "entry_point_distribution",
            "assert_valid_layer", "rotation_angles"]
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
@@ -106,6 +108,18 @@ def swinging_chain(*, n_joints: int = 3, n_frames: int = 121, fps: float = 30.0,
     return Clip(skeleton=skel, translations=trans, rotations=rot.make_continuous(q, axis=0), fps=fps,
                 meters_per_unit=meters_per_unit,
                 source=ClipSource(path=path, format="synthetic", producer="usdemo.testing"))
+
+
+def humanoid_clips(**overrides: Any) -> tuple[Clip, Clip, Clip]:
+    """(neutral walk, tired walk, neutral run) from :mod:`usdemo.samples`, with known answers.
+
+    The gait parameters are ``usdemo.samples.NEUTRAL_WALK``, ``TIRED_WALK`` and ``NEUTRAL_RUN``
+    (e.g. cadences 0.9, 0.7 and 1.4 cycles per second; the tired walk leans 16 degrees forward
+    against 3); ``overrides`` are Gait fields applied to all three (``n_cycles=4``, ``fps=60``).
+    """
+    from . import samples
+    return (samples.neutral_walk(**overrides), samples.tired_walk(**overrides),
+            samples.neutral_run(**overrides))
 
 
 def rotation_angles(clip: Clip, axis: str = "X") -> np.ndarray:
