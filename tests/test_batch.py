@@ -259,3 +259,40 @@ def test_cli_bad_job_is_one_error_line(tree, capsys):
         f"usdemo: error: {job}:2:1: unknown key 'estimater' in [defaults]; did you mean 'estimator'?"]
     assert main(["batch", str(job), "--scheduler", "tcp://x:1"]) == 1
     assert "--scheduler needs --executor dask" in capsys.readouterr().err
+
+
+def test_over_layers_sit_over_each_usd_target(tree):
+    job = write_job(tree, """\
+        [defaults]
+        over = true
+        [components.tired]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_tired.usda"
+        [[apply]]
+        components = ["tired"]
+        targets = "data/run_*.usda"
+        """)
+    res = _run(job, workers=2)
+    assert res.exit_code == 0, [o.error for o in res.outcomes]
+    text = (tree / "out/tired/run_a_x1.0.usda").read_text()
+    assert "subLayers = [\n        @../../data/run_a.usda@" in text or "@../../data/run_a.usda@" in text
+    assert "def Skeleton" not in text
+    from pxr import Usd
+    assert Usd.Stage.Open(str(tree / "out/tired/run_b_x1.0.usda")).GetPrimAtPath("/Character").IsValid()
+
+
+def test_over_a_bvh_target_is_rejected_before_work(tree):
+    job = write_job(tree, """\
+        [components.tired]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_tired.usda"
+        [[apply]]
+        components = ["tired"]
+        targets = "data/run_*"
+        over = true
+        """)
+    from usdemo.errors import InputError
+    with pytest.raises(InputError, match="run_c.bvh is not one") as info:
+        _run(job)
+    assert info.value.line == 7
+    assert not (tree / "out").exists()

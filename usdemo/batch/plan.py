@@ -33,6 +33,7 @@ from ..plugins import PluginHost, get_host
 from .jobfile import ApplySpec, ComponentSpec, Job, Options
 
 COMPONENT_SUFFIXES = (".usda", ".usdc", ".usd")
+OVER_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
 
 
 def fingerprint_key(fp: Mapping[str, Any]) -> str:
@@ -280,6 +281,10 @@ class _Planner:
                 if not over_p.exists():
                     raise self.job.error(f"over asset {str(over_p)!r} (for target {target.rel}) does not "
                                          "exist", key + ("over",))
+                if over_p.suffix.lower() not in OVER_SUFFIXES:
+                    raise self.job.error(f"over: an override layer sits over a USD asset "
+                                         f"({', '.join(OVER_SUFFIXES)}); {_rel(over_p, self.root.resolve())} "
+                                         "is not one", key + ("over",))
                 over_i = self.input_at(over_p.resolve())
                 over_path, over_sha = over_i.path, over_i.sha256
             for name in spec.components:

@@ -181,6 +181,8 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
                 opts: dict[str, Any] = {"provenance": prov, "warn": notes.append}
                 if it.over:
                     opts["over"] = it.over
+                    if it.read_options.get("skeleton"):
+                        opts["skeleton"] = it.read_options["skeleton"]
                 write_clip(clip, it.output, it.writer, force=True,
                            inputs=[it.target.path, it.component_path], **opts)
             out.append(ItemResult(it.id, "done", share + time.perf_counter() - t1,
