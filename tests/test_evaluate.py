@@ -132,6 +132,11 @@ def test_runner_rows_baselines_and_estimator(tmp_path, synth):
     # the sample tired walk leans forward more than the neutral one: the estimator must lean T forward
     assert est["lean_O_deg"] > ident["lean_O_deg"]
     assert set(run.results[0].sigma) >= {"T", "G", "identity", "timing-only", "variance-bbox"}
+    # in the samples the emotion acts alike on walk and run (smaller, slower, leaning): the
+    # direction agreement of the data is high, and identity has no direction of its own
+    assert ident["sigma_dir_data"] > 0.7 and ident["lean_dir_data"] == 1.0
+    assert math.isnan(ident["sigma_dir_O"]) and math.isnan(ident["lean_dir_O"])
+    assert est["lean_dir_O"] == 1.0 and 0.0 <= est["sigma_dir_O"] <= 1.0
 
 
 def _failing_plugin():

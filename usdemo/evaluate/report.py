@@ -5,9 +5,11 @@ report.md, in reading order:
   2. the same per style (the emotion), one column per method;
   3. plausibility of O beside T: foot skating, bone length deviation of O against T, ground
      penetration, jerk, DTW errors against G, gait period of O against G (medians);
-  4. the noise floor (take-to-take distance of G) and the ceiling it allows, per group;
-  5. every case and method (the CSV has more columns);
-  6. errors and warnings.
+  4. direction agreement: does the emotion change sigma and lean the same way in the source
+     and the target action (the data), and does each method's O move them G's way;
+  5. the noise floor (take-to-take distance of G) and the ceiling it allows, per group;
+  6. every case and method (the CSV has more columns);
+  7. errors and warnings.
 plots/ (only with matplotlib): ``gap_closed_<group>.png`` per-case bars of the gap closed by
 each method, ``gap_closed_by_style.png``, and ``sigma/<case>.png`` per-joint sigma of T, each O
 and G.
@@ -48,6 +50,11 @@ def _finite(values: Iterable[Any]) -> list[float]:
 def median(values: Iterable[Any]) -> float:
     v = _finite(values)
     return float(np.median(v)) if v else float("nan")
+
+
+def _mean(values: Iterable[Any]) -> float:
+    v = _finite(values)
+    return float(np.mean(v)) if v else float("nan")
 
 
 def _fmt(x: Any, digits: int = 2) -> str:
@@ -149,6 +156,24 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
         body.append([m] + [median(r[c] for r in mr) for c in
                            ("d_OG", "sigma_term", "box_term", "posture_term", "lean_term", "lean_O_deg",
                             "lean_G_deg")])
+    w(_table(head, body) + "\n")
+
+    w("\n## Does the emotion move things the same way in both actions?\n\n")
+    w("Per-joint sigma: the share of joints where the emotion's change in the source action "
+      "(sigma_E / sigma_B) has the sign of its change in the target action (sigma_G / sigma_T) — "
+      "a property of the data: near 0.5, the source action's change says nothing about the "
+      "target's. Then the same share for each method's O (sigma_O / sigma_T). Lean: the share of "
+      "cases where the lean moves the way G's does. Means over cases.\n\n")
+    head = ["group", "data: sigma", "data: lean"] + [f"{m}: sigma" for m in methods if m != "identity"] \
+        + [f"{m}: lean" for m in methods if m != "identity"]
+    body = []
+    for g in groups + ["all cases"]:
+        gr = [r for r in rows if g == "all cases" or r["group"] == g]
+        ident = [r for r in gr if r["method"] == "identity"]
+        line = [g or "(none)", _mean(r["sigma_dir_data"] for r in ident), _mean(r["lean_dir_data"] for r in ident)]
+        line += [_mean(r["sigma_dir_O"] for r in gr if r["method"] == m) for m in methods if m != "identity"]
+        line += [_mean(r["lean_dir_O"] for r in gr if r["method"] == m) for m in methods if m != "identity"]
+        body.append(line)
     w(_table(head, body) + "\n")
 
     w("\n## Noise floor per group\n\n")

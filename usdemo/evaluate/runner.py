@@ -9,6 +9,15 @@ An estimator that raises a UsdemoError (it refuses the input, e.g. a non-periodi
 row whose ``error`` starts with "refused:"; any other exception gives "crashed:" (a bug: the
 command exits 1). Both rows have NaN metrics and the medians skip them.
 
+Direction agreement (does the emotion move things the same way in both actions?):
+  ``sigma_dir_data``: share of joints (moving in B and T, sigma >= 0.1 rad/s) where
+    sign(sigma_E / sigma_B - 1) = sign(sigma_G / sigma_T - 1): a property of the data, the
+    same for every method of a case; near 0.5 means the walk's change says nothing about the
+    run's, and no per-joint transfer can do much better than chance;
+  ``sigma_dir_O``: the same with sigma_O / sigma_T in place of sigma_E / sigma_B;
+  ``lean_dir_data``, ``lean_dir_O``: 1 if lean_E - lean_B (resp. lean_O - lean_T) has the sign
+    of lean_G - lean_T, else 0 (NaN for identity, which does not move).
+
 For every row (see :data:`COLUMNS`; units in the names): the style distance d(O, G) averaged over
 G's takes and its four terms, d(T, G), the share of the gap closed, the take-to-take noise floor
 and the ceiling it allows, DTW errors of O against G's first take, gait periods and durations,
@@ -46,7 +55,9 @@ COLUMNS = (
     "dtw_pos_err_m", "dtw_rot_err_deg",
     "period_O_s", "period_T_s", "period_G_s", "duration_O_s", "duration_G_s",
     "skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "bone_dev_O_vs_T_rel",
-    "penetration_O_m", "jerk_O_mps3", "jerk_T_mps3", "seconds", "warnings", "error",
+    "penetration_O_m", "jerk_O_mps3", "jerk_T_mps3",
+    "sigma_dir_data", "sigma_dir_O", "lean_dir_data", "lean_dir_O",
+    "seconds", "warnings", "error",
 )
 
 
@@ -118,6 +129,15 @@ def methods_for(case: Case, estimators: Sequence[str]) -> list[tuple[str, Callab
     return out
 
 
+def _same_sign_share(a: np.ndarray, b: np.ndarray, ok: np.ndarray) -> float:
+    """Share of ``ok`` entries where log a and log b (ratios) have the same sign; NaN if none."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = ok & np.isfinite(a) & np.isfinite(b) & (a > 0) & (b > 0)
+        if not np.any(ok):
+            return float("nan")
+        return float(np.mean(np.sign(np.log(a[ok])) == np.sign(np.log(b[ok]))))
+
+
 def _deg(x: float) -> float:
     return math.degrees(x) if math.isfinite(x) else float("nan")
 
@@ -139,6 +159,15 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
     lean_g = float(np.mean([s.lean for s in g_stats]))
     joints = tuple(n for n in t.joints if all(n in s.joints for s in g_stats))
     result = CaseResult(case=case, rows=[], joints=joints)
+    names = [n for n in joints if n in b.joints and n in e.joints]
+    sig = {k: cache.style(p).select(names).sigma_second for k, p in (("B", case.B), ("E", case.E), ("T", case.T))}
+    sig_g = np.array([s.select(names).sigma_second for s in g_stats]).reshape(len(g_stats), -1)
+    sig_g = np.where(np.all(np.isfinite(sig_g), axis=0), sig_g.mean(axis=0), np.nan)
+    moving = (np.nan_to_num(sig["B"]) >= distance.SIGMA_FLOOR) & (np.nan_to_num(sig["T"]) >= distance.SIGMA_FLOOR)
+    g_over_t = sig_g / np.where(sig["T"] > 0, sig["T"], np.nan)
+    sigma_dir_data = _same_sign_share(sig["E"] / np.where(sig["B"] > 0, sig["B"], np.nan), g_over_t, moving)
+    lean_b, lean_e = cache.style(case.B).lean, cache.style(case.E).lean
+    lean_dir_data = float(np.sign(lean_e - lean_b) == np.sign(lean_g - t_stats.lean))
     result.sigma["T"] = t_stats.select(list(joints)).sigma_second
     g_sigma = np.array([s.select(list(joints)).sigma_second for s in g_stats]).reshape(len(g_stats), -1)
     n_ok = np.sum(np.isfinite(g_sigma), axis=0)
@@ -149,7 +178,8 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
         row.update(case=case.name, group=case.group, style=case.style, method=name, d_TG=d_tg,
                    floor=floor, ceiling=ceiling, lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g),
                    period_T_s=period_t, period_G_s=period_g, duration_G_s=float(np.mean([g.duration for g in takes])),
-                   skating_T_mps=t_plaus.skating, jerk_T_mps3=t_plaus.jerk, warnings="", error="")
+                   skating_T_mps=t_plaus.skating, jerk_T_mps3=t_plaus.jerk, sigma_dir_data=sigma_dir_data,
+                   lean_dir_data=lean_dir_data, warnings="", error="")
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
@@ -175,6 +205,12 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
                    penetration_O_m=p.penetration_mean, jerk_O_mps3=p.jerk)
         if name == "identity":
             row["gap_closed"] = 0.0  # exactly, by definition (not 1 - x/x rounding)
+        else:
+            o_sig = o_stats.select(names).sigma_second if all(n in o_stats.joints for n in names) else None
+            if o_sig is not None:
+                row["sigma_dir_O"] = _same_sign_share(o_sig / np.where(sig["T"] > 0, sig["T"], np.nan),
+                                                      g_over_t, moving)
+            row["lean_dir_O"] = float(np.sign(o_stats.lean - t_stats.lean) == np.sign(lean_g - t_stats.lean))
         if dtw:
             al = alignment.align(o, takes[0])
             row.update(dtw_pos_err_m=al.position_error, dtw_rot_err_deg=_deg(al.rotation_error))
