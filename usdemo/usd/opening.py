@@ -102,7 +102,8 @@ def open_stage_for_reading(path: str | os.PathLike,
     if error is not None:
         msg, line, col = tf_message(error)
         if p.suffix.lower() == ".usdz" and msg.startswith("Failed to open layer"):
-            msg = "the .usdz package holds no USD layer USD can open (its first file must be .usda/.usdc/.usd)"
+            msg = ("the .usdz package holds no USD layer USD can open (its first file must be "
+                   ".usda/.usdc/.usd)")
         raise InputError(f"cannot open as USD: {msg}", path=p, line=line, column=col)
     if stage is None:
         raise InputError("cannot open as USD", path=p)

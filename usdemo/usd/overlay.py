@@ -180,10 +180,11 @@ def _author(layer: Sdf.Layer, prim: Sdf.PrimSpec, times: np.ndarray, t: np.ndarr
     if joints is not None:
         ja = Sdf.AttributeSpec(prim, "joints", vt.TokenArray, Sdf.VariabilityUniform)
         ja.default = Vt.TokenArray(joints)
-    specs = [(Sdf.AttributeSpec(prim, "translations", vt.Float3Array), np.asarray(t, np.float32), Vt.Vec3fArray),
-             (Sdf.AttributeSpec(prim, "rotations", vt.QuatfArray), np.asarray(q, np.float32), Vt.QuatfArray),
-             (Sdf.AttributeSpec(prim, "scales", vt.Half3Array), np.asarray(s, np.float16), Vt.Vec3hArray)]
-    for attr, data, make in specs:
+    specs = [("translations", vt.Float3Array, np.asarray(t, np.float32), Vt.Vec3fArray),
+             ("rotations", vt.QuatfArray, np.asarray(q, np.float32), Vt.QuatfArray),
+             ("scales", vt.Half3Array, np.asarray(s, np.float16), Vt.Vec3hArray)]
+    for name, type_name, data, make in specs:
+        attr = Sdf.AttributeSpec(prim, name, type_name)
         data = np.ascontiguousarray(data)
         for f, time in enumerate(times):
             layer.SetTimeSample(attr.path, float(time), make.FromNumpy(data[f]))

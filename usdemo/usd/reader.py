@@ -124,7 +124,7 @@ def sample_animation(anim: UsdSkel.Animation, times: np.ndarray
 def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """(F, J, k): animation values (F, A, k) put in Skeleton order; uncovered joints get rest (J, k)."""
     covered = index >= 0
-    if np.all(covered) and len(index) == anim_values.shape[1] and np.array_equal(index, np.arange(len(index))):
+    if len(index) == anim_values.shape[1] and np.array_equal(index, np.arange(len(index))):
         return anim_values
     out = np.take(anim_values, np.where(covered, index, 0), axis=1).astype(np.float64)
     if not np.all(covered):
@@ -157,11 +157,12 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
     paths = binding.joint_paths()
     rest_t, rest_q, rest_s, bind = rest_pose(binding, warn)
     if grid is None:
+        ranged = stage.HasAuthoredTimeCodeRange()
         grid = decide_grid(authored_times(anim),
                            time_codes_per_second=stage.GetTimeCodesPerSecond(),
                            frames_per_second=stage.GetFramesPerSecond(),
-                           start_time_code=stage.GetStartTimeCode() if stage.HasAuthoredTimeCodeRange() else None,
-                           end_time_code=stage.GetEndTimeCode() if stage.HasAuthoredTimeCodeRange() else None)
+                           start_time_code=stage.GetStartTimeCode() if ranged else None,
+                           end_time_code=stage.GetEndTimeCode() if ranged else None)
     t_anim, q_anim, s_anim, how = sample_animation(anim, grid.times)
     index = animation_index_map(anim, binding.skeleton.GetJointsAttr().Get())
     anim_joints = [str(j) for j in anim.GetJointsAttr().Get()]
