@@ -107,3 +107,31 @@ def temporaries(out: Path) -> list[str]:
 
 def no_absolute(text: bytes, *roots: Path) -> bool:
     return not any(os.fspath(r).encode() in text for r in roots)
+
+
+# -- a tiny estimator registered in-process (PluginHost(extra_plugins=...)) -------------------
+# Workers of the process pool re-register it by importing this module (see
+# usdemo.batch.executors.plugin_modules), so it must live at module level.
+from usdemo.emotion import EmotionComponent  # noqa: E402
+from usdemo.hookspecs import hookimpl  # noqa: E402
+from usdemo.records import EstimatorSpec  # noqa: E402
+
+
+def _tiny_estimate(neutral, emotional, params):
+    ratio = emotional.n_frames / neutral.n_frames
+    gain = np.full(neutral.n_joints, float(params.get("gain", 0.5)))
+    return EmotionComponent(estimator="tiny", estimator_version="1", joints=neutral.joints,
+                            values={"gain": gain}, frame_ratio=ratio)
+
+
+def _tiny_apply(component, target, intensity, params):
+    """Raise the root by ``gain * intensity`` cm: trivially checkable."""
+    t = np.array(target.translations)
+    t[:, 0, 1] += component.values["gain"][0] * intensity
+    return target.replace(translations=t)
+
+
+@hookimpl
+def usdemo_estimators():
+    return [EstimatorSpec("tiny", "test estimator: raises the root", _tiny_estimate, _tiny_apply,
+                          default_params={"gain": 0.5})]

@@ -296,3 +296,27 @@ def test_over_a_bvh_target_is_rejected_before_work(tree):
         _run(job)
     assert info.value.line == 7
     assert not (tree / "out").exists()
+
+
+def test_an_in_process_plugin_reaches_the_pool_workers(tree):
+    import batch_support
+    from usdemo.testing import registered_plugin
+    job = write_job(tree, """\
+        [defaults]
+        estimator = "tiny"
+        params = { gain = 2.0 }
+        [components.up]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_tired.usda"
+        [[apply]]
+        components = ["up"]
+        targets = ["data/run_a.usda", "data/run_c.bvh"]
+        intensities = [0.5, 1.0]
+        """)
+    with registered_plugin(batch_support, name="tiny-test-plugin"):
+        res = _run(job, workers=2)
+    assert res.exit_code == 0, [o.error for o in res.outcomes if o.error]
+    src = read_clip(tree / "data/run_a.usda")
+    out = read_clip(tree / "out/up/run_a_x0.5.usda")
+    assert load_component(tree / "out/components/up.emotion.usda").estimator == "tiny"
+    assert abs(float((out.translations[0, 0, 1] - src.translations[0, 0, 1])) - 1.0) < 1e-4

@@ -21,11 +21,11 @@ def _run(job, **kw):
     return run_batch(job, BatchOptions(stream=io.StringIO(), **kw))
 
 
-def _local_then_dask(tmp_path, job, n_outputs):
+def _local_then_dask(tmp_path, job, n_outputs, scheduler=None):
     local = _run(job, workers=2)
     assert local.exit_code == 0 and local.executor == "local"
     shutil.move(tmp_path / "out", tmp_path / "out_local")
-    dask = _run(job, executor="dask", workers=2)
+    dask = _run(job, executor="dask", workers=2, scheduler=scheduler)
     assert dask.exit_code == 0 and dask.executor == "dask" and dask.workers == 2
     a, b = tree_bytes(tmp_path / "out_local"), tree_bytes(tmp_path / "out")
     assert len([k for k in a if k.endswith(".usda")]) == n_outputs
@@ -61,7 +61,9 @@ def test_real_bandai_clips_local_and_dask_byte_identical(tmp_path, data_file):
     assert out.n_frames != src.n_frames  # retimed by the component's frame ratio (eq. 9)
 
 
-def test_synthetic_tree_local_and_dask_byte_identical(tmp_path):
+def test_synthetic_tree_local_and_dask_scheduler_byte_identical(tmp_path):
+    """Against a running scheduler (--scheduler ADDRESS), as on a farm."""
+    from dask.distributed import LocalCluster
     synthetic_tree(tmp_path)
     job = write_job(tmp_path, textwrap.dedent("""\
         [output]
@@ -74,4 +76,6 @@ def test_synthetic_tree_local_and_dask_byte_identical(tmp_path):
         targets = ["data/run_*"]
         intensities = [0.25, 1.0]
         """))
-    _local_then_dask(tmp_path, job, 1 + 6)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=40) as cluster:
+        _local_then_dask(tmp_path, job, 1 + 6, scheduler=cluster.scheduler_address)
