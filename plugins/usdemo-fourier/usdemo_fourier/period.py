@@ -125,8 +125,13 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
     fps = clip.fps
     where = clip.source.path
     lo = max(2, int(np.floor(min_period * fps)))
-    hi = min(int(np.ceil(max_period * fps)), int(np.floor(2 * (clip.n_frames - 1) / 3)))
+    by_length = int(np.floor(2 * (clip.n_frames - 1) / 3))
+    hi = min(int(np.ceil(max_period * fps)), by_length)
     span = f"{min_period:g}-{max_period:g} s"
+    if hi == by_length:
+        # the clip's length, not max_period, ends the search: say so, a longer cycle may exist
+        span = (f"{min_period:g}-{hi / fps:.3g} s (a cycle must repeat 1.5 times within the clip's "
+                f"{clip.duration:.3g} s)")
     if hi < lo + 1:
         raise InputError(
             f"clip is not periodic enough for the fourier estimator: its {clip.n_frames} frames "
@@ -138,8 +143,8 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
     inner = np.arange(1, len(seg) - 1)
     peaks = inner[(seg[inner] >= seg[inner - 1]) & (seg[inner] > seg[inner + 1])]
     if len(peaks) == 0:
-        raise InputError(f"clip is not periodic: its pose never repeats with a period of {span} "
-                         "(no autocorrelation peak); the fourier estimator needs cyclic motion "
+        raise InputError(f"clip is not periodic: its pose never repeats (no autocorrelation peak) "
+                         f"with a period of {span}; the fourier estimator needs cyclic motion "
                          "(walk, run), use variance-bbox for non-periodic motion", path=where)
     best = float(seg[peaks].max())
     chosen = int(peaks[np.argmax(seg[peaks] >= PEAK_FRACTION * best)])
@@ -147,7 +152,7 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
     lag = chosen + lo - 1
     if score < min_periodicity:
         raise InputError(
-            f"clip is not periodic: the best cycle found ({lag} frames, {lag / fps:.3g} s) repeats "
+            f"clip is not periodic: the best cycle found in {span} ({lag} frames, {lag / fps:.3g} s) repeats "
             f"with correlation {score:.2f}, below min_periodicity {min_periodicity:g}; the fourier "
             "estimator needs cyclic motion (walk, run), use variance-bbox for non-periodic motion",
             path=where)
