@@ -125,7 +125,11 @@ def _tiny_estimate(neutral, emotional, params):
 
 
 def _tiny_apply(component, target, intensity, params):
-    """Raise the root by ``gain * intensity`` cm: trivially checkable."""
+    """Raise the root by ``gain * intensity`` cm: trivially checkable. With ``crash_on`` (a frame
+    count), a pool worker applying to a target of that many frames dies on the spot."""
+    import multiprocessing
+    if params.get("crash_on") == target.n_frames and multiprocessing.parent_process() is not None:
+        os._exit(3)
     t = np.array(target.translations)
     t[:, 0, 1] += component.values["gain"][0] * intensity
     return target.replace(translations=t)
@@ -134,4 +138,4 @@ def _tiny_apply(component, target, intensity, params):
 @hookimpl
 def usdemo_estimators():
     return [EstimatorSpec("tiny", "test estimator: raises the root", _tiny_estimate, _tiny_apply,
-                          default_params={"gain": 0.5})]
+                          default_params={"gain": 0.5, "crash_on": -1})]

@@ -320,3 +320,33 @@ def test_an_in_process_plugin_reaches_the_pool_workers(tree):
     out = read_clip(tree / "out/up/run_a_x0.5.usda")
     assert load_component(tree / "out/components/up.emotion.usda").estimator == "tiny"
     assert abs(float((out.translations[0, 0, 1] - src.translations[0, 0, 1])) - 1.0) < 1e-4
+
+
+def test_a_dying_worker_fails_its_items_and_the_batch_goes_on(tree):
+    import batch_support
+    from usdemo.testing import registered_plugin
+    crash_frames = read_clip(tree / "data/run_b.usda").n_frames
+    job = write_job(tree, f"""\
+        [defaults]
+        estimator = "tiny"
+        [components.up]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_neutral.usda"
+        [[apply]]
+        components = ["up"]
+        targets = ["data/run_a.usda", "data/run_b.usda", "data/run_c.bvh"]
+        params = {{ crash_on = {crash_frames} }}
+        """)
+    with registered_plugin(batch_support, name="tiny-test-plugin"):
+        res = _run(job, workers=2)
+    st = _status(res)
+    assert res.exit_code == 1
+    assert st["up/run_b_x1.0.usda"] == "failed"
+    err = next(o.error for o in res.outcomes if o.id == "up/run_b_x1.0.usda")
+    assert "worker process died" in err
+    assert st["components/up.emotion.usda"] == "done"
+    assert temporaries(tree / "out") == []
+    # whatever else was in flight on the broken pool failed with the same reason; a re-run redoes it
+    with registered_plugin(batch_support, name="tiny-test-plugin"):
+        again = _run(job, workers=2)
+    assert {i for i, s in _status(again).items() if s == "done"} <= {i for i, s in st.items() if s == "failed"}

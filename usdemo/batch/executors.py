@@ -128,12 +128,22 @@ class LocalPool:
 
     def __init__(self, workers: int):
         self.workers = workers
-        ctx = _pool_context()
-        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+        self._ctx = _pool_context()
+        self.pool = self._new_pool()
         self._futures: list[cf.Future] = []
 
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx, initializer=init_worker)
+
     def submit(self, task: Task) -> cf.Future:
-        fut = self.pool.submit(run_task, task)
+        try:
+            fut = self.pool.submit(run_task, task)
+        except cf.process.BrokenProcessPool:
+            # a worker died (a crash in native code, the OOM killer): the tasks it had in flight
+            # fail with that reason; the rest of the batch goes on in a fresh pool
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = self._new_pool()
+            fut = self.pool.submit(run_task, task)
         self._futures.append(fut)
         return fut
 

@@ -164,7 +164,11 @@ class _Run:
                 if t is None:
                     done_tasks.add(task.id)
                     continue
-                running[ex.submit(t)] = t
+                try:
+                    running[ex.submit(t)] = t
+                except Exception as exc:  # noqa: BLE001 - e.g. the pool broke when a worker died
+                    done_tasks.add(task.id)
+                    self.fail_task(t, f"could not start: {type(exc).__name__}: {exc}")
 
         def collect(handles: set[Any]) -> None:
             for h in handles:
