@@ -266,3 +266,18 @@ def test_convert_and_transfer_write_bvh_by_extension(tmp_path, capsys, data_file
     assert tired.joints == run.joints and tired.metadata["bvh_channels"] == run.metadata["bvh_channels"]
     assert main(["convert", t, "-o", str(tmp_path / "x.out"), "--writer", "bvh"]) == 0
     assert (tmp_path / "x.out").read_text().startswith("HIERARCHY\nROOT ")
+
+
+@pytest.mark.parametrize("name", ["usd-wg/CesiumMan.usdz",
+                                  "openusd/usdImaging__usdImagingGL__testUsdImagingGLUsdSkel__arm.usda"])
+def test_usdskel_to_bvh_keeps_the_world_motion(name, data_file, tmp_path):
+    a = usdemo.read_clip(data_file(f"usdskel/{name}"))            # metres, or Z-up centimetres
+    out, b = _round_trip(a, tmp_path)
+    assert b.meters_per_unit == 0.01 and b.up_axis == "Y"
+    order = [a.joints.index(n) for n in b.joints]
+    pa, _ = a.world()
+    pa = pa * a.meters_per_unit
+    if a.up_axis == "Z":
+        pa = rot.rotate(rot.from_euler("XYZ", np.array([-90.0, 0.0, 0.0])), pa)
+    pb, _ = b.world()
+    np.testing.assert_allclose(pb * b.meters_per_unit, pa[:, order], atol=1e-8)
