@@ -110,7 +110,7 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
 
     q: (N, ..., 4). A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one
     pass scans inside every block at once (sqrt(N) vectorised steps over blocks x joints), a
-    second scans the sqrt(N) block totals, and one product joins them. About 2 full-size
+    second scans the sqrt(N) block totals (recursively), and one product joins them. About 2 full-size
     products and 2 sqrt(N) small Python steps, instead of N steps of one frame each; one
     normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is off by
     ~sqrt(N) ulp).
@@ -130,9 +130,9 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
     inner[0] = blocks[0]
     for i in range(1, k):  # scan within every block at once
         inner[i] = mul(blocks[i], inner[i - 1])
-    carry = np.empty((nb,) + rest)  # product of all steps before block b
+    carry = np.empty((nb,) + rest)  # product of all steps before block b: a scan of block totals
     carry[0] = _IDENTITY
-    for b in range(1, nb):
-        carry[b] = mul(inner[-1, b - 1], carry[b - 1])
+    if nb > 1:
+        carry[1:] = left_cumprod(inner[-1, :-1])
     out = mul(inner, carry[None]).swapaxes(0, 1)
     return normalize(out.reshape((nb * k,) + rest)[:n])

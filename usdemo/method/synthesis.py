@@ -67,17 +67,26 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     if not np.any(active):
         return out
     idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
-    window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
-    for start in range(0, len(idx), CHUNK):  # a loop over groups of joints, vectorised over frames
+    f, k = target.n_frames, len(idx)
+    s_o = np.empty((f - 1, k, 4))   # O's swing steps
+    right = np.empty((f, k, 4))     # O_0 W_0 ... W_n-1
+    for start in range(0, k, CHUNK):  # a loop over groups of joints, vectorised over frames
         part = slice(start, start + CHUNK)
-        out[:, idx[part]] = _rebuild(target, idx[part], a[part], b[part], c[part], offset[part],
-                                     axis_min_ratio=axis_min_ratio, box_trim=box_trim, window=window)
+        s_o[:, part], right[:, part] = _steps(target, idx[part], a[part], b[part], c[part], offset[part],
+                                              axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+    o = np.empty((f, k, 4))
+    o[0] = right[0]
+    o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
+    o = quat.normalize(o)
+    if drift_window > 0:
+        o = contain_drift(o, out[:, idx], offset, max(1, int(round(drift_window * target.fps))))
+    out[:, idx] = rot.make_continuous(o, axis=0)
     return out
 
 
-def _rebuild(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-             offset: np.ndarray, *, axis_min_ratio: float, box_trim: float, window: int) -> np.ndarray:
-    """O's rotations (F, K, 4) of the target's joints ``idx`` (K,); see the module docstring."""
+def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+           offset: np.ndarray, *, axis_min_ratio: float, box_trim: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the target's joints ``idx`` (K,): O's swing steps S^O (F-1, K, 4) and O_0 R_n (F, K, 4)."""
     m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx)
     f = m.feats
     q_t = np.array(target.rotations[:, idx])
@@ -88,33 +97,30 @@ def _rebuild(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.
     has_box = m.count > 0
     b = np.where(has_box, b, 1.0)
     c = np.where(has_box, c, 1.0)
-    lat_o = np.clip(b * (m.lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
-    lon_o = c * (m.lon - centre[:, 1]) + centre[:, 1]
-    r_o = from_lat_lon(lat_o, lon_o, m.frames)
-    unchanged = (b == 1.0) & (c == 1.0)
-    r_o = np.where(unchanged[None, :, None], m.sign[..., None] * axis, r_o)  # exact when nothing to scale
     theta = np.where(defined, theta, 0.0)  # an undefined axis: no step (the identity)
+    if np.all((b == 1.0) & (c == 1.0)):
+        r_o = m.sign[..., None] * axis  # exact when there is nothing to scale
+    else:
+        lat_o = np.clip(b * (m.lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
+        lon_o = c * (m.lon - centre[:, 1]) + centre[:, 1]
+        r_o = from_lat_lon(lat_o, lon_o, m.frames)
+        unchanged = (b == 1.0) & (c == 1.0)
+        r_o[:, unchanged] = m.sign[:, unchanged, None] * axis[:, unchanged]
     s_o = quat.from_axis_angle(r_o, a * m.sign * theta)
 
     # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
     # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    s_t = quat.from_axis_angle(axis, theta)
-    p = quat.mul(quat.conj(s_t), q_t[1:])
-    td = quat.mul(q_t[:-1], np.concatenate([d, np.zeros((len(idx), 1))], axis=-1))
+    p = quat.mul(quat.from_axis_angle(axis, -theta), q_t[1:])
+    d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
+    td = quat.mul(q_t[:-1], d0)
     tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))
     half = 0.5 * np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
 
-    # O_n = L_n (O_0 R_n), R_n = (d sin h, cos h): O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
+    # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
     o0 = quat.mul(offset, q_t[0])
-    o0d = quat.mul(o0, np.concatenate([d, np.zeros((len(idx), 1))], axis=-1))
+    o0d = quat.mul(o0, d0)
     right = np.cos(half)[..., None] * o0 + np.sin(half)[..., None] * o0d
-    o = np.empty_like(q_t)
-    o[0] = right[0]
-    o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
-    o = quat.normalize(o)
-    if window:
-        o = contain_drift(o, q_t, offset, window)
-    return rot.make_continuous(o, axis=0)
+    return s_o, right
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
