@@ -12,6 +12,9 @@ meaningless, the best time is the cost of the code):
   open+loop   ``Usd.Stage.Open`` + SkeletonQuery + a loop of
               ``AnimQuery.ComputeJointLocalTransformComponents`` at every authored time code
   sample      the reader's sampling step alone (``sample_animation`` on an open stage)
+  Sdf bulk    the bulk fetch inside ``sample``: one ``GetInfo("timeSamples")`` per attribute + numpy
+  Get/time    the reader's fallback for sparse keys, forced on these dense attributes:
+              ``Usd.AttributeQuery.Get`` per time and attribute, stacked with numpy
   loop        the AnimQuery loop alone (returns Vt arrays, no numpy)
   loop+np     the loop with each Vt array converted to numpy (what a Clip needs)
 The x columns are ratios (loop time / usdemo time).
@@ -70,6 +73,25 @@ def anim_loop_numpy(anim_query, times) -> list:
     return out
 
 
+def get_per_time(anim: UsdSkel.Animation, times) -> list:
+    """The reader's fallback path: ``Usd.AttributeQuery.Get`` per time, per joint attribute."""
+    out = []
+    for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
+        if attr.GetNumTimeSamples():
+            query = Usd.AttributeQuery(attr)
+            out.append(np.array([query.Get(t) for t in times]))
+    return out
+
+
+def sdf_bulk(anim: UsdSkel.Animation, times: np.ndarray) -> list:
+    """The reader's bulk path alone: one Sdf time-sample map per attribute, stacked."""
+    from usdemo.usd.samples import _bulk_from_layer
+    n = len(anim.GetJointsAttr().Get())
+    return [_bulk_from_layer(a, times, n, 4 if a.GetName() == "rotations" else 3)
+            for a in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr())
+            if a.GetNumTimeSamples()]
+
+
 def open_and_loop(path: str, skel_path: str) -> None:
     stage = Usd.Stage.Open(path)
     aq = skeleton_query(stage, skel_path).GetAnimQuery()
@@ -87,15 +109,18 @@ def measure(name: str, path: str, skel_path: str | None, repeat: int) -> list[st
     anim = UsdSkel.Animation(aq.GetPrim())
     times = sorted({float(t) for ts in authored_times(anim) for t in ts})
     grid = np.asarray(times)
-    t_read, t_open_loop, t_sample, t_loop, t_loop_np = best_interleaved([
+    t_read, t_open_loop, t_sample, t_bulk, t_get, t_loop, t_loop_np = best_interleaved([
         lambda: read_usdskel(path, opts),
         lambda: open_and_loop(path, skel_path),
         lambda: sample_animation(anim, grid),
+        lambda: sdf_bulk(anim, grid),
+        lambda: get_per_time(anim, times),
         lambda: anim_loop(aq, times),
         lambda: anim_loop_numpy(aq, times)], repeat)
     how = "/".join(sorted(set(clip.metadata["usd_timing"]["read"].values())))
     return [name, f"{clip.n_frames}x{clip.n_joints}", how, f"{t_read:.1f}", f"{t_open_loop:.1f}",
-            f"{t_open_loop / t_read:.2f}", f"{t_sample:.1f}", f"{t_loop:.1f}", f"{t_loop_np:.1f}",
+            f"{t_open_loop / t_read:.2f}", f"{t_sample:.1f}", f"{t_bulk:.1f}", f"{t_get:.1f}", f"{t_loop:.1f}",
+            f"{t_loop_np:.1f}",
             f"{t_loop / t_sample:.2f}", f"{t_loop_np / t_sample:.2f}"]
 
 
@@ -116,7 +141,7 @@ def synthetic_clip(frames: int, joints: int) -> Clip:
 
 def table(rows: list[list[str]]) -> str:
     headers = ["case", "frames x joints", "read as", "read ms", "open+loop ms", "x",
-               "sample ms", "loop ms", "loop+np ms", "x loop", "x loop+np"]
+               "sample ms", "Sdf bulk ms", "Get/time ms", "loop ms", "loop+np ms", "x loop", "x loop+np"]
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths))]
     lines.append("  ".join("-" * w for w in widths))
