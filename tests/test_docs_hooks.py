@@ -159,3 +159,58 @@ def test_the_minimal_estimator_transfers_posture(tmp_path):
         assert main(["transfer", "--neutral", str(paths[0]), "--emotional", str(paths[1]), str(paths[2]),
                      "--estimator", "posture-shift", "-o", str(tmp_path / "o.usda")]) == 0
     testing.assert_valid_layer(tmp_path / "o.usda")
+
+
+# -- the testing helpers do what the documentation says ------------------------------------------
+def test_swinging_chain_has_the_documented_angles():
+    clip = testing.swinging_chain(n_frames=31, fps=30.0, period=1.0, amplitude=[0.0, 20.0, 10.0],
+                                  posture=[0.0, 5.0, -5.0], phase=[0.0, 0.0, 1.0], speed=60.0, bob=2.0)
+    t = np.arange(31) / 30.0
+    want = np.array([0.0, 5.0, -5.0]) + np.array([0.0, 20.0, 10.0]) * np.sin(2 * np.pi * t[:, None] + [0, 0, 1])
+    np.testing.assert_allclose(testing.rotation_angles(clip), want, atol=1e-9)
+    np.testing.assert_allclose(clip.translations[:, 0], np.stack(
+        [np.zeros(31), 2.0 * np.sin(4 * np.pi * t), 60.0 * t], axis=1), atol=1e-12)
+    np.testing.assert_allclose(clip.translations[:, 1:, 1], 10.0)
+
+
+def test_assert_clips_close_names_the_worst_joint_and_frame():
+    a = testing.swinging_chain(n_frames=10)
+    q = np.array(a.rotations)
+    q[7, 2] = [np.sin(0.05), 0.0, 0.0, np.cos(0.05)]
+    with pytest.raises(AssertionError, match=r"rotation of joint 'J2' at frame 7 differs"):
+        testing.assert_clips_close(a.replace(rotations=q), a)
+    metres = a.replace(translations=a.translations * 0.01, meters_per_unit=1.0)
+    testing.assert_clips_close(metres, a, translation_atol=1e-12)          # units are converted
+    with pytest.raises(AssertionError, match="translation of joint 'J1'"):
+        testing.assert_clips_close(metres.replace(meters_per_unit=0.5), a)
+
+
+def test_assert_valid_layer_fails_on_an_invalid_layer(tmp_path):
+    from pxr import Usd
+    bad = tmp_path / "bad.usda"
+    stage = Usd.Stage.CreateNew(str(bad))
+    stage.DefinePrim("/X")
+    stage.Save()
+    with pytest.raises(AssertionError, match="metersPerUnit"):
+        testing.assert_valid_layer(bad)
+    with pytest.raises(AssertionError, match="no such layer"):
+        testing.assert_valid_layer(tmp_path / "missing.usda")
+    good = usdemo.write_clip(testing.swinging_chain(n_frames=5), tmp_path / "good.usda")
+    testing.assert_valid_layer(good)
+
+
+def test_entry_point_distribution_leaves_nothing_behind(tmp_path):
+    import importlib.metadata
+    project = tmp_path / "usdemo-npz"
+    project.mkdir()
+    (project / "usdemo_npz.py").write_text(_block("minimal-plugin"), encoding="utf-8")
+    (project / "pyproject.toml").write_text(_block("minimal-pyproject"), encoding="utf-8")
+    path_before = list(sys.path)
+    with testing.entry_point_distribution(project) as dist:
+        assert dist.version == "0.1.0"
+        assert "npz" in [ep.name for ep in importlib.metadata.entry_points(group="usdemo")]
+        from usdemo.plugins import get_host
+        assert "npz" in get_host().names("reader")
+        assert "usdemo_npz" in sys.modules
+    assert sys.path == path_before and "usdemo_npz" not in sys.modules
+    assert "npz" not in [ep.name for ep in importlib.metadata.entry_points(group="usdemo")]

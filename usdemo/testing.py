@@ -256,7 +256,8 @@ def assert_valid_layer(path: str | os.PathLike) -> None:
         problems = validate.validate_layer(path)
         errors = [p for p in problems if getattr(p, "severity", "error") == "error"]
         if errors:
-            raise AssertionError(f"{path}: " + "; ".join(str(e) for e in errors))
+            raise AssertionError(f"{path}: " + "; ".join(e.line() if hasattr(e, "line") else str(e)
+                                                         for e in errors))
         return
     from pxr import Usd, UsdValidation
     stage = Usd.Stage.Open(str(path))
