@@ -1,0 +1,70 @@
+"""The rotations the ``posture-amplitude`` statistics are taken on, and the way back.
+
+Every joint but the pelvis: its joint-local rotation (parent frame), as in the paper.
+The pelvis: its WORLD rotation with each frame's facing yaw removed,
+
+    A_f = H_f^-1 W_f        H_f: yaw about the up axis from the reference forward to the facing
+
+because the pelvis's local rotation carries the direction of travel: two takes walking in
+different directions (every Bandai dataset-2 take does) would otherwise differ by a "posture"
+of tens of degrees that is only where the actor walked. The facing and H_f are those of
+:mod:`usdemo.metrics.style` (the evaluation measures posture the same way). Joints above the
+pelvis (a static BVH root) are left out: they are not posture.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..clip import Clip
+from ..method import quat
+from ..metrics import common
+from ..metrics.style import heading_yaw
+
+
+@dataclass(frozen=True)
+class PostureFrames:
+    """q: (F, J, 4) the rotations statistics use (module docstring), continuous over frames;
+    pelvis: its index; heading: (F, 4) H_f; parent_world: (F, 4) world rotation of the pelvis's
+    parent (identity for a root pelvis); above: (J,) bool, the pelvis's ancestors."""
+
+    q: np.ndarray
+    pelvis: int
+    heading: np.ndarray
+    parent_world: np.ndarray
+    above: np.ndarray
+
+
+def posture_frames(clip: Clip) -> PostureFrames:
+    """The :class:`PostureFrames` of ``clip``."""
+    b = common.body(clip)
+    _, wq = common.world_m(clip)
+    pelvis = b.pelvis
+    parent = int(clip.skeleton.parents[pelvis])
+    parent_world = np.array(wq[:, parent]) if parent >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (clip.n_frames, 1))
+    heading = heading_yaw(clip)
+    q = np.array(clip.rotations)
+    rel = quat.mul(quat.conj(heading), wq[:, pelvis])
+    # continuous over frames, starting in the w >= 0 hemisphere
+    rel = rel * np.where(rel[:1, 3:] < 0, -1.0, 1.0)
+    dots = np.sum(rel[1:] * rel[:-1], axis=-1)
+    sign = np.concatenate([[1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))])
+    q[:, pelvis] = rel * sign[:, None]
+    above = np.zeros(clip.n_joints, dtype=bool)
+    j = parent
+    while j >= 0:
+        above[j] = True
+        j = int(clip.skeleton.parents[j])
+    return PostureFrames(q=q, pelvis=pelvis, heading=heading, parent_world=parent_world, above=above)
+
+
+def to_local(frames: PostureFrames, q: np.ndarray) -> np.ndarray:
+    """Joint-local rotations (F, J, 4) from rotations ``q`` in the frames of ``frames``.
+
+    Only the pelvis differs: local = parent_world^-1 H_f A_f.
+    """
+    out = np.array(q)
+    p = frames.pelvis
+    out[:, p] = quat.normalize(quat.mul(quat.conj(frames.parent_world), quat.mul(frames.heading, q[:, p])))
+    return out
