@@ -454,3 +454,15 @@ def test_forward_kinematics_blocks_do_not_change_the_result(data_file):
     pos7, q7 = forward_kinematics(clip.skeleton.parents, clip.translations, clip.rotations, block=7)
     np.testing.assert_array_equal(pos7, pos)
     np.testing.assert_array_equal(q7, q)
+
+
+def test_braces_on_the_name_line_spaced_names_and_keyword_case(tmp_path):
+    text = ("HIERARCHY\nROOT Hips {\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+            " JOINT Left Up Leg{\n  offset 1 0 0\n  channels 3 zrotation xrotation yrotation\n"
+            "  End site\n  {\n   OFFSET 0 -1 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n"
+            "1 2 3 90 0 0\n")
+    clip = read_clip(_write(tmp_path, text))
+    assert clip.joints == ("Hips", "Left Up Leg", "Left Up Leg_End")
+    assert clip.metadata["bvh_channels"][1] == ["zrotation", "xrotation", "yrotation"]
+    pos, _ = clip.world()
+    np.testing.assert_allclose(pos[0], [[1, 2, 3], [2, 2, 3], [3, 2, 3]], atol=1e-12)
