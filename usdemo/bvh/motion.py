@@ -8,8 +8,9 @@ is not a number, numbers run together such as ``0.0-7.5``) but its messages coun
 file lines; so on any failure the file is scanned again, line by line, by :func:`diagnose`,
 which names the first bad line and column. That slow scan runs only for broken files.
 
-Measured on numpy 2.4 (benchmarks/bench_bvh.py): ``np.loadtxt`` is faster here than
-``np.fromstring(text, sep=" ")`` (~1.3x slower) or ``np.array(text.split(), float)`` (~4.5x).
+Measured on numpy 2.4 (benchmarks/bench_bvh.py, 20,000 x 183 numbers): ``np.loadtxt`` is the
+fastest bulk parser at hand; ``np.fromstring(rows, sep=" ")`` takes ~1.3x as long and
+``np.array(rows.split(), float)`` ~1.9x.
 """
 from __future__ import annotations
 
