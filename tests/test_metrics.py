@@ -129,6 +129,9 @@ def test_ground_penetration_depth():
     mean, worst = plausibility.ground_penetration(sunk)
     assert mean == pytest.approx(0.04, abs=1e-9) and worst == pytest.approx(0.04, abs=1e-9)
     assert plausibility.ground_penetration(c) == pytest.approx((0.0, 0.0), abs=1e-12)
+    # the toes sit on the ground: the lowest foot is at 0; 4 cm lower it is at -4 cm
+    assert plausibility.lowest_foot_height(c) == pytest.approx(0.0, abs=1e-9)
+    assert plausibility.lowest_foot_height(sunk) == pytest.approx(-0.04, abs=1e-9)
 
 
 def test_bone_length_deviation_against_reference():

@@ -147,23 +147,25 @@ def filmstrip(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
     projs = [project(c, lab) for c, lab in zip(clips, labels)]
     half, bottom, top = _limits(projs)
     cols = max(len(frame_indices(c.n_frames, frames)) for c in clips)
-    panel_h = 2.2
+    # explicit layout in inches (tight_layout shrinks the panels to fit long row labels)
+    panel_h, band, gap, margin, head = 2.2, 0.45, 0.1, 0.15, 0.45
     panel_w = panel_h * (2 * half) / (top - bottom)
-    fig, axes = plt.subplots(len(projs), cols, squeeze=False,
-                             figsize=(max(cols * panel_w, 4.0), len(projs) * (panel_h + 0.45)))
+    width = 2 * margin + cols * panel_w + (cols - 1) * gap
+    width_fig = max(width, 4.0)
+    height = head + len(projs) * (band + panel_h) + 0.1
+    fig = plt.figure(figsize=(width_fig, height))
     for r, (proj, clip) in enumerate(zip(projs, clips)):
         idx = frame_indices(clip.n_frames, frames)
-        for c in range(cols):
-            ax = axes[r, c]
-            if c >= len(idx):
-                ax.axis("off")
-                continue
-            _draw_figure(ax, proj, int(idx[c]), half, bottom, top)
-            ax.set_title(f"{idx[c] / clip.fps:.2f} s", fontsize=8)
-        axes[r, 0].set_ylabel(_short(proj.label), fontsize=8)
+        row_top = height - head - r * (band + panel_h)
+        fig.text(margin / width_fig, (row_top - 0.02) / height, _short(proj.label, 100), fontsize=9,
+                 fontweight="bold", ha="left", va="top")
+        for c, f in enumerate(idx):
+            ax = fig.add_axes(((margin + c * (panel_w + gap)) / width_fig, (row_top - band - panel_h) / height,
+                               panel_w / width_fig, panel_h / height))
+            _draw_figure(ax, proj, int(f), half, bottom, top)
+            ax.set_title(f"{f / clip.fps:.2f} s", fontsize=8, pad=3)
     fig.suptitle(f"side view, same scale (height {top - bottom:.2f} m shown); left limbs blue, right red",
-                 fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+                 fontsize=9, y=1 - 0.12 / height, va="top")
     path = Path(out)
     try:
         with atomic_output(path, inputs=inputs, force=force) as tmp:
@@ -220,4 +222,4 @@ def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
 
 
 def _short(label: str, width: int = 40) -> str:
-    return label if len(label) <= width else "..." + label[-(width - 3):]
+    return label if len(label) <= width else label[:width - 1] + "…"

@@ -16,7 +16,8 @@ Direction agreement (does the emotion move things the same way in both actions?)
     run's, and no per-joint transfer can do much better than chance;
   ``sigma_dir_O``: the same with sigma_O / sigma_T in place of sigma_E / sigma_B;
   ``lean_dir_data``, ``lean_dir_O``: 1 if lean_E - lean_B (resp. lean_O - lean_T) has the sign
-    of lean_G - lean_T, else 0 (NaN for identity, which does not move).
+    of lean_G - lean_T, else 0 (NaN when O's lean moved less than 0.5 deg: identity, and
+    timing-only, which does not lean).
 
 For every row (see :data:`COLUMNS`; units in the names): the style distance d(O, G) averaged over
 G's takes and its four terms, d(T, G), the share of the gap closed, the take-to-take noise floor
@@ -46,6 +47,8 @@ from ..metrics import alignment, distance, plausibility, style, timing
 from .cases import Case
 
 BASELINES = ("identity", "timing-only")
+#: a method "moved" the lean when it changed T's mean lean by at least this much (radians, 0.5 deg)
+LEAN_MOVED = math.radians(0.5)
 
 #: CSV / row columns, in order
 COLUMNS = (
@@ -55,7 +58,7 @@ COLUMNS = (
     "dtw_pos_err_m", "dtw_rot_err_deg",
     "period_O_s", "period_T_s", "period_G_s", "duration_O_s", "duration_G_s",
     "skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "bone_dev_O_vs_T_rel",
-    "penetration_O_m", "jerk_O_mps3", "jerk_T_mps3",
+    "penetration_O_m", "lowest_foot_O_m", "lowest_foot_T_m", "jerk_O_mps3", "jerk_T_mps3",
     "sigma_dir_data", "sigma_dir_O", "lean_dir_data", "lean_dir_O",
     "seconds", "warnings", "error",
 )
@@ -178,7 +181,7 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
         row.update(case=case.name, group=case.group, style=case.style, method=name, d_TG=d_tg,
                    floor=floor, ceiling=ceiling, lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g),
                    period_T_s=period_t, period_G_s=period_g, duration_G_s=float(np.mean([g.duration for g in takes])),
-                   skating_T_mps=t_plaus.skating, jerk_T_mps3=t_plaus.jerk, sigma_dir_data=sigma_dir_data,
+                   skating_T_mps=t_plaus.skating, lowest_foot_T_m=t_plaus.lowest_foot, jerk_T_mps3=t_plaus.jerk, sigma_dir_data=sigma_dir_data,
                    lean_dir_data=lean_dir_data, warnings="", error="")
         try:
             with warnings.catch_warnings(record=True) as caught:
@@ -202,7 +205,7 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
                    box_term=dist.box, posture_term=dist.posture, lean_term=dist.lean,
                    lean_O_deg=_deg(o_stats.lean), period_O_s=timing.gait_period(o), duration_O_s=o.duration,
                    skating_O_mps=p.skating, bone_dev_O_vs_T_m=p.bone_dev, bone_dev_O_vs_T_rel=p.bone_dev_rel,
-                   penetration_O_m=p.penetration_mean, jerk_O_mps3=p.jerk)
+                   penetration_O_m=p.penetration_mean, lowest_foot_O_m=p.lowest_foot, jerk_O_mps3=p.jerk)
         if name == "identity":
             row["gap_closed"] = 0.0  # exactly, by definition (not 1 - x/x rounding)
         else:
@@ -210,7 +213,8 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
             if o_sig is not None:
                 row["sigma_dir_O"] = _same_sign_share(o_sig / np.where(sig["T"] > 0, sig["T"], np.nan),
                                                       g_over_t, moving)
-            row["lean_dir_O"] = float(np.sign(o_stats.lean - t_stats.lean) == np.sign(lean_g - t_stats.lean))
+            if abs(o_stats.lean - t_stats.lean) >= LEAN_MOVED:
+                row["lean_dir_O"] = float(np.sign(o_stats.lean - t_stats.lean) == np.sign(lean_g - t_stats.lean))
         if dtw:
             al = alignment.align(o, takes[0])
             row.update(dtw_pos_err_m=al.position_error, dtw_rot_err_deg=_deg(al.rotation_error))

@@ -19,7 +19,8 @@ still decelerating, from dominating; a foot sliding for most of its contact stil
 planted foot gives 0; a foot sliding at v m/s gives v.
 
 Ground penetration (per frame, the lowest foot joint): depth_t = max(0, ground - min_foot h_t);
-reported as the mean and the maximum over frames, metres.
+reported as the mean and the maximum over frames, metres. Its opposite, floating: the median
+over frames of min_foot h_t - ground (metres; a few centimetres for a capture).
 
 Bone length (per joint j with parent p, world): L_j,t = |x_j,t - x_p,t|, for every joint below
 the pelvis (the pelvis's own "bone" to a static root is the travel). The deviation of a clip
@@ -73,6 +74,17 @@ def ground_penetration(clip: Clip, ground: float = 0.0) -> tuple[float, float]:
     return float(depth.mean()), float(depth.max())
 
 
+def lowest_foot_height(clip: Clip, ground: float = 0.0) -> float:
+    """Median over frames of the lowest foot joint's height above the ground, metres.
+
+    A captured walk keeps a foot near the ground at almost every frame (Bandai: about 0.02-0.05 m,
+    the toe joint's height); a much larger value means the figure floats.
+    """
+    pos, _ = common.world_m(clip)
+    h = pos[:, list(common.body(clip).feet), common.up_index(clip)].min(axis=1)
+    return float(np.median(h - ground))
+
+
 def bone_lengths(clip: Clip) -> np.ndarray:
     """(F, J) world distance of each joint to its parent, metres (0 for roots)."""
     pos, _ = common.world_m(clip)
@@ -123,11 +135,12 @@ def jerk(clip: Clip) -> float:
 
 @dataclass(frozen=True)
 class Plausibility:
-    """skating m/s; penetration_mean, penetration_max m; bone_dev m, bone_dev_rel; jerk m/s³."""
+    """skating m/s; penetration_mean, penetration_max, lowest_foot m; bone_dev m, bone_dev_rel; jerk m/s³."""
 
     skating: float
     penetration_mean: float
     penetration_max: float
+    lowest_foot: float
     bone_dev: float
     bone_dev_rel: float
     jerk: float
@@ -138,4 +151,5 @@ def measure(clip: Clip, reference: Clip | None = None, ground: float = 0.0) -> P
     pm, px = ground_penetration(clip, ground)
     bd, br = bone_length_deviation(clip, reference)
     return Plausibility(skating=foot_skating(clip), penetration_mean=pm, penetration_max=px,
-                        bone_dev=bd, bone_dev_rel=br, jerk=jerk(clip))
+                        lowest_foot=lowest_foot_height(clip, ground), bone_dev=bd, bone_dev_rel=br,
+                        jerk=jerk(clip))
