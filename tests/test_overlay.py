@@ -257,3 +257,16 @@ def test_over_a_file_that_is_not_usd_is_refused(tmp_path, data_file):
     with pytest.raises(OutputError, match="not one"):
         usdemo.write_clip(clip, tmp_path / "o.usda", over=bvh)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_instanced_skeleton_is_refused_with_the_reason(tmp_path):
+    from test_usdskel_reader import INSTANCED, JOINTS, anim_prim, skeleton_prim
+    anim = anim_prim("Anim", JOINTS, " = [(0,0,0), (0,1,0), (0,1,0)]",
+                     ".timeSamples = { 1: [(1,0,0,0), (1,0,0,0), (1,0,0,0)], 2: [(0,1,0,0), (1,0,0,0), (1,0,0,0)] }",
+                     " = [(1,1,1), (1,1,1), (1,1,1)]")
+    asset = tmp_path / "inst.usda"
+    asset.write_text(INSTANCED.replace("SKELETON", skeleton_prim("Skel", JOINTS, "/Proto/Skel/Anim", anim)))
+    clip = usdemo.read_clip(asset, skeleton="/World/B/Skel")
+    with pytest.raises(OutputError, match="inside an instance"):
+        usdemo.write_clip(clip, tmp_path / "out" / "o.usda", over=asset)
+    assert not (tmp_path / "out" / "o.usda").exists()

@@ -408,3 +408,40 @@ def test_a_layer_offset_is_applied_and_the_bulk_path_steps_aside(tmp_path):
     assert t["read"]["translations"] == "interpolated"  # the layer's own times are not the stage's
     np.testing.assert_allclose(clip.translations[:, 0, 0], [0, 1, 2])
     assert_matches_usdskel(clip, outer)
+
+
+INSTANCED = '''#usda 1.0
+def SkelRoot "Proto"
+{
+SKELETON}
+def Xform "World"
+{
+    def "A" (
+        instanceable = true
+        prepend references = </Proto>
+    )
+    {
+    }
+    def "B" (
+        instanceable = true
+        prepend references = </Proto>
+    )
+    {
+    }
+}
+'''
+
+
+def test_skeletons_inside_instances_read_with_instance_paths(tmp_path):
+    anim = anim_prim("Anim", JOINTS, " = [(0,0,0), (0,1,0), (0,1,0)]",
+                     ".timeSamples = { 1: [(1,0,0,0), (1,0,0,0), (1,0,0,0)], 2: [(0,1,0,0), (1,0,0,0), (1,0,0,0)] }",
+                     " = [(1,1,1), (1,1,1), (1,1,1)]")
+    path = tmp_path / "inst.usda"
+    path.write_text(INSTANCED.replace("SKELETON", skeleton_prim("Skel", JOINTS, "/Proto/Skel/Anim", anim)))
+    with pytest.raises(InputError) as info:
+        read_usdskel(path)
+    assert "</World/B/Skel>" in str(info.value) and "</World/B/Skel/Anim>" in str(info.value)
+    assert "Prototype" not in str(info.value)
+    clip = read_usdskel(path, {"skeleton": "/World/B/Skel"})
+    assert clip.metadata["usd_animation"] == "/World/B/Skel/Anim" and clip.n_frames == 2
+    assert_matches_usdskel(clip, path)

@@ -129,14 +129,31 @@ def find_skeletons(stage: Usd.Stage) -> list[SkelBinding]:
     return out
 
 
+def stage_path_of(prim: Usd.Prim, near: Usd.Prim) -> str:
+    """The path of ``prim`` as seen from ``near``'s instance: a SkelAnimation UsdSkel resolves
+    inside an instance's prototype (``/__Prototype_1/Anim``) becomes the instance-proxy path
+    (``/World/B/Anim``); prototype names are not stable from one opening to the next."""
+    path = prim.GetPath()
+    if not prim.IsInPrototype():
+        return str(path)
+    p = near
+    while p and not p.IsPseudoRoot():
+        if p.IsInstance():
+            proto = p.GetPrototype().GetPath()
+            if path.HasPrefix(proto):
+                return str(path.ReplacePrefix(proto, p.GetPath()))
+        p = p.GetParent()
+    return str(path)
+
+
 def describe(bindings: Sequence[SkelBinding]) -> str:
     """``</A/Skel> (27 joints, plays </A/Anim>), ...`` for error messages."""
     parts = []
     limit = 6
     for b in bindings[:limit]:
         n = len(b.joint_paths())
-        what = (f"plays <{b.animation.GetPrim().GetPath()}>" if b.animated and b.animation
-                else b.problem)
+        what = (f"plays <{stage_path_of(b.animation.GetPrim(), b.skeleton.GetPrim())}>"
+                if b.animated and b.animation else b.problem)
         parts.append(f"<{b.path}> ({n} joints; {what})")
     if len(bindings) > limit:
         parts.append(f"and {len(bindings) - limit} more")

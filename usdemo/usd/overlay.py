@@ -49,7 +49,7 @@ from ..atomic import sha256_file
 from ..clip import Clip
 from ..errors import OutputError, UsdemoError, UsdemoWarning
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
-from .opening import open_stage_for_reading
+from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
 from .reader import animation_index_map, authored_times, joint_names, sample_animation, stage_units
 
 EXTENSIONS = (".usda", ".usdc", ".usd")
@@ -214,17 +214,21 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
                           path=out)
     try:
         stage = open_stage_for_reading(asset, warn)
-        binding = target_skeleton(find_skeletons(stage), clip, options, warn)
+        with captured_stderr() as noise:  # UsdSkel's C++ diagnostics come back through warn
+            binding = target_skeleton(find_skeletons(stage), clip, options, warn)
     except UsdemoError as exc:
         if exc.path is None:
             exc.path = os.fspath(asset)
         raise
+    for msg in usd_diagnostics(noise):
+        warn(f"{asset}: USD: {msg}")
     skel_prim = binding.skeleton.GetPrim()
     anim_prim = binding.animation.GetPrim() if binding.animation is not None else None
     for prim in (skel_prim, anim_prim):
         if prim is not None and (prim.IsInstanceProxy() or prim.IsInstance()):
             raise OutputError(f"<{prim.GetPath()}> is inside an instance of the asset; an override "
-                              "layer cannot author animation there", path=asset)
+                              "layer cannot author animation there (make the prim that holds it "
+                              "non-instanceable)", path=asset)
 
     paths = list(binding.joint_paths())
     asset_names = joint_names(binding, tuple(paths))

@@ -42,7 +42,7 @@ from ..atomic import sha256_file
 from ..clip import Clip, ClipSource, Skeleton
 from ..errors import InputError, UsdemoError, UsdemoWarning
 from . import names
-from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose
+from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose, stage_path_of
 from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
 from .samples import sample_array
 from .timing import FrameGrid, decide_grid
@@ -190,7 +190,7 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
     metadata: dict[str, Any] = {
         "usd_layer": stage.GetRootLayer().realPath or stage.GetRootLayer().identifier,
         "usd_skeleton": binding.path,
-        "usd_animation": str(anim.GetPrim().GetPath()),
+        "usd_animation": stage_path_of(anim.GetPrim(), binding.skeleton.GetPrim()),
         "usd_skel_root": str(binding.root.GetPrim().GetPath()) if binding.root else None,
         "usd_timing": facts,
         "usd_rest_filled_joints": [joints[j] for j in np.flatnonzero(index < 0)],
