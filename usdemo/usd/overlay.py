@@ -25,6 +25,10 @@ animation sampled at the new frame times, or the rest pose); clip joints the ass
 reported through ``warn`` and ignored. The animation's ``joints`` are kept; joints the clip
 animates that the asset's SkelAnimation does not list are appended to them.
 
+A SkelAnimation several skeletons play (one bound on a common ancestor) changes for all of
+them: the override is on the animation prim. Skeletons inside instances cannot be overridden
+(USD ignores opinions on instance proxies): that is an OutputError saying so.
+
 Units and axes: translations are scaled from the clip's metersPerUnit to the asset's; when the
 up axes differ, the clip's root joints are rotated by +-90 degrees about X (Y-up <-> Z-up).
 Non-root translations are the clip's own (the clip is expected to be of the asset's skeleton).
