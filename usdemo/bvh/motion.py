@@ -14,9 +14,9 @@ fastest bulk parser at hand; ``np.fromstring(rows, sep=" ")`` takes ~1.3x as lon
 """
 from __future__ import annotations
 
+import itertools
 import math
 import re
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -78,15 +78,16 @@ def read_rows(f: IO[str], n_channels: int, header: MotionHeader, path: str | Pat
     Blank lines are skipped. Any malformed row raises the InputError :func:`diagnose` builds.
     """
     try:
-        with warnings.catch_warnings():
-            # an empty block: numpy warns, we report the missing rows ourselves
-            warnings.filterwarnings("ignore", message="loadtxt: input contained no data",
-                                    category=UserWarning)
-            rows = np.loadtxt(f, dtype=np.float64, comments=None, ndmin=2)
+        # find the first row ourselves: np.loadtxt warns on an empty input, and silencing
+        # that with warnings.catch_warnings would not be thread-safe
+        for first in f:
+            if first.strip():
+                break
+        else:
+            return np.empty((0, n_channels))
+        rows = np.loadtxt(itertools.chain([first], f), dtype=np.float64, comments=None, ndmin=2)
     except (ValueError, UnicodeDecodeError) as exc:
         raise diagnose(path, header, n_channels, exc) from None
-    if rows.size == 0:
-        rows = rows.reshape(0, n_channels)
     if rows.shape[1] != n_channels or not np.isfinite(rows).all():
         raise diagnose(path, header, n_channels, None)
     return rows
