@@ -118,7 +118,7 @@ def test_component_holds_the_known_differences():
                  speed=60.0, bob=1.0)
     c = estimator.estimate(b, e, {})
     assert c.estimator == "fourier" and c.joints == b.joints
-    k = 5
+    k = 3
     assert c.values["delta_coeffs"].shape == (3, k + 1, 2, 3)
     assert c.values["delta_translation_coeffs"].shape == (3, k + 1, 2, 3)
     assert c.values["delta_posture"].shape == (3, 3)
@@ -190,7 +190,7 @@ def test_params_are_checked():
 def test_registered_through_its_entry_point():
     reg = next(r for r in get_host().records["estimator"] if r.name == "fourier")
     assert (reg.plugin, reg.distribution) == ("fourier", "usdemo-fourier")
-    assert reg.record.default_params["harmonics"] == 5
+    assert reg.record.default_params["harmonics"] == 3
 
 
 def test_api_transfer_to_a_target_with_other_joint_names(tmp_path):

@@ -49,7 +49,7 @@ NAME = "fourier"
 VERSION = "1"
 
 DEFAULT_PARAMS: dict[str, Any] = {
-    "harmonics": 5,          # K; the constant term is extra
+    "harmonics": 3,          # K; the constant term is extra (3: see README, Evaluation)
     "cycles": 0,             # cycles fitted, centred in the clip; 0 = every whole cycle
     "min_periodicity": 0.6,  # lowest autocorrelation peak accepted as a repeating cycle
     "min_period": 0.25,      # seconds, the cycle search range

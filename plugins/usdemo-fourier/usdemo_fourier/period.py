@@ -171,13 +171,22 @@ def refine(x: np.ndarray, period: float, harmonics: int = REFINE_HARMONICS) -> f
     """
     f = x.shape[0]
     t = np.arange(f, dtype=np.float64)
+    t_c = (t - t.mean()) / max(1.0, f)     # a well-scaled trend column
     k = np.arange(1, harmonics + 1)
+    total = float(np.sum(x * x))
 
     def residual(p: float) -> float:
+        # |x|^2 minus what the least-squares fit explains, from the normal equations: the
+        # design has 2K + 2 columns, so this costs O(F C K), not an SVD of the data
         arg = (2.0 * np.pi / p) * t[:, None] * k[None, :]
-        design = np.hstack([np.ones((f, 1)), t[:, None], np.cos(arg), np.sin(arg)])
-        coef, *_ = np.linalg.lstsq(design, x, rcond=None)
-        return float(np.sum((x - design @ coef) ** 2))
+        design = np.hstack([np.ones((f, 1)), t_c[:, None], np.cos(arg), np.sin(arg)])
+        dtx = design.T @ x
+        gram = design.T @ design
+        try:
+            coef = np.linalg.solve(gram, dtx)
+        except np.linalg.LinAlgError:
+            coef = np.linalg.lstsq(gram, dtx, rcond=None)[0]
+        return total - float(np.sum(coef * dtx))
 
     lo, hi = period - 0.5, period + 0.5
     res = optimize.minimize_scalar(residual, bounds=(lo, hi), method="bounded",

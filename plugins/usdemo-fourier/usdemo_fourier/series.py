@@ -113,14 +113,15 @@ def fit(clip: Clip, cycle: Cycle, harmonics: int, cycles: int = 0) -> SeriesFit:
     ones = np.ones((len(frames), 1))
     # rotations: [1, cos, sin] ; translations: [1, i, cos, sin]
     rot_solve = _solver(np.hstack([ones, b]))
-    mean = tangent.karcher_mean(q[first:stop])
-    for _ in range(2):
-        # fold the series' constant term into the mean: then the mean *is* the posture (the
-        # sample mean over a window that is not exactly whole cycles is biased by the swing)
-        rot_tangent = tangent.relative(q, mean)           # (F, J, 3)
-        rc = rot_solve @ rot_tangent[first:stop].reshape(len(frames), -1)
+    mean = rot.mean_rotation(q[first:stop], axis=0)
+    for _ in range(3):
+        # Gauss-Newton on the series' constant term: fold it into the mean until the mean *is*
+        # the posture (a plain mean over a window that is not exactly whole cycles is biased
+        # by the swing)
+        window_tangent = tangent.relative(q[first:stop], mean)
+        rc = rot_solve @ window_tangent.reshape(len(frames), -1)
         mean = rot.normalize(tangent.mul(mean, tangent.exp(rc[0].reshape(j, 3))))
-    rot_tangent = tangent.relative(q, mean)
+    rot_tangent = tangent.relative(q, mean, slice(first, stop))
     rc = rot_solve @ rot_tangent[first:stop].reshape(len(frames), -1)
     tc = _solver(np.hstack([ones, frames[:, None], b])) @ \
         np.asarray(clip.translations)[first:stop].reshape(len(frames), -1)

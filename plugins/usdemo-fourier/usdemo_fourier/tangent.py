@@ -68,14 +68,15 @@ def karcher_mean(q: np.ndarray, iterations: int = 3) -> np.ndarray:
     return mean
 
 
-def relative(q: np.ndarray, mean: np.ndarray) -> np.ndarray:
+def relative(q: np.ndarray, mean: np.ndarray, window: slice = slice(None)) -> np.ndarray:
     """Continuous rotation vectors (F, J, 3) of ``mean^-1 * q`` for frames q (F, J, 4), mean (J, 4).
 
-    The sign of each joint's relative quaternions is chosen so that their average w is
-    non-negative (the series sits around the identity, not around its antipode).
+    The sign of each joint's relative quaternions is chosen so that their average w over the
+    frames ``window`` is non-negative (the series sits around the identity there, not around
+    its antipode).
     """
     rel = mul(rot.inverse(mean)[None], q)
     rel = rot.make_continuous(rel, axis=0)
-    flip = rel[..., 3].sum(axis=0) < 0
+    flip = rel[window, :, 3].sum(axis=0) < 0
     rel[:, flip] *= -1.0
     return log(rel)
