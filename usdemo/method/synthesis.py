@@ -67,20 +67,20 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     if not np.any(active):
         return out
     idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
-    f, k = target.n_frames, len(idx)
-    s_o = np.empty((f - 1, k, 4))   # O's swing steps
-    right = np.empty((f, k, 4))     # O_0 W_0 ... W_n-1
-    for start in range(0, k, CHUNK):  # a loop over groups of joints, vectorised over frames
+    window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
+    # a loop over groups of joints, vectorised over frames: the arrays of one group stay small
+    # enough (< 32 MB) for the allocator to reuse instead of mapping fresh pages each time
+    for start in range(0, len(idx), CHUNK):
         part = slice(start, start + CHUNK)
-        s_o[:, part], right[:, part] = _steps(target, idx[part], a[part], b[part], c[part], offset[part],
-                                              axis_min_ratio=axis_min_ratio, box_trim=box_trim)
-    o = np.empty((f, k, 4))
-    o[0] = right[0]
-    o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
-    o = quat.normalize(o)
-    if drift_window > 0:
-        o = contain_drift(o, out[:, idx], offset, max(1, int(round(drift_window * target.fps))))
-    out[:, idx] = rot.make_continuous(o, axis=0)
+        s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part],
+                            axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+        o = np.empty_like(right)
+        o[0] = right[0]
+        o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
+        o = quat.normalize(o)
+        if window:
+            o = contain_drift(o, out[:, idx[part]], offset[part], window)
+        out[:, idx[part]] = rot.make_continuous(o, axis=0)
     return out
 
 
@@ -110,7 +110,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
 
     # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
     # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    p = quat.mul(quat.from_axis_angle(axis, -theta), q_t[1:])
+    p = quat.mul(quat.from_axis_angle(axis, -theta), q_t[1:])  # S_f^-1 T_f+1
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
     td = quat.mul(q_t[:-1], d0)
     tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))

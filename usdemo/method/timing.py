@@ -48,10 +48,13 @@ def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.nd
     tm = translations[:, moving]
     tr[:, moving] = tm[i0] * (1.0 - w[..., None]) + tm[i1] * w[..., None]
     q = np.empty((len(src), j, 4))
-    for start in range(0, j, chunk):
-        part = slice(start, start + chunk)
+    still = np.all(rotations == rotations[:1], axis=(0, 2))  # End Sites, static roots: nothing to slerp
+    q[:, still] = rotations[0, still]
+    turning = np.flatnonzero(~still)
+    for start in range(0, len(turning), chunk):
+        part = turning[start:start + chunk]
         qp = rotations[:, part]
-        q[:, part] = rot.make_continuous(quat.slerp(qp[i0], qp[i1], np.broadcast_to(w, (len(src), qp.shape[1]))),
+        q[:, part] = rot.make_continuous(quat.slerp(qp[i0], qp[i1], np.broadcast_to(w, (len(src), len(part)))),
                                          axis=0)
     sc = None
     if scales is not None:
