@@ -38,15 +38,17 @@ def test_preview_writes_a_readable_filmstrip(tmp_path, layers, capsys):
     assert blue > 100 and red > 100
 
 
-def test_preview_gif_is_animated(tmp_path, layers):
+def test_preview_gif_is_animated(tmp_path):
     from PIL import Image
+    short = tmp_path / "short.usda"  # half a cycle: a quick GIF
+    api.write_clip(samples.neutral_walk(n_cycles=0.5), short)
     out = tmp_path / "p.png"
-    assert main(["preview", str(layers[0]), "-o", str(out), "--gif", "--frames", "3"]) == 0
+    assert main(["preview", str(short), "-o", str(out), "--gif", "--frames", "3"]) == 0
     assert out.is_file()
     with Image.open(tmp_path / "p.gif") as im:
-        assert im.n_frames > 10
+        assert im.n_frames == samples.neutral_walk(n_cycles=0.5).n_frames
     only = tmp_path / "only.gif"
-    assert main(["preview", str(layers[1]), "-o", str(only)]) == 0
+    assert main(["preview", str(short), "-o", str(only)]) == 0
     assert only.is_file() and not (tmp_path / "only.png").exists()
 
 
