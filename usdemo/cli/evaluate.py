@@ -52,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsdemoError(f"output {out} exists and is not a directory")
     for name in report.REPORT_FILES:  # refuse before the (long) run
         check_output_path(out / name, force=args.force)
+    if not args.no_plots and (out / "plots").exists() and not args.force:
+        raise UsdemoError(f"output {out / 'plots'} exists; pass --force to replace its plots")
     if args.subset is not None and args.subset < 1:
         raise UsdemoError(f"--subset must be at least 1, got {args.subset}")
     cases: list = []
