@@ -94,3 +94,13 @@ def test_preview_of_real_bvh(data_file, tmp_path):
     assert main(["preview", str(walk), str(run), "-o", str(out), "--frames", "6"]) == 0
     pixels, (w, h) = _image(out)
     assert w > h and np.any(pixels < 200, axis=-1).mean() > 0.005
+
+
+def test_preview_draws_a_skeleton_that_is_not_a_biped(tmp_path):
+    from usdemo.testing import swinging_chain
+    layer = tmp_path / "chain.usda"
+    api.write_clip(swinging_chain(n_joints=3, n_frames=20), layer)
+    out = tmp_path / "chain.png"
+    assert main(["preview", str(layer), "-o", str(out), "--frames", "4"]) == 0
+    pixels, _ = _image(out)
+    assert np.any(pixels < 200, axis=-1).mean() > 0.001

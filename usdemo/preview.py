@@ -2,7 +2,8 @@
 
 Each clip is drawn in profile: the view looks along the clip's mean side axis, so the horizontal
 axis of the picture is the clip's mean facing direction (forward to the right) and the vertical
-axis is its up axis. Every panel of every clip uses the same scale (metres, from
+axis is its up axis. A skeleton that is not a biped (no pelvis with two legs) is viewed along
+its root's travel instead and centred on its first joint. Every panel of every clip uses the same scale (metres, from
 ``meters_per_unit``), with the ground line at height 0. In each panel the figure is centred on
 its pelvis's horizontal position, so a travelling clip stays in frame; the panel's caption gives
 the time. Left limbs are blue, right limbs red, the trunk black (sides by joint name; see
@@ -68,19 +69,25 @@ class Projected:
 def project(clip: Clip, label: str = "", centred: bool = True) -> Projected:
     """Side view of ``clip``: forward (mean facing) and up coordinates of every joint, metres."""
     pos, _ = common.world_m(clip)
-    fwd = common.facing(clip, pos).mean(axis=0)
+    up = common.up_vector(clip)
+    try:
+        b = common.body(clip)
+        pelvis = b.pelvis
+        fwd = common.facing(clip, pos).mean(axis=0)
+    except UsdemoError:  # not a biped (a prop, a 2-joint test rig): centre on a root, view along travel
+        pelvis = 0
+        fwd = pos[-1, 0] - pos[0, 0]
+        fwd = fwd - (fwd @ up) * up
     n = np.linalg.norm(fwd)
     fwd = fwd / n if n > 1e-9 else common.heading_forward(clip)
-    up = common.up_vector(clip)
     x = pos @ fwd
     y = pos @ up
-    b = common.body(clip)
-    root_x = x[:, b.pelvis].copy()
+    root_x = x[:, pelvis].copy()
     if centred:
         x = x - root_x[:, None]
     par = clip.skeleton.parents
     # the pelvis's ancestors (a static BVH root at the origin) are not body parts
-    keep = [j for j in range(clip.n_joints) if not _above(clip, j, b.pelvis)]
+    keep = [j for j in range(clip.n_joints) if not _above(clip, j, pelvis)]
     row = {j: k for k, j in enumerate(keep)}
     segs = [(row[int(par[j])], row[j]) for j in keep if par[j] >= 0 and int(par[j]) in row
             and np.linalg.norm(clip.translations[:, j], axis=-1).max() * clip.meters_per_unit > 1e-4]
