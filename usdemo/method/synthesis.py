@@ -24,8 +24,9 @@ replaced by O's and the twist kept from the target:
 
 P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to s by slerp.
 The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
-prefix product (a log2(F)-step scan, :func:`usdemo.method.quat.left_cumprod`), the right one a
-cumulative sum of twist angles about the fixed d. No loop over frames.
+prefix product (a blocked scan of ~2 sqrt(F) vectorised steps,
+:func:`usdemo.method.quat.left_cumprod`), the right one a cumulative sum of twist angles about
+the fixed d. No loop over frames x joints; joints go 16 at a time.
 
 Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
 supposed to oscillate about the posture offset D_0; its moving average over the window (in
