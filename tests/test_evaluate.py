@@ -220,7 +220,7 @@ def test_unknown_estimator_fails_before_running(tmp_path, synth, capsys):
 def test_markdown_median_notes_missing_values():
     rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
     assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"
-    assert report.median([float("nan")]) != report.median([float("nan")])  # NaN
+    assert math.isnan(report.median([float("nan"), "x"]))  # nothing finite to take a median of
 
 
 def test_shipped_case_files_resolve(data_dir):

@@ -100,6 +100,8 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
     w = out.write
     w(f"# {title}\n\n")
     w(f"usdemo {__version__}; {len(run.results)} cases; methods: {', '.join(methods)}")
+    if run.estimator_info:
+        w(" (" + "; ".join(f"{n}: {d}" for n, d in run.estimator_info.items()) + ")")
     if case_file:
         w(f"; cases from `{case_file}`")
     w(".\n")

@@ -239,6 +239,7 @@ class Run:
     estimators: list[str]
     read_warnings: list[str]
     seconds: float
+    estimator_info: dict[str, str] = field(default_factory=dict)  # name -> "distribution version, vN"
 
     @property
     def methods(self) -> list[str]:
@@ -275,4 +276,14 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
                 exc.message = f"case {case.name!r} ({case.source}): {exc.message}"
             raise
     return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
-               seconds=time.perf_counter() - start)
+               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names))
+
+
+def _estimator_info(names: Sequence[str]) -> dict[str, str]:
+    """For the report: who provides each estimator, and its version."""
+    from ..plugins import get_host
+    out = {}
+    for reg in get_host().records["estimator"]:
+        if reg.name in names:
+            out[reg.name] = f"{reg.distribution} {reg.version}, estimator version {reg.record.version}"
+    return out
