@@ -353,3 +353,19 @@ def test_usdemo_plugins_without_autoload_shows_only_builtins(capsys, monkeypatch
     assert main(["plugins", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert rows and {r["distribution"] for r in rows} == {"usdemo"}
+
+
+def test_blocking_the_first_party_plugins_by_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    monkeypatch.setenv("USDEMO_DISABLED_PLUGINS", "")
+    host = PluginHost()
+    if "fourier" not in host.names("estimator") or "bvh" not in host.names("writer"):
+        pytest.fail("the first-party plugins are not installed: pip install -e plugins/usdemo-fourier "
+                    "-e plugins/usdemo-bvh-writer")
+    monkeypatch.setenv("USDEMO_DISABLED_PLUGINS", "fourier,bvh-writer")
+    host = PluginHost()
+    assert "fourier" not in host.names("estimator") and "bvh" not in host.names("writer")
+    clip = usdemo.write_clip(testing.swinging_chain(n_frames=5), tmp_path / "a.usda")
+    assert main(["convert", str(clip), "-o", str(tmp_path / "a.bvh")]) == 1
+    err = capsys.readouterr().err
+    assert "no writer for this file type" in err and not (tmp_path / "a.bvh").exists()
