@@ -2,13 +2,14 @@
 
 Each command module defines ``add_parser(subparsers)`` (which sets ``func`` to its ``run``) and
 ``run(args) -> int``. Exit codes: 0 success; 1 an error in input, options or output (printed as
-``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted.
+``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted; 141 output pipe closed.
 Commands that check (``usdemo check``) return 1 when the check fails.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import traceback
 import warnings
@@ -56,5 +57,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("usdemo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `usdemo inspect ... | head`: the reader went away; say nothing more, like cat does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     finally:
         warnings.showwarning = old_show

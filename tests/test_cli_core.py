@@ -1,0 +1,41 @@
+"""The command frame: exit codes, one-line errors, --debug tracebacks, closed pipes."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from usdemo import __version__
+from usdemo.cli import main
+
+
+def test_version_and_usage(capsys):
+    try:
+        main(["--version"])
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert __version__ in capsys.readouterr().out
+    try:
+        main(["no-such-command"])
+    except SystemExit as exc:
+        assert exc.code == 2
+
+
+def test_error_is_one_line_and_exit_1(tmp_path, capsys):
+    rc = main(["convert", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "out.usda")])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert err.startswith("usdemo: error: ") and "missing.bvh" in err and "Traceback" not in err
+    assert not (tmp_path / "out.usda").exists()
+
+
+def test_debug_shows_traceback(tmp_path, capsys):
+    rc = main(["--debug", "convert", str(tmp_path / "missing.bvh"), "-o", str(tmp_path / "o.usda")])
+    assert rc == 1
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_closed_pipe_is_quiet():
+    cmd = f"{sys.executable} -m usdemo plugins --json | head -c 10"
+    proc = subprocess.run(["bash", "-c", cmd + "; exit ${PIPESTATUS[0]}"], capture_output=True, text=True)
+    assert "Traceback" not in proc.stderr
+    assert proc.returncode in (0, 141)  # 0 when the output fit in the pipe before head closed it
