@@ -137,19 +137,24 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
     w("Skating: median horizontal speed of feet in ground contact (m/s); bone dev.: mean |bone length "
       "of O - bone length of T| (m); penetration: mean depth of the lowest foot below the ground (m); "
       "lowest foot: median height of the lowest foot joint above the ground (m; large = floating); "
-      "jerk in m/s³; DTW errors of O against G's first take after time alignment; period: gait cycle "
+      "jerk in m/s³; DTW errors of O against G's first take after time alignment (floor: G's second "
+      "take against its first); period: gait cycle "
       "(s), G's beside.\n\n")
     head = ["method", "skating O", "skating T", "bone dev. O vs T", "penetration O", "lowest foot O",
             "lowest foot T", "jerk O", "jerk T",
-            "DTW pos. err (m)", "DTW rot. err (deg)", "period O", "period G", "d(O,G)"]
+            "DTW pos. err (m)", "DTW rot. err (deg)", "DTW floor (m, deg)", "period O", "period G", "d(O,G)"]
     body = []
     for m in methods:
         mr = [r for r in rows if r["method"] == m]
-        body.append([m] + [_fmt(median(r[c] for r in mr), 3 if c.startswith(("skating", "bone", "pen", "lowest", "dtw_pos"))
-                                  else 2)
-                           for c in ("skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "penetration_O_m",
-                                     "lowest_foot_O_m", "lowest_foot_T_m", "jerk_O_mps3", "jerk_T_mps3", "dtw_pos_err_m", "dtw_rot_err_deg",
-                                     "period_O_s", "period_G_s", "d_OG")])
+        cells = [_fmt(median(r[c] for r in mr), 3 if c.startswith(("skating", "bone", "pen", "lowest", "dtw_pos"))
+                      else 2)
+                 for c in ("skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "penetration_O_m",
+                           "lowest_foot_O_m", "lowest_foot_T_m", "jerk_O_mps3", "jerk_T_mps3", "dtw_pos_err_m",
+                           "dtw_rot_err_deg")]
+        cells.append(f"{_fmt(median(r['dtw_pos_err_floor_m'] for r in mr), 3)}, "
+                     f"{_fmt(median(r['dtw_rot_err_floor_deg'] for r in mr))}")
+        cells += [_fmt(median(r[c] for r in mr)) for c in ("period_O_s", "period_G_s", "d_OG")]
+        body.append([m] + cells)
     w(_table(head, body) + "\n")
 
     w("\n## Distance terms (medians): which statistic moved\n\n")

@@ -21,7 +21,8 @@ Direction agreement (does the emotion move things the same way in both actions?)
 
 For every row (see :data:`COLUMNS`; units in the names): the style distance d(O, G) averaged over
 G's takes and its four terms, d(T, G), the share of the gap closed, the take-to-take noise floor
-and the ceiling it allows, DTW errors of O against G's first take, gait periods and durations,
+and the ceiling it allows, DTW errors of O against G's first take (and, as their floor, of G's
+second take against its first), gait periods and durations,
 and the plausibility of O beside T's (foot skating, bone length deviation of O against T's bone
 lengths, ground penetration, jerk).
 
@@ -55,7 +56,7 @@ COLUMNS = (
     "case", "group", "style", "method", "gap_closed", "d_OG", "d_TG", "floor", "ceiling",
     "sigma_term", "box_term", "posture_term", "lean_term",
     "lean_O_deg", "lean_T_deg", "lean_G_deg",
-    "dtw_pos_err_m", "dtw_rot_err_deg",
+    "dtw_pos_err_m", "dtw_rot_err_deg", "dtw_pos_err_floor_m", "dtw_rot_err_floor_deg",
     "period_O_s", "period_T_s", "period_G_s", "duration_O_s", "duration_G_s",
     "skating_O_mps", "skating_T_mps", "bone_dev_O_vs_T_m", "bone_dev_O_vs_T_rel",
     "penetration_O_m", "lowest_foot_O_m", "lowest_foot_T_m", "jerk_O_mps3", "jerk_T_mps3",
@@ -161,6 +162,10 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
         if any(math.isfinite(x) for x in periods) else float("nan")
     lean_g = float(np.mean([s.lean for s in g_stats]))
     joints = tuple(n for n in t.joints if all(n in s.joints for s in g_stats))
+    dtw_floor = (float("nan"), float("nan"))
+    if dtw and len(takes) >= 2:  # the same errors between two real takes of G
+        al = alignment.align(takes[1], takes[0])
+        dtw_floor = (al.position_error, _deg(al.rotation_error))
     result = CaseResult(case=case, rows=[], joints=joints)
     names = [n for n in joints if n in b.joints and n in e.joints]
     sig = {k: cache.style(p).select(names).sigma_second for k, p in (("B", case.B), ("E", case.E), ("T", case.T))}
@@ -182,7 +187,8 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
                    floor=floor, ceiling=ceiling, lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g),
                    period_T_s=period_t, period_G_s=period_g, duration_G_s=float(np.mean([g.duration for g in takes])),
                    skating_T_mps=t_plaus.skating, lowest_foot_T_m=t_plaus.lowest_foot, jerk_T_mps3=t_plaus.jerk, sigma_dir_data=sigma_dir_data,
-                   lean_dir_data=lean_dir_data, warnings="", error="")
+                   lean_dir_data=lean_dir_data, dtw_pos_err_floor_m=dtw_floor[0],
+                   dtw_rot_err_floor_deg=dtw_floor[1], warnings="", error="")
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
