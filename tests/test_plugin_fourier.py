@@ -337,3 +337,18 @@ def test_procedural_humanoid_tired_walk_onto_run():
     lean = np.degrees(c.values["delta_posture"][trunk, 0])
     assert lean.sum() == pytest.approx(samples.TIRED_WALK.lean - samples.NEUTRAL_WALK.lean, abs=0.05)
     np.testing.assert_allclose(np.degrees(c.values["delta_posture"][trunk, 1:]), 0.0, atol=0.05)
+
+
+def test_clips_at_different_frame_rates():
+    estimator, period = _modules()
+    from usdemo import samples
+    b = samples.neutral_walk(n_cycles=3)                 # 30 fps
+    e = samples.tired_walk(n_cycles=3, fps=60.0)
+    t = samples.neutral_run(n_cycles=3, fps=24.0)
+    c = estimator.estimate(b, e, {})
+    ratio = samples.TIRED_WALK.cadence / samples.NEUTRAL_WALK.cadence
+    assert c.extra["frequency_ratio"] == pytest.approx(ratio, rel=1e-4)   # in Hz, not frames
+    out = estimator.apply(c, t, 1.0, {})
+    assert out.fps == 24.0 and out.n_frames == t.n_frames
+    cadence = out.fps / period.detect_cycle(out, **DETECT).period
+    assert cadence == pytest.approx(samples.NEUTRAL_RUN.cadence * ratio, rel=1e-3)
