@@ -265,21 +265,21 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
         return []
     written = []
     rows = run.rows
-    methods = run.methods
+    methods = [m for m in run.methods if m != "identity"]  # identity is 0 by definition: the axis line
     colours = plt.get_cmap("tab10")
     for g in _groups(rows, "group"):
         cases = _groups([r for r in rows if r["group"] == g], "case")
         fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(cases) * len(methods) / 2 + 2), 4.0))
-        width = 0.8 / len(methods)
+        width = 0.8 / max(1, len(methods))
         x = np.arange(len(cases))
         for k, m in enumerate(methods):
             vals = [next((r["gap_closed"] for r in rows if r["case"] == c and r["method"] == m), np.nan)
                     for c in cases]
-            ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours(k % 10))
+            ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours((k + 1) % 10))
         ceil = [next((r["ceiling"] for r in rows if r["case"] == c and r["method"] == "identity"), np.nan)
                 for c in cases]
         ax.scatter(x, ceil, marker="_", s=200, color="black", label="ceiling (second take of G)", zorder=3)
-        ax.axhline(0.0, color="#444444", linewidth=0.8)
+        ax.axhline(0.0, color="#444444", linewidth=0.8, label="identity (O = T) = 0")
         ax.set_xticks(x)
         ax.set_xticklabels(cases, rotation=60, ha="right", fontsize=7)
         ax.set_ylabel("share of the gap closed")
@@ -289,12 +289,12 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
         written.append(_save(fig, plt, out / f"{_slug('gap_closed_' + g)}.png", force))
     styles = _groups(rows, "style")
     fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(styles) * len(methods) / 2 + 2), 4.0))
-    width = 0.8 / len(methods)
+    width = 0.8 / max(1, len(methods))
     x = np.arange(len(styles))
     for k, m in enumerate(methods):
         vals = [median(r["gap_closed"] for r in rows if r["style"] == s and r["method"] == m) for s in styles]
-        ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours(k % 10))
-    ax.axhline(0.0, color="#444444", linewidth=0.8)
+        ax.bar(x + (k - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours((k + 1) % 10))
+    ax.axhline(0.0, color="#444444", linewidth=0.8, label="identity (O = T) = 0")
     ax.set_xticks(x)
     ax.set_xticklabels([s or "(none)" for s in styles], rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("median share of the gap closed")
