@@ -20,7 +20,7 @@ from usdemo.batch.runner import BatchOptions, run_batch
 
 INTENSITIES = "[0.2, 0.4, 0.6, 0.8, 1.0, 1.2]"   # 2 components x 3 targets x 6 = 36 applications
 TOTAL = 2 + 36
-CYCLES = 8.0                                    # long enough targets to interrupt mid-batch
+CYCLES = 16.0                                   # long enough targets to interrupt mid-batch
 
 
 def _done_in_manifests(out: Path) -> set[str]:
@@ -35,21 +35,32 @@ def _done_in_manifests(out: Path) -> set[str]:
 
 
 def _start(job: Path, *args: str) -> subprocess.Popen:
+    """The batch as a subprocess; its stderr (progress lines) goes to ``job``'s dir/stderr.txt."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "usdemo", "batch", str(job), "--no-progress-bar", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    err = open(job.parent / "stderr.txt", "w")  # noqa: SIM115 - closed by _finish
+    proc = subprocess.Popen([sys.executable, "-m", "usdemo", "batch", str(job), "--no-progress-bar", *args],
+                            stdout=subprocess.PIPE, stderr=err, env=env, text=True)
+    proc.err_file = err
+    return proc
 
 
-def _wait_for_done(proc: subprocess.Popen, out: Path, n: int, timeout: float = 60.0) -> None:
+def _finish(proc: subprocess.Popen, job: Path) -> tuple[str, str]:
+    out, _ = proc.communicate(timeout=60)
+    proc.err_file.close()
+    return out, (job.parent / "stderr.txt").read_text()
+
+
+def _wait_for_progress(proc: subprocess.Popen, job: Path, n: int, timeout: float = 60.0) -> None:
+    """Wait until the batch has reported ``n`` finished items."""
     deadline = time.monotonic() + timeout
-    while len(_done_in_manifests(out)) < n:
+    while (job.parent / "stderr.txt").read_text().count(" done ") < n:
         if proc.poll() is not None:
-            pytest.fail(f"the batch finished before it could be interrupted: {proc.communicate()[1]}")
+            pytest.fail(f"the batch finished before it could be interrupted: {_finish(proc, job)[1]}")
         if time.monotonic() > deadline:
             proc.kill()
-            proc.communicate()
+            _finish(proc, job)
             pytest.fail("the batch made no progress")
-        time.sleep(0.02)
+        time.sleep(0.01)
 
 
 def _check_no_partial(out: Path) -> None:
@@ -78,11 +89,11 @@ def test_sigkill_mid_batch_then_rerun_redoes_only_the_missing(tree, tmp_path_fac
     job = write_job(tree, intensities=INTENSITIES)
     out = tree / "out"
     proc = _start(job, "--workers", "1")
-    _wait_for_done(proc, out, 8)
+    _wait_for_progress(proc, job, 4)
     proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=30)
-    recorded = _done_in_manifests(out)
-    assert 8 <= len(recorded) < TOTAL
+    _finish(proc, job)
+    recorded = _done_in_manifests(out)      # may lag the progress lines by the flush interval
+    assert len(recorded) < TOTAL
     _check_no_partial(out)
 
     res = run_batch(job, BatchOptions(workers=1, stream=io.StringIO()))
@@ -98,16 +109,17 @@ def test_sigint_stops_cleanly_with_exit_130_then_rerun_finishes(tree):
     job = write_job(tree, intensities=INTENSITIES)
     out = tree / "out"
     proc = _start(job, "--workers", "2")
-    _wait_for_done(proc, out, 6)
+    _wait_for_progress(proc, job, 4)
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = _finish(proc, job)
     assert proc.returncode == 130, stderr
     assert "usdemo: interrupted" in stderr and "Traceback" not in stderr
     assert "cancelled" in stdout.splitlines()[0]          # the summary table says what was left
     assert temporaries(out) == []
     _check_no_partial(out)
-    recorded = _done_in_manifests(out)
-    assert 6 <= len(recorded) < TOTAL
+    recorded = _done_in_manifests(out)      # written at the end of an interrupted run: exact
+    assert 4 <= len(recorded) < TOTAL
+    assert len(recorded) == stderr.count(" done ")
 
     res = run_batch(job, BatchOptions(workers=1, stream=io.StringIO()))
     status = {o.id: o.status for o in res.outcomes}

@@ -28,6 +28,10 @@ from .tasks import ItemResult, Task, init_worker, run_task
 EXECUTORS = ("local", "dask")
 
 
+class WorkerStopped(Exception):
+    """A task was stopped in its worker (the second Ctrl-C); its items count as cancelled."""
+
+
 def default_workers() -> int:
     """All cores this process may use."""
     try:
@@ -162,15 +166,24 @@ class LocalPool:
             return handle.result()
         except cf.process.BrokenProcessPool as exc:
             raise UsdemoError(f"a worker process died ({exc})") from None
+        except (SystemExit, KeyboardInterrupt):
+            # raised in the worker (SIGTERM from terminate()) and sent back: not ours to exit on
+            raise WorkerStopped() from None
+
+    def _worker_processes(self) -> list[Any]:
+        # concurrent.futures has no public handle on its processes; shutdown() drops the dict
+        return list((getattr(self.pool, "_processes", None) or {}).values())
 
     def cancel(self) -> None:
+        # Future.cancel succeeds for tasks not yet handed to a worker; the few already queued
+        # to the workers run to the end. (No shutdown here: shutting the pool down while it is
+        # still starting its workers makes the fork server print a traceback.)
         for fut in self._futures:
-            fut.cancel()          # succeeds for tasks not yet handed to a worker
-        self.pool.shutdown(wait=False, cancel_futures=True)
+            fut.cancel()
 
     def terminate(self) -> None:
         # SIGTERM: the worker unwinds (see tasks.init_worker), deleting its temporary file
-        for proc in list(getattr(self.pool, "_processes", {}).values()):
+        for proc in self._worker_processes():
             if proc.is_alive():
                 proc.terminate()
 

@@ -15,8 +15,8 @@ may replace an output whose entry is pending, while an existing file that no man
 mentions is refused unless ``--force``.
 
 Only the coordinator writes manifests (workers return results to it), atomically, at most
-every ``flush_interval`` seconds and at the end: a crash loses at most the last few "done"
-marks, and those items are simply redone.
+every ``flush_interval`` seconds (1 s) and at the end: a crash loses at most the last second's
+"done" marks, and those items are simply redone. Manifests are compact JSON (one line).
 """
 from __future__ import annotations
 
@@ -118,14 +118,16 @@ class Manifest:
             return
         data = {"format_version": FORMAT_VERSION, "outputs": dict(sorted(self.entries.items()))}
         with atomic_output(self.path, force=True) as tmp:
-            tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+            # compact: with an indent, json falls back to its pure-Python encoder, which made
+            # manifest writes the coordinator's main cost (pretty-print with python -m json.tool)
+            tmp.write_text(json.dumps(data, sort_keys=True, separators=(",", ":")) + "\n", encoding="utf-8")
         self.dirty = False
 
 
 class Manifests:
     """All manifests an item set touches, keyed by output directory; throttled flushing."""
 
-    def __init__(self, items: Iterable[Item], flush_interval: float = 0.25):
+    def __init__(self, items: Iterable[Item], flush_interval: float = 1.0):
         self.by_dir: dict[str, Manifest] = {}
         for it in items:
             d = os.path.dirname(it.output)
@@ -149,6 +151,35 @@ class Manifests:
         self._last = t
 
 
+def stale_temporaries_of(items: Iterable[Item]) -> list[Path]:
+    """:func:`stale_temporaries` of many items, listing each output directory once."""
+    by_dir: dict[str, set[str]] = {}
+    for it in items:
+        by_dir.setdefault(os.path.dirname(it.output), set()).add(os.path.basename(it.output))
+    found = []
+    for d, names in by_dir.items():
+        if not os.path.isdir(d):
+            continue
+        wanted = {}
+        for n in names:
+            out = Path(n)
+            wanted.setdefault((f".{out.stem}.", out.suffix), None)
+        for entry in os.listdir(d):
+            if not entry.startswith("."):
+                continue
+            for prefix, suffix in wanted:
+                if _is_temporary(entry, prefix, suffix):
+                    found.append(Path(d) / entry)
+                    break
+    return found
+
+
+def _is_temporary(name: str, prefix: str, suffix: str) -> bool:
+    return (name.startswith(prefix) and name.endswith(suffix)
+            and len(name) == len(prefix) + 8 + len(suffix)
+            and set(name[len(prefix):len(prefix) + 8]) <= _TEMP_CHARS)  # mkstemp's 8 random characters
+
+
 def stale_temporaries(item: Item) -> list[Path]:
     """Temporary files :func:`usdemo.atomic.atomic_output` leaves when a process is killed mid-write.
 
@@ -165,10 +196,4 @@ def _temporaries(out: Path) -> list[Path]:
     if not out.parent.is_dir():
         return []
     prefix, suffix = f".{out.stem}.", out.suffix
-    found = []
-    for p in out.parent.iterdir():
-        n = p.name
-        if n.startswith(prefix) and n.endswith(suffix) and len(n) == len(prefix) + 8 + len(suffix):
-            if set(n[len(prefix):len(prefix) + 8]) <= _TEMP_CHARS:  # mkstemp's 8 random characters
-                found.append(p)
-    return found
+    return [p for p in out.parent.iterdir() if _is_temporary(p.name, prefix, suffix)]

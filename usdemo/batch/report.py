@@ -73,7 +73,7 @@ def format_table(summary: dict[str, dict[str, Any]], wall: float, executor: str,
     lines = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
              for r in [head, *body]]
     plural = "s" if workers != 1 else ""
-    if summary["total"]["done"] + summary["total"]["failed"] == 0:
+    if workers == 0:
         lines.append(f"wall clock {wall:.2f} s, nothing to run")
     else:
         lines.append(f"wall clock {wall:.2f} s, {workers} {executor} worker{plural}")

@@ -17,18 +17,21 @@ Order of events:
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 from ..errors import OutputError
-from .executors import default_workers, make_executor, plugin_modules, prestart_local_pool
+from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import load_job
-from .manifest import Manifests, stale_temporaries
+from .manifest import Manifests, stale_temporaries_of
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
 from .progress import Progress
 from .report import Outcome, format_table, report_dict, summarize, write_report
@@ -111,7 +114,15 @@ class _Run:
         self.manifests, self.progress = manifests, progress
         self.items = {it.id: it for it in plan.items}
         self.t0 = time.monotonic()
+        self.stopping = False
         self.failed_components: dict[str, str] = {}
+
+    def stop_now(self, ex: Any) -> None:
+        """A second Ctrl-C: stop the running tasks now (their writes are rolled back)."""
+        if ex is not None and not self.stopping:
+            self.stopping = True
+            self.progress.message("stopping the workers")
+            ex.terminate()
 
     def record(self, res: ItemResult) -> None:
         it = self.items[res.id]
@@ -178,6 +189,8 @@ class _Run:
                     continue  # its items stay "cancelled"
                 try:
                     results = ex.result(h)
+                except WorkerStopped:
+                    continue  # stopped by a second Ctrl-C: its items stay "cancelled"
                 except Exception as exc:  # noqa: BLE001 - a worker died, a Dask task was lost...
                     self.fail_task(task, str(exc))
                     continue
@@ -197,19 +210,37 @@ class _Run:
             if n:
                 self.progress.message(f"interrupted: letting {n} running task(s) finish "
                                       "(Ctrl-C again to stop them now)")
-            try:
-                while running:
-                    collect(ex.wait(list(running), timeout=0.5))
-            except KeyboardInterrupt:
-                self.progress.message("stopping the workers")
-                ex.terminate()
-                deadline = time.monotonic() + 10
-                while running and time.monotonic() < deadline:
-                    try:
-                        collect(ex.wait(list(running), timeout=0.5))
-                    except KeyboardInterrupt:
-                        break
+            deadline = None
+            while running:
+                collect(ex.wait(list(running), timeout=0.25))
+                if self.stopping and deadline is None:
+                    deadline = time.monotonic() + 10
+                if deadline is not None and time.monotonic() > deadline:
+                    break   # workers that do not stop: their items stay "cancelled"
         return interrupted
+
+
+@contextlib.contextmanager
+def _ctrl_c_policy(stop_now: Callable[[], None]) -> Iterator[None]:
+    """The first Ctrl-C raises KeyboardInterrupt (the runner cancels what has not started and
+    waits for the rest); any later one calls ``stop_now`` instead of raising, so it cannot
+    interrupt the shutdown itself half-way."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    seen = []
+
+    def handler(signum: int, frame: Any) -> None:
+        if not seen:
+            seen.append(signum)
+            raise KeyboardInterrupt
+        stop_now()
+
+    old = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
@@ -255,27 +286,29 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
     interrupted = False
     workers = opts.workers or 0
     if to_run:
+        for tmp in stale_temporaries_of(to_run):
+            tmp.unlink(missing_ok=True)
         for it in to_run:
-            for tmp in stale_temporaries(it):
-                tmp.unlink(missing_ok=True)
             manifests.of(it).mark_pending(it)
         for m in manifests.by_dir.values():
             m.remove_stale_temporaries()
         manifests.flush(now=True)
         tasks = _tasks(plan, to_run, job.path.name)
-        ex = make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
-        ex_name, workers = ex.name, ex.workers
         run = _Run(plan, opts, outcomes, manifests, progress)
         run.t0 = t0
-        try:
-            interrupted = run.execute(ex, tasks)
-        finally:
-            manifests.flush(now=True)
-            progress.close()
+        ex = None
+        with _ctrl_c_policy(lambda: run.stop_now(ex)):
             try:
-                ex.close()
-            except KeyboardInterrupt:
+                ex = make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
+                ex_name, workers = ex.name, ex.workers
+                interrupted = run.execute(ex, tasks)
+            except KeyboardInterrupt:  # before execute could handle it (starting the executor)
                 interrupted = True
+            finally:
+                manifests.flush(now=True)
+                progress.close()
+                if ex is not None:
+                    ex.close()
     return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
 
 
