@@ -2,20 +2,27 @@
 
 Beyond the paper (docs/method.md, "Beyond the paper: posture-amplitude"). It keeps the paper's
 idea (per-joint emotion components from one neutral/emotional pair, applied to any action,
-periodic or not) and replaces the measurements that the Bandai captures showed to break:
+periodic or not) and replaces the measurements the Bandai captures showed to break.
 
-estimate(neutral B, emotional E), per joint (rotations of :mod:`usdemo.styletransfer.frames`:
-local, the pelvis heading-free):
-  offset  (J, 4)     P = M_E M_B^-1, the change of mean posture (Unuma's constant term)
-  amp     (J, 3, 3)  K, the deviation-amplitude map in B's principal axes
-                     (:mod:`usdemo.styletransfer.deviation`); gains (J, 3) beside it
-  frame_ratio        P_E / P_B of gait periods (motion-energy durations if not periodic)
-apply(component, target T, intensity s), per joint and frame, no integration:
-  O_f = P^s M_T exp(K^s log(M_T^-1 T_f))      then O is retimed to round(ratio^s n_T) frames
-  and, with ``foot_lock``, the root translation is corrected so that feet T plants stay planted.
+estimate(neutral B, emotional E), per joint, on the rotations of
+:mod:`usdemo.styletransfer.frames` (joint-local; the pelvis heading-free):
+  offset (J, 4)      P = M_E M_B^-1, the change of mean posture (parent frame; Unuma's constant term)
+  amp (J, 3, 3)      K, the deviation-amplitude map in B's principal axes, gains (J, 3) beside it
+                     (:mod:`usdemo.styletransfer.deviation`)
+  frame_ratio        P_E / P_B of gait periods, else of motion-energy durations
+                     (:mod:`usdemo.styletransfer.timing`)
+apply(component, target T, intensity s):
+  T' = T resampled to round(ratio^s n_T) frames (same fps)
+  O_f = P^(s w_P) M_T' exp(K^(s w_A) log(M_T'^-1 T'_f))      per joint and frame, no integration
+  then the root translation is corrected so that feet O plants do not slide
+  (:mod:`usdemo.styletransfer.footlock`).
 
-s = 0 returns T; E = B gives P = identity, K = I, ratio 1 and so O = T exactly. Joints the
-component does not name keep their motion; so do the pelvis's ancestors.
+w_P = ``posture_weight``, w_A = ``amplitude_weight``: one pair of captures is a noisy estimate
+of an emotion (the Bandai walk's change predicts the run's per-joint direction in only ~65 % of
+joints), so the estimate is shrunk toward "no change"; the defaults were chosen on the shipped
+case files (docs/method.md has the ablation). s = 0 returns T; E = B gives P = identity, K = I
+and ratio 1, so O = T exactly. Joints the component does not name keep their motion; so do the
+pelvis's ancestors (a static BVH root).
 """
 from __future__ import annotations
 
@@ -31,27 +38,33 @@ from ..errors import PluginError, UsdemoError
 from ..hookspecs import hookimpl
 from ..method import quat
 from ..method import timing as retiming
-from ..method.synthesis import scale_rotation
 from ..records import EstimatorSpec
+from ..rotations import make_continuous
 from ..styletransfer import deviation, footlock, frames, timing
 
 NAME = "posture-amplitude"
 VERSION = "1"
 MIN_FRAMES = 3
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 #: parameter -> (default, description)
 PARAMS: dict[str, tuple[Any, str]] = {
-    "posture": (True, "add the change of mean posture P = M_E M_B^-1 (parent frame)"),
+    "posture": (True, "add the change of mean posture P = M_E M_B^-1"),
+    "posture_weight": (0.5, "share of P applied (an exponent: 0 = none, 1 = E's full offset)"),
     "amplitude": ("principal", "'principal' = per-axis deviation gains in B's principal axes, "
                                "'isotropic' = one gain per joint, 'none' = keep T's amplitude"),
-    "timing": ("period", "'period' = retime by P_E/P_B (gait periods, else motion-energy "
-                         "durations), 'eq9' = the paper's n_E/n_B, 'none' = keep T's timing"),
-    "foot_lock": (True, "correct the root translation so that feet planted in T stay planted"),
+    "amplitude_weight": (0.3, "share of the amplitude change applied (an exponent on K)"),
+    "timing": ("period", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
+                         "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing"),
+    "foot_lock": ("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
+                             "T plants them, 'off' = the root keeps T's path"),
     "min_amplitude": (0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1"),
     "max_ratio": (3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]"),
 }
 DEFAULT_PARAMS = {k: v for k, (v, _) in PARAMS.items()}
-_CHOICES = {"amplitude": ("principal", "isotropic", "none"), "timing": ("period", "eq9", "none")}
+_CHOICES = {"amplitude": ("principal", "isotropic", "none"), "timing": ("period", "eq9", "none"),
+            "foot_lock": ("planted", "target", "off")}
+_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
 
 
 def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -68,8 +81,8 @@ def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
                 raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected one of {', '.join(_CHOICES[key])}")
             out[key] = str(raw)
         elif isinstance(DEFAULT_PARAMS[key], bool):
-            if isinstance(raw, str) and raw.lower() in ("true", "false", "yes", "no", "on", "off", "1", "0"):
-                raw = raw.lower() in ("true", "yes", "on", "1")
+            if isinstance(raw, str) and raw.lower() in _TRUE + _FALSE:
+                raw = raw.lower() in _TRUE
             if not isinstance(raw, (bool, np.bool_)):
                 raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected true or false")
             out[key] = bool(raw)
@@ -78,10 +91,10 @@ def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
                 val = float(raw)
             except (TypeError, ValueError):
                 raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number") from None
-            lo = 1.0 if key == "max_ratio" else 0.0
-            if not (math.isfinite(val) and (val >= lo if key == "max_ratio" else val > lo)):
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number "
-                                  f"{'>= 1' if key == 'max_ratio' else '> 0'}")
+            need = {"max_ratio": (val >= 1.0, ">= 1"), "min_amplitude": (val > 0.0, "> 0")}.get(
+                key, (val >= 0.0, ">= 0"))
+            if not (math.isfinite(val) and need[0]):
+                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number {need[1]}")
             out[key] = val
     return out
 
@@ -108,15 +121,15 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     c_e = deviation.second_moment(deviation.deviations(fe.q, m_e))
     amp, gains = deviation.amplitude_map(c_b, c_e, min_amplitude=p["min_amplitude"], max_ratio=p["max_ratio"],
                                          isotropic=p["amplitude"] == "isotropic")
-    # joints above the pelvis (static roots) and joints that do not move keep their motion
-    keep = fb.above | fe.above
-    offset[keep] = [0.0, 0.0, 0.0, 1.0]
+    keep = fb.above | fe.above  # the pelvis's ancestors (static roots): not posture
+    offset[keep] = IDENTITY
     amp[keep] = np.eye(3)
     gains[keep] = 1.0
-    fallbacks = [{"joint": n, "quantity": "amp", "reason": f"neutral RMS deviation below {p['min_amplitude']} "
-                  "rad along a principal axis: gain 1 there"}
-                 for n, c in zip(neutral.joints, c_b) if not np.all(np.sqrt(np.maximum(np.linalg.eigvalsh(c), 0))
-                                                                  >= p["min_amplitude"])]
+    low = np.sqrt(np.maximum(np.linalg.eigvalsh(c_b), 0.0)) < p["min_amplitude"]
+    fallbacks = [{"joint": n, "quantity": "amp",
+                  "reason": f"{int(k)} of 3 principal directions move less than {p['min_amplitude']:g} rad RMS "
+                            "in the neutral clip: gain 1 there"}
+                 for n, k, kept in zip(neutral.joints, low.sum(axis=1), keep) if k and not kept]
     ratio, how = timing.speed_ratio(neutral, emotional, p["max_ratio"])
     return EmotionComponent(
         estimator=NAME, estimator_version=VERSION, joints=neutral.joints,
@@ -127,9 +140,33 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
                "frames": {"neutral": neutral.n_frames, "emotional": emotional.n_frames}})
 
 
+def _retimed(component: EmotionComponent, target: Clip, s: float, mode: str) -> Clip:
+    """The target resampled to round(ratio^s n_T) frames (same fps), or the target itself."""
+    ratio = {"period": component.frame_ratio, "eq9": float(component.extra.get("eq9_ratio", 1.0))}.get(mode, 1.0)
+    if ratio == 1.0:
+        return target
+    return retiming.retime(target, max(2, int(round(ratio ** s * target.n_frames))))
+
+
+def _maps(component: EmotionComponent, cidx: np.ndarray, p: Mapping[str, Any], s: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 4) offsets P^(s w_P) and (K, 3, 3) maps K^(s w_A) of the component joints ``cidx``."""
+    n = len(cidx)
+    offset = component.value("offset")[cidx] if p["posture"] else np.tile(IDENTITY, (n, 1))
+    offset = quat.slerp(np.broadcast_to(IDENTITY, offset.shape), offset, np.full(n, s * p["posture_weight"]))
+    k = component.value("amp")[cidx] if p["amplitude"] != "none" else np.tile(np.eye(3), (n, 1, 1))
+    if p["amplitude"] == "isotropic":
+        k = np.cbrt(np.abs(np.linalg.det(k)))[:, None, None] * np.eye(3)[None]
+    return offset, deviation.power_map(k, s * p["amplitude_weight"])
+
+
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None) -> Clip:
-    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
+    """``target`` with ``component`` added at ``intensity`` (0: the target itself).
+
+    The target is retimed first, so that posture, amplitude and foot lock all work on the frames
+    O will have (resampling after the foot lock would blur the planted frames again).
+    """
     if component.estimator != NAME:
         raise PluginError(f"this component was made by estimator {component.estimator!r}; {NAME} cannot "
                           f"apply it (use --estimator {component.estimator})")
@@ -138,68 +175,42 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
     if s == 0.0:
         return target
-    stored = {k: v for k, v in component.params.items() if k in PARAMS}
-    p = resolve_params(stored, params)
+    p = resolve_params({k: v for k, v in component.params.items() if k in PARAMS}, params)
     _check_frames(target, "target")
-    pf = frames.posture_frames(target)
+    src = _retimed(component, target, s, p["timing"])
+    pf = frames.posture_frames(src)
     pos = {n: i for i, n in enumerate(component.joints)}
-    idx = np.array([j for j, n in enumerate(target.joints) if n in pos and not pf.above[j]], dtype=np.int64)
-    cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
-    q = pf.q
-    changed = False
-    if len(idx):
-        offset = component.value("offset")[cidx] if p["posture"] else np.tile([0.0, 0.0, 0.0, 1.0], (len(idx), 1))
-        offset = scale_rotation(offset, s)
-        k = component.value("amp")[cidx] if p["amplitude"] != "none" else np.tile(np.eye(3), (len(idx), 1, 1))
-        if p["amplitude"] == "isotropic":
-            g = np.cbrt(np.abs(np.linalg.det(k)))
-            k = g[:, None, None] * np.eye(3)[None]
-        k = deviation.power_map(k, s)
-        active = ~(np.all(np.abs(k - np.eye(3)) < 1e-12, axis=(1, 2))
-                   & (np.linalg.norm(offset[:, :3], axis=-1) < 1e-12))
-        if np.any(active):
-            j, ka, oa = idx[active], k[active], offset[active]
-            qt = q[:, j]
-            m_t = deviation.mean_posture(qt)
-            d = deviation.deviations(qt, m_t)
-            d_o = np.einsum("jik,fjk->fji", ka, d)
-            o = quat.mul(quat.mul(oa, m_t)[None], quat.exp(d_o))
-            q = np.array(q)
-            q[:, j] = quat.normalize(o)
-            changed = True
-    rot_out = frames.to_local(pf, q) if changed else target.rotations
-    if changed:
+    idx = np.array([j for j, n in enumerate(src.joints) if n in pos and not pf.above[j]], dtype=np.int64)
+    cidx = np.array([pos[src.joints[j]] for j in idx], dtype=np.int64)
+    offset, k = _maps(component, cidx, p, s)
+    active = ~(np.all(np.abs(k - np.eye(3)) < 1e-12, axis=(1, 2))
+               & (np.linalg.norm(offset[:, :3], axis=-1) < 1e-12))
+    rotations, translations = src.rotations, src.translations
+    if np.any(active):
+        j, ka, oa = idx[active], k[active], offset[active]
+        qt = pf.q[:, j]
+        m_t = deviation.mean_posture(qt)
+        d_o = np.einsum("jik,fjk->fji", ka, deviation.deviations(qt, m_t))
+        q = np.array(pf.q)
+        q[:, j] = quat.normalize(quat.mul(quat.mul(oa, m_t)[None], quat.exp(d_o)))
+        rebuilt = np.zeros(src.n_joints, dtype=bool)
+        rebuilt[j] = True
         # joints not rebuilt are copied bit for bit (to_local recomputes the pelvis)
-        rebuilt = np.zeros(target.n_joints, dtype=bool)
-        rebuilt[idx[active]] = True
-        rot_out = np.where(rebuilt[None, :, None], rot_out, target.rotations)
-        from .. import rotations as rot
-        rot_out = rot.make_continuous(rot_out, axis=0)
-    trans = target.translations
-    if changed and p["foot_lock"]:
-        trans = footlock.lock_root(target, rot_out)
-    n_o = target.n_frames
-    ratio = 1.0
-    if p["timing"] == "period":
-        ratio = component.frame_ratio
-    elif p["timing"] == "eq9":
-        ratio = float(component.extra.get("eq9_ratio", 1.0))
-    if ratio != 1.0:
-        n_o = max(2, int(round(ratio ** s * target.n_frames)))
-    sc = target.scales
-    if n_o != target.n_frames:
-        trans, rot_out, sc = retiming.retime_arrays(trans, rot_out, sc, n_o)
+        rotations = make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
+                                    axis=0)
+        if p["foot_lock"] != "off":
+            translations = footlock.lock_root(src, rotations, p["foot_lock"])
     meta = dict(target.metadata)
-    meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": n_o},
+    meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},
                                  "passthrough_joints": [n for n in target.joints if n not in pos],
                                  "params": dict(p)}
-    return target.replace(translations=trans, rotations=rot_out, scales=sc, metadata=meta)
+    return src.replace(translations=translations, rotations=rotations, metadata=meta)
 
 
 @hookimpl
 def usdemo_estimators():
     return [EstimatorSpec(
         name=NAME,
-        description="mean-posture offset and per-axis deviation amplitude per joint (no integration), "
-                    "retimed by the gait-period ratio, feet kept planted",
+        description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
+                    "the gait-period ratio, planted feet kept planted",
         estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS)]
