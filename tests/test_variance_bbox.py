@@ -162,6 +162,9 @@ def test_posture_offsets_from_initial_or_mean_pose():
     out = vb.apply(comp, target, 1.0, {"pose_offset": "mean"})
     lean = rot.angle_between(out.rotations[:, spine], target.rotations[:, spine])
     assert np.all(lean > 0.08)
+    same = vb.apply(comp, target, 1.0, {"pose_offset": "none", "timing": "none"})
+    # only the posture differed (a leaning spine's swing axes sit a little differently: ~2e-5 rad)
+    assert rot.angle_between(same.rotations, target.rotations).max() < 1e-3
 
 
 def test_world_orientation_heading_is_not_part_of_the_posture_offset():
@@ -219,7 +222,7 @@ def test_params_are_checked():
     b = walker()
     with pytest.raises(UsdemoError, match="no parameter 'alfa'"):
         vb.estimate(b, b, {"alfa": 1})
-    with pytest.raises(UsdemoError, match="pose_offset.*initial, mean"):
+    with pytest.raises(UsdemoError, match="pose_offset.*initial, mean, none"):
         vb.estimate(b, b, {"pose_offset": "first"})
     with pytest.raises(UsdemoError, match="max_ratio.*>= 1"):
         vb.estimate(b, b, {"max_ratio": 0.5})

@@ -40,13 +40,14 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "static_speed": (0.05, "rad/s: a joint with RMS angular speed below this is static (alpha floor)"),
     "min_width": (math.radians(2.0), "radians: floor for box widths (hinge joints have ~0)"),
     "max_ratio": (4.0, "alpha, beta and gamma are clamped to [1/max_ratio, max_ratio]"),
-    "pose_offset": ("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1"),
+    "pose_offset": ("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1, "
+                               "'none' = O starts from T's first pose"),
     "drift_window": (0.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
                           "the posture offset (0 = the paper's plain integration)"),
     "timing": ("eq9", "'eq9' = resample to (n_E/n_B) n_T frames, 'none' = keep n_T"),
 }
 DEFAULT_PARAMS = {k: v for k, (v, _) in PARAMS.items()}
-_CHOICES = {"pose_offset": ("initial", "mean"), "timing": ("eq9", "none")}
+_CHOICES = {"pose_offset": ("initial", "mean", "none"), "timing": ("eq9", "none")}
 _RANGES = {"axis_min_ratio": (0.0, 1.0, "in [0, 1)"), "box_trim": (0.0, 0.5, "in [0, 0.5)"),
            "static_speed": (0.0, math.inf, "> 0"), "min_width": (0.0, math.inf, "> 0"),
            "max_ratio": (1.0, math.inf, ">= 1"), "drift_window": (0.0, math.inf, ">= 0")}
@@ -136,7 +137,10 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         a = component.value("alpha")[cidx] ** s
         b = component.value("beta")[cidx] ** s
         c = component.value("gamma")[cidx] ** s
-        offset = synthesis.scale_rotation(component.value(offset_name)[cidx], s)
+        if p["pose_offset"] == "none":
+            offset = np.tile(synthesis.IDENTITY, (len(idx), 1))
+        else:
+            offset = synthesis.scale_rotation(component.value(offset_name)[cidx], s)
         q = synthesis.modified_rotations(target, idx, a, b, c, offset,
                                          axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
                                          drift_window=p["drift_window"])
