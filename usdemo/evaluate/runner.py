@@ -146,49 +146,96 @@ def _deg(x: float) -> float:
     return math.degrees(x) if math.isfinite(x) else float("nan")
 
 
-def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True) -> CaseResult:
-    """Every method on one case."""
-    b, e, t = cache.clip(case.B), cache.clip(case.E), cache.clip(case.T)
+@dataclass
+class _Reference:
+    """What every method of one case is compared with: T's and G's statistics, floors, directions."""
+
+    t_stats: style.StyleStats
+    g_stats: list[style.StyleStats]
+    takes: list[Clip]
+    row: dict[str, Any]            # the columns that do not depend on the method
+    names: list[str]               # joints of B, E, T and every G, in T's order
+    moving: np.ndarray             # (K,) joints that move in B and T
+    sigma_t: np.ndarray            # (K,) rad/s
+    g_over_t: np.ndarray           # (K,) sigma_G / sigma_T
+    lean_g: float
+
+
+def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a / np.where(b > 0, b, np.nan)
+
+
+def _reference(case: Case, b: Clip, e: Clip, t: Clip, cache: _Cache, dtw: bool) -> _Reference:
     takes = [cache.clip(g) for g in case.G]
     g_stats = [cache.style(g) for g in case.G]
     t_stats = cache.style(case.T)
     d_tg = distance.mean_distance(t_stats, g_stats).d
     floor = cache.noise_floor(case.G)
-    ceiling = distance.gap_closed(floor, d_tg) if math.isfinite(floor) else float("nan")
     t_plaus = plausibility.measure(t)
-    period_t = timing.gait_period(t)
-    periods = [timing.gait_period(g) for g in takes]
-    period_g = float(np.mean([x for x in periods if math.isfinite(x)])) \
-        if any(math.isfinite(x) for x in periods) else float("nan")
+    periods = [x for x in (timing.gait_period(g) for g in takes) if math.isfinite(x)]
     lean_g = float(np.mean([s.lean for s in g_stats]))
-    joints = tuple(n for n in t.joints if all(n in s.joints for s in g_stats))
     dtw_floor = (float("nan"), float("nan"))
     if dtw and len(takes) >= 2:  # the same errors between two real takes of G
         al = alignment.align(takes[1], takes[0])
         dtw_floor = (al.position_error, _deg(al.rotation_error))
-    result = CaseResult(case=case, rows=[], joints=joints)
-    names = [n for n in joints if n in b.joints and n in e.joints]
+    names = [n for n in t.joints if n in b.joints and n in e.joints and all(n in s.joints for s in g_stats)]
     sig = {k: cache.style(p).select(names).sigma_second for k, p in (("B", case.B), ("E", case.E), ("T", case.T))}
     sig_g = np.array([s.select(names).sigma_second for s in g_stats]).reshape(len(g_stats), -1)
     sig_g = np.where(np.all(np.isfinite(sig_g), axis=0), sig_g.mean(axis=0), np.nan)
     moving = (np.nan_to_num(sig["B"]) >= distance.SIGMA_FLOOR) & (np.nan_to_num(sig["T"]) >= distance.SIGMA_FLOOR)
-    g_over_t = sig_g / np.where(sig["T"] > 0, sig["T"], np.nan)
-    sigma_dir_data = _same_sign_share(sig["E"] / np.where(sig["B"] > 0, sig["B"], np.nan), g_over_t, moving)
+    g_over_t = _ratio(sig_g, sig["T"])
     lean_b, lean_e = cache.style(case.B).lean, cache.style(case.E).lean
-    lean_dir_data = float(np.sign(lean_e - lean_b) == np.sign(lean_g - t_stats.lean))
-    result.sigma["T"] = t_stats.select(list(joints)).sigma_second
-    g_sigma = np.array([s.select(list(joints)).sigma_second for s in g_stats]).reshape(len(g_stats), -1)
+    row = dict(case=case.name, group=case.group, style=case.style, d_TG=d_tg, floor=floor,
+               ceiling=distance.gap_closed(floor, d_tg) if math.isfinite(floor) else float("nan"),
+               lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g), period_T_s=timing.gait_period(t),
+               period_G_s=float(np.mean(periods)) if periods else float("nan"),
+               duration_G_s=float(np.mean([g.duration for g in takes])), skating_T_mps=t_plaus.skating,
+               lowest_foot_T_m=t_plaus.lowest_foot, jerk_T_mps3=t_plaus.jerk,
+               sigma_dir_data=_same_sign_share(_ratio(sig["E"], sig["B"]), g_over_t, moving),
+               lean_dir_data=float(np.sign(lean_e - lean_b) == np.sign(lean_g - t_stats.lean)),
+               dtw_pos_err_floor_m=dtw_floor[0], dtw_rot_err_floor_deg=dtw_floor[1])
+    return _Reference(t_stats=t_stats, g_stats=g_stats, takes=takes, row=row, names=names, moving=moving,
+                      sigma_t=sig["T"], g_over_t=g_over_t, lean_g=lean_g)
+
+
+def _measure(o: Clip, o_stats: style.StyleStats, t: Clip, ref: _Reference, *, dtw: bool,
+             moves: bool) -> dict[str, Any]:
+    """The method-dependent columns for output O (``moves``: False for identity)."""
+    dist = distance.mean_distance(o_stats, ref.g_stats)
+    p = plausibility.measure(o, reference=t)
+    out: dict[str, Any] = dict(
+        gap_closed=distance.gap_closed(dist.d, ref.row["d_TG"]) if moves else 0.0,  # identity: 0 exactly
+        d_OG=dist.d, sigma_term=dist.sigma, box_term=dist.box, posture_term=dist.posture, lean_term=dist.lean,
+        lean_O_deg=_deg(o_stats.lean), period_O_s=timing.gait_period(o), duration_O_s=o.duration,
+        skating_O_mps=p.skating, bone_dev_O_vs_T_m=p.bone_dev, bone_dev_O_vs_T_rel=p.bone_dev_rel,
+        penetration_O_m=p.penetration_mean, lowest_foot_O_m=p.lowest_foot, jerk_O_mps3=p.jerk)
+    if moves:
+        if all(n in o_stats.joints for n in ref.names):
+            out["sigma_dir_O"] = _same_sign_share(_ratio(o_stats.select(ref.names).sigma_second, ref.sigma_t),
+                                                  ref.g_over_t, ref.moving)
+        lean_t = ref.t_stats.lean
+        if abs(o_stats.lean - lean_t) >= LEAN_MOVED:
+            out["lean_dir_O"] = float(np.sign(o_stats.lean - lean_t) == np.sign(ref.lean_g - lean_t))
+    if dtw:
+        al = alignment.align(o, ref.takes[0])
+        out.update(dtw_pos_err_m=al.position_error, dtw_rot_err_deg=_deg(al.rotation_error))
+    return out
+
+
+def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True) -> CaseResult:
+    """Every method on one case."""
+    b, e, t = cache.clip(case.B), cache.clip(case.E), cache.clip(case.T)
+    ref = _reference(case, b, e, t, cache, dtw)
+    joints = tuple(n for n in t.joints if all(n in s.joints for s in ref.g_stats))
+    result = CaseResult(case=case, rows=[], joints=joints)
+    result.sigma["T"] = ref.t_stats.select(list(joints)).sigma_second
+    g_sigma = np.array([s.select(list(joints)).sigma_second for s in ref.g_stats]).reshape(len(ref.g_stats), -1)
     n_ok = np.sum(np.isfinite(g_sigma), axis=0)
     result.sigma["G"] = np.where(n_ok > 0, np.nansum(g_sigma, axis=0) / np.maximum(n_ok, 1), np.nan)
     for name, method in methods_for(case, estimators):
         start = time.perf_counter()
         row: dict[str, Any] = {k: float("nan") for k in COLUMNS}
-        row.update(case=case.name, group=case.group, style=case.style, method=name, d_TG=d_tg,
-                   floor=floor, ceiling=ceiling, lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g),
-                   period_T_s=period_t, period_G_s=period_g, duration_G_s=float(np.mean([g.duration for g in takes])),
-                   skating_T_mps=t_plaus.skating, lowest_foot_T_m=t_plaus.lowest_foot, jerk_T_mps3=t_plaus.jerk, sigma_dir_data=sigma_dir_data,
-                   lean_dir_data=lean_dir_data, dtw_pos_err_floor_m=dtw_floor[0],
-                   dtw_rot_err_floor_deg=dtw_floor[1], warnings="", error="")
+        row.update(ref.row, method=name, warnings="", error="")
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
@@ -196,36 +243,13 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
             row["warnings"] = " | ".join(sorted({str(w.message) for w in caught}))
         except UsdemoError as exc:  # the estimator refused this input (e.g. not periodic): a result
             row["error"] = f"refused: {exc}"
-            row["seconds"] = time.perf_counter() - start
-            result.rows.append(row)
-            continue
         except Exception as exc:  # a crash is reported too, and the command exits 1
             row["error"] = f"crashed: {type(exc).__name__}: {exc}"
-            row["seconds"] = time.perf_counter() - start
-            result.rows.append(row)
-            continue
-        o_stats = style.style_stats(o)
-        dist = distance.mean_distance(o_stats, g_stats)
-        p = plausibility.measure(o, reference=t)
-        row.update(gap_closed=distance.gap_closed(dist.d, d_tg), d_OG=dist.d, sigma_term=dist.sigma,
-                   box_term=dist.box, posture_term=dist.posture, lean_term=dist.lean,
-                   lean_O_deg=_deg(o_stats.lean), period_O_s=timing.gait_period(o), duration_O_s=o.duration,
-                   skating_O_mps=p.skating, bone_dev_O_vs_T_m=p.bone_dev, bone_dev_O_vs_T_rel=p.bone_dev_rel,
-                   penetration_O_m=p.penetration_mean, lowest_foot_O_m=p.lowest_foot, jerk_O_mps3=p.jerk)
-        if name == "identity":
-            row["gap_closed"] = 0.0  # exactly, by definition (not 1 - x/x rounding)
         else:
-            o_sig = o_stats.select(names).sigma_second if all(n in o_stats.joints for n in names) else None
-            if o_sig is not None:
-                row["sigma_dir_O"] = _same_sign_share(o_sig / np.where(sig["T"] > 0, sig["T"], np.nan),
-                                                      g_over_t, moving)
-            if abs(o_stats.lean - t_stats.lean) >= LEAN_MOVED:
-                row["lean_dir_O"] = float(np.sign(o_stats.lean - t_stats.lean) == np.sign(lean_g - t_stats.lean))
-        if dtw:
-            al = alignment.align(o, takes[0])
-            row.update(dtw_pos_err_m=al.position_error, dtw_rot_err_deg=_deg(al.rotation_error))
-        if joints:
-            result.sigma[name] = o_stats.select([n for n in joints if n in o_stats.joints]).sigma_second
+            o_stats = style.style_stats(o)
+            row.update(_measure(o, o_stats, t, ref, dtw=dtw, moves=name != "identity"))
+            if joints:
+                result.sigma[name] = o_stats.select([n for n in joints if n in o_stats.joints]).sigma_second
         row["seconds"] = time.perf_counter() - start
         result.rows.append(row)
     return result
