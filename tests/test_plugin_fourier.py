@@ -138,8 +138,10 @@ def test_component_holds_the_known_differences():
     # the root bobs twice a cycle: 2 -> 1 units on the aligned second harmonic's Y
     bob = c.values["delta_translation_coeffs"][0, 2, :, 1]
     assert np.hypot(*bob) == pytest.approx(1.0, abs=0.02)
-    marker = c.values["phase_reference"]
-    assert marker.sum() == 1.0 and marker[1, 0] == 1.0
+    # B's fundamentals at the phase origin: J1 (the largest swing) peaks there, a pure cosine
+    ref = c.values["reference_fundamental"]
+    assert ref.shape == (3, 2, 3) and c.extra["phase_joint"] == "J1"
+    np.testing.assert_allclose(np.degrees(ref[:, :, 0]), [[5.0, 0.0], [30.0, 0.0], [20.0, 0.0]], atol=0.05)
 
 
 def test_apply_at_intensity_zero_gives_the_target_back():
@@ -352,3 +354,18 @@ def test_clips_at_different_frame_rates():
     assert out.fps == 24.0 and out.n_frames == t.n_frames
     cadence = out.fps / period.detect_cycle(out, **DETECT).period
     assert cadence == pytest.approx(samples.NEUTRAL_RUN.cadence * ratio, rel=1e-3)
+
+
+def test_target_phase_comes_from_all_joints_not_one():
+    estimator, period = _modules()
+    from usdemo_fourier import series
+    b = testing.swinging_chain(n_frames=151, amplitude=[5.0, 30.0, 20.0])
+    e = testing.swinging_chain(n_frames=151, amplitude=[5.0, 30.0, 30.0])   # J2 swings 10 more
+    c = estimator.estimate(b, e, {})
+    assert c.extra["phase_joint"] == "J1"
+    # a target whose J1 (B's biggest swing) does not move, starting at another phase
+    t = testing.swinging_chain(n_frames=120, period=0.8, amplitude=[5.0, 0.0, 20.0], phase=1.0)
+    out = estimator.apply(c, t, 1.0, {})
+    fit = series.fit(out, period.detect_cycle(out, **DETECT), 3).rot_coeffs
+    amplitude = np.degrees(np.hypot(fit[:, 1, 0, 0], fit[:, 1, 1, 0]))
+    np.testing.assert_allclose(amplitude, [5.0, 0.0, 30.0], atol=0.1)       # added in phase

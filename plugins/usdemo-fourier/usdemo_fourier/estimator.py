@@ -5,8 +5,8 @@ estimate(neutral B, emotional E):
   2. fit per joint a Fourier series of K harmonics over whole cycles (:mod:`.series`) to the
      rotation (as a rotation vector about the joint's mean rotation) and to the translation
      (plus a linear travel term);
-  3. bring both to one phase origin (the peak of the fundamental of the channel that swings
-     most in B) and subtract: the emotion component is E's coefficients minus B's, the change
+  3. bring both to one phase origin (B's: the peak of its largest fundamental; E's: the phase
+     at which its fundamentals best match B's, over all joints) and subtract: the emotion component is E's coefficients minus B's, the change
      of mean rotation (posture) and the ratio of the fundamental frequencies (cadence).
 apply(component, target T, intensity s):
   T's own series are fitted the same way and the scaled difference added to them; the result
@@ -23,10 +23,10 @@ Component values (first axis J, the component's joints):
   ``speed_ratio`` (J,)               |travel velocity of E| / |of B| (1 where either is ~0);
   ``animated_translation`` (J,)      1 where B's or E's translation of the joint varies, else 0;
                                      only those joints get translation changes;
-  ``phase_reference`` (J, 3)         1 at the (joint, axis) whose fundamental sets the phase
-                                     origin (the largest swing of B), 0 elsewhere: a value, not
-                                     a name, so that it follows the joints when usdemo renames
-                                     them to the target's.
+  ``reference_fundamental`` (J, 2, 3)  B's fundamentals (cos, sin) at the phase origin: E and
+                                     every target are aligned to them (a least-squares phase over
+                                     all joints); a value, so it follows the joints when usdemo
+                                     renames and subsets them to the target's.
 ``frame_ratio`` is the period ratio P_E / P_B (seconds); ``extra`` records the periods, the
 periodicity scores, the frequency ratio, the phase reference and the unit.
 """
@@ -124,12 +124,18 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
     fb = _fit(neutral, p, k)
     fe = _fit(emotional, p, k)
     ref = series.reference_channel(fb.rot_coeffs)
-    ab = series.aligned(fb.rot_coeffs, series.phase_of(fb.rot_coeffs, ref))
-    ae = series.aligned(fe.rot_coeffs, series.phase_of(fe.rot_coeffs, ref))
+    phi_b = series.phase_of(fb.rot_coeffs, ref)
+    ab = series.aligned(fb.rot_coeffs, phi_b)
+    reference = ab[:, 1]                                  # B's fundamentals at phase origin
+    phi_e = series.phase_to(fe.rot_coeffs, reference)
+    if phi_e is None:
+        raise UsdemoError("the emotional clip's cycle shares no motion with the neutral's: no phase "
+                          "to compare them at", path=emotional.source.path)
+    ae = series.aligned(fe.rot_coeffs, phi_e)
 
     unit = emotional.meters_per_unit / neutral.meters_per_unit   # E's units -> B's
-    tb = series.aligned(fb.trans_coeffs, series.phase_of(fb.rot_coeffs, ref))
-    te = series.aligned(fe.trans_coeffs, series.phase_of(fe.rot_coeffs, ref)) * unit
+    tb = series.aligned(fb.trans_coeffs, phi_b)
+    te = series.aligned(fe.trans_coeffs, phi_e) * unit
     animated = _animated(neutral) | _animated(emotional)
     dt = np.where(animated[:, None, None, None], te - tb, 0.0)
     dt[:, 0, 1] = 0.0
@@ -145,8 +151,6 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
                             "(an in-place cycle): ratio 1 used"}
                  for j in np.flatnonzero(animated & ~moving)]
 
-    marker = np.zeros((neutral.n_joints, 3))
-    marker[ref] = 1.0
     period_b = fb.cycle.seconds(neutral.fps)
     period_e = fe.cycle.seconds(emotional.fps)
     extra = {
@@ -165,7 +169,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
                 "delta_translation_coeffs": dt,
                 "speed_ratio": speed_ratio,
                 "animated_translation": animated.astype(np.float64),
-                "phase_reference": marker},
+                "reference_fundamental": reference},
         frame_ratio=period_e / period_b, params=p, fallbacks=fallbacks, extra=extra)
 
 
@@ -193,16 +197,11 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
                           f"(component joints: {', '.join(component.joints[:6])}, ...)",
                           path=target.source.path)
     ci, ti = np.array(comp_idx), np.array(tgt_idx)
-    marker = component.value("phase_reference")[ci]
-    if not np.any(marker > 0.5):
-        raise UsdemoError("the target lacks the joint the fourier component takes its phase from "
-                          f"({component.extra.get('phase_joint', '?')}); map it with --joint-map",
-                          path=target.source.path)
-    j_ref, axis = np.unravel_index(int(np.argmax(marker)), marker.shape)
-    ref = (int(ti[j_ref]), int(axis))
-
     ft = _fit(target, p, k)
-    phi = series.phase_of(ft.rot_coeffs, ref)
+    phi = series.phase_to(ft.rot_coeffs[ti], component.value("reference_fundamental")[ci])
+    if phi is None:
+        raise UsdemoError("the target's cycle shares no motion with the component's joints: no phase "
+                          "to add the component at", path=target.source.path)
     ratio = float(component.extra.get("frequency_ratio", 1.0)) ** s
     frames = np.arange(target.n_frames, dtype=np.float64)
     u_t = ft.omega * frames - phi

@@ -15,8 +15,10 @@ Coefficient arrays are (J, K+1, 2, 3): row 0 holds (constant, velocity) for tran
 (constant, 0) for rotations, row k in 1..K holds (cos, sin) of harmonic k.
 
 Phase: coefficients depend on where a cycle starts. :func:`aligned` rotates them to a common
-phase origin, the instant at which one reference channel's fundamental peaks, so that the
-coefficients of two clips of one action can be subtracted.
+phase origin so that the coefficients of two clips can be subtracted: for the neutral clip, the
+instant at which its largest fundamental peaks (:func:`reference_channel`, :func:`phase_of`);
+for any other clip, the phase at which its fundamentals best match the neutral's, over all
+joints (:func:`phase_to`).
 """
 from __future__ import annotations
 
@@ -147,6 +149,22 @@ def phase_of(rot_coeffs: np.ndarray, ref: tuple[int, int]) -> float:
     """Phase (radians) of the reference channel's fundamental: a1 cos + b1 sin = A cos(th - phi)."""
     j, a = ref
     return float(np.arctan2(rot_coeffs[j, 1, 1, a], rot_coeffs[j, 1, 0, a]))
+
+
+def phase_to(rot_coeffs: np.ndarray, reference: np.ndarray) -> float | None:
+    """The phase phi whose :func:`aligned` fundamentals best match ``reference`` (J, 2, 3).
+
+    Least squares over every joint and axis (a 2-D Procrustes rotation of the (cos, sin) pairs),
+    so the channels that swing most weigh most and no single channel decides. None when the
+    fundamentals share no motion with the reference (phase undefined).
+    """
+    a, b = rot_coeffs[:, 1, 0], rot_coeffs[:, 1, 1]
+    ra, rb = reference[:, 0], reference[:, 1]
+    cos_part = float(np.sum(a * ra + b * rb))
+    sin_part = float(np.sum(b * ra - a * rb))
+    if np.hypot(cos_part, sin_part) <= 1e-12 * max(1.0, float(np.sum(reference ** 2))):
+        return None
+    return float(np.arctan2(sin_part, cos_part))
 
 
 def aligned(coeffs: np.ndarray, phi: float) -> np.ndarray:
