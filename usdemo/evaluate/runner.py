@@ -286,7 +286,7 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
     """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip."""
     start = time.perf_counter()
     cases = list(cases)
-    names = list(default_estimators() if estimators is None else estimators)
+    names = list(dict.fromkeys(default_estimators() if estimators is None else estimators))  # no repeats
     for n in names:
         if n in BASELINES:
             raise UsdemoError(f"estimator name {n!r} collides with a baseline ({', '.join(BASELINES)})")
