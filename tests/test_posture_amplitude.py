@@ -1,0 +1,265 @@
+"""The built-in ``posture-amplitude`` estimator: known answers on synthetic clips, then real captures."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from usdemo import api
+from usdemo import rotations as rot
+from usdemo.builtin import posture_amplitude as pa
+from usdemo.clip import Clip
+from usdemo.errors import PluginError, UsdemoError
+from usdemo.method import quat
+from usdemo.method import timing as retiming
+from usdemo.metrics import plausibility, style
+from usdemo.plugins import get_host
+from usdemo.styletransfer import deviation, footlock, frames, timing
+from usdemo.testing import humanoid_clips
+
+PLAIN = {"timing": "none", "foot_lock": "off", "posture_weight": 1.0, "amplitude_weight": 1.0}
+
+
+@pytest.fixture(scope="module")
+def clips() -> tuple[Clip, Clip, Clip]:
+    return humanoid_clips()
+
+
+def _with_rotations(clip: Clip, q: np.ndarray) -> Clip:
+    return clip.replace(rotations=rot.make_continuous(q, axis=0))
+
+
+def _max_angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(rot.angle_between(a, b)))
+
+
+def test_registered_with_its_defaults():
+    spec = get_host().by_name("estimator", pa.NAME)
+    assert spec.default_params == pa.DEFAULT_PARAMS
+    assert set(pa.DEFAULT_PARAMS) == set(pa.PARAMS)
+
+
+def test_same_neutral_and_emotional_gives_the_target_exactly(clips):
+    b, _, t = clips
+    c = api.extract(b, b, estimator=pa.NAME)
+    assert c.frame_ratio == 1.0
+    assert np.allclose(c.value("offset"), [0, 0, 0, 1], atol=1e-12)
+    o = api.apply(c, t)
+    assert o.n_frames == t.n_frames
+    np.testing.assert_array_equal(o.rotations, t.rotations)
+    np.testing.assert_array_equal(o.translations, t.translations)
+
+
+def test_intensity_zero_is_the_target(clips):
+    b, e, t = clips
+    c = api.extract(b, e, estimator=pa.NAME)
+    assert pa.apply(c, t, 0.0) is t
+    assert api.apply(c, t, intensity=0.0) is t
+
+
+def test_posture_offset_is_the_change_of_mean_posture(clips):
+    """E = B with one joint turned by R (parent frame): P = R, and O's mean posture there is R M_T."""
+    b, _, t = clips
+    j = b.skeleton.index("LeftArm")
+    r = rot.from_euler("XYZ", [20.0, -10.0, 5.0])
+    q = np.array(b.rotations)
+    q[:, j] = quat.mul(r, q[:, j])
+    e = _with_rotations(b, q)
+    c = api.extract(b, e, estimator=pa.NAME)
+    assert rot.angle_between(c.value("offset")[j], r) < 1e-6
+    others = np.delete(np.arange(b.n_joints), j)
+    assert _max_angle(c.value("offset")[others], np.array([0, 0, 0, 1.0])) < 1e-9
+    o = api.apply(c, t, params={**PLAIN, "amplitude": "none"})
+    m_t = rot.mean_rotation(t.rotations[:, j])
+    assert rot.angle_between(rot.mean_rotation(o.rotations[:, j]), quat.mul(r, m_t)) < 1e-6
+    # the deviations about the mean are the target's own: no drift, frame by frame
+    d_t = deviation.deviations(t.rotations[:, [j]], m_t[None])
+    d_o = deviation.deviations(o.rotations[:, [j]], quat.mul(r, m_t)[None])
+    np.testing.assert_allclose(d_o, d_t, atol=1e-9)
+    np.testing.assert_array_equal(o.rotations[:, others], t.rotations[:, others])
+
+
+def test_posture_weight_and_intensity_scale_the_offset_angle(clips):
+    b, _, t = clips
+    j = b.skeleton.index("Spine1")
+    r = rot.from_euler("XYZ", [24.0, 0.0, 0.0])
+    q = np.array(b.rotations)
+    q[:, j] = quat.mul(r, q[:, j])
+    c = api.extract(b, _with_rotations(b, q), estimator=pa.NAME)
+    m_t = rot.mean_rotation(t.rotations[:, j])
+    for weight, s in ((1.0, 0.5), (0.5, 1.0), (0.5, 2.0)):
+        o = api.apply(c, t, intensity=s, params={**PLAIN, "amplitude": "none", "posture_weight": weight})
+        got = rot.angle_between(rot.mean_rotation(o.rotations[:, j]), m_t)
+        assert math.degrees(got) == pytest.approx(24.0 * weight * s, abs=1e-3)
+
+
+def test_amplitude_gain_along_the_principal_axis(clips):
+    """E = B with one joint's deviations doubled: gain 2 along the axis it moves about, E back from B."""
+    b, _, _ = clips
+    j = b.skeleton.index("LeftUpLeg")
+    m = rot.mean_rotation(b.rotations[:, j])
+    d = deviation.deviations(b.rotations[:, [j]], m[None])[:, 0]
+    q = np.array(b.rotations)
+    q[:, j] = quat.mul(m, quat.exp(2.0 * d))
+    e = _with_rotations(b, q)
+    c = api.extract(b, e, estimator=pa.NAME)
+    gains = c.value("gains")[j]
+    lam = np.linalg.eigvalsh(deviation.second_moment(d[:, None])[0])
+    moving = np.sqrt(lam) >= pa.DEFAULT_PARAMS["min_amplitude"]
+    np.testing.assert_allclose(gains[moving], 2.0, rtol=1e-6)
+    np.testing.assert_allclose(gains[~moving], 1.0)
+    o = api.apply(c, b, params={**PLAIN, "posture": False})
+    if np.all(moving):
+        assert _max_angle(o.rotations[:, j], e.rotations[:, j]) < 1e-6
+    # the joint's swing speed doubles (the metric's sigma), the others are untouched
+    ratio = style.sigma_per_second(o)[j] / style.sigma_per_second(b)[j]
+    assert ratio == pytest.approx(2.0, rel=0.05)
+
+
+def test_gain_is_guarded_where_the_neutral_clip_does_not_move(clips):
+    b, _, _ = clips
+    c_b = np.zeros((2, 3, 3))
+    c_b[:, 0, 0] = 0.04                    # 0.2 rad RMS about x, nothing about y and z
+    c_e = c_b.copy()
+    c_e[:, 1, 1] = 0.09                    # E moves about y, which B never does
+    k, g = deviation.amplitude_map(c_b, c_e, min_amplitude=0.02, max_ratio=3.0, isotropic=False)
+    assert np.all(np.isfinite(k))
+    np.testing.assert_allclose(np.sort(g, axis=1), [[1.0, 1.0, 1.0]] * 2)
+    c_e[:, 0, 0] = 0.04 * 100.0            # a 10x amplitude is clamped to max_ratio
+    _, g = deviation.amplitude_map(c_b, c_e, min_amplitude=0.02, max_ratio=3.0, isotropic=False)
+    assert g.max() == pytest.approx(3.0)
+
+
+def test_timing_uses_cycle_periods_not_clip_lengths(clips):
+    """E = the same gait holding more cycles: eq. 9 would say 'slower', the period ratio says 1."""
+    b, _, t = clips
+    two = humanoid_clips(n_cycles=2)[0]
+    three = humanoid_clips(n_cycles=3)[0]
+    ratio, how = timing.speed_ratio(two, three, 3.0)
+    assert how == "period"
+    assert ratio == pytest.approx(1.0, abs=0.03)
+    c = api.extract(two, three, estimator=pa.NAME)
+    assert c.extra["eq9_ratio"] == pytest.approx(1.5, rel=0.05)
+    slow = retiming.retime(b, int(round(b.n_frames * 1.25)))
+    ratio, _ = timing.speed_ratio(b, slow, 3.0)
+    assert ratio == pytest.approx(1.25, rel=0.03)
+    o = api.apply(api.extract(b, slow, estimator=pa.NAME), t)
+    assert o.n_frames == round(t.n_frames * ratio)
+
+
+def test_energy_duration_for_clips_without_a_cycle(clips):
+    b = clips[0]
+    still = np.repeat(b.rotations[:1], 20, axis=0)
+    padded = b.replace(rotations=np.concatenate([still, b.rotations, np.repeat(b.rotations[-1:], 20, axis=0)]),
+                       translations=np.concatenate([np.repeat(b.translations[:1], 20, axis=0), b.translations,
+                                                    np.repeat(b.translations[-1:], 20, axis=0)]))
+    # the still lead-in and tail do not count
+    assert timing.energy_duration(padded) == pytest.approx(timing.energy_duration(b), abs=2 / b.fps)
+
+
+def test_pelvis_posture_ignores_the_direction_of_travel(clips):
+    """The same walk turned 90 degrees about the up axis has no posture change."""
+    b = clips[0]
+    yaw = rot.from_euler("XYZ", [0.0, 90.0, 0.0])
+    turned = b.replace(rotations=rot.make_continuous(
+        np.concatenate([quat.mul(yaw, b.rotations[:, :1]), b.rotations[:, 1:]], axis=1)),
+        translations=np.concatenate([rot.rotate(yaw, b.translations[:, :1]), b.translations[:, 1:]], axis=1))
+    c = api.extract(b, turned, estimator=pa.NAME)
+    pelvis = frames.posture_frames(b).pelvis
+    assert math.degrees(rot.angle_between(c.value("offset")[pelvis], np.array([0, 0, 0, 1.0]))) < 0.5
+
+
+def test_frames_round_trip(clips):
+    t = clips[2]
+    pf = frames.posture_frames(t)
+    back = frames.to_local(pf, pf.q)
+    assert _max_angle(back, t.rotations) < 1e-6  # arccos resolution near 0
+
+
+def test_planted_feet_stay_planted(clips):
+    b, e, t = clips
+    c = api.extract(b, e, estimator=pa.NAME)
+    o_off = api.apply(c, t, params={"foot_lock": "off"})
+    o = api.apply(c, t)
+    assert plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
+    assert plausibility.foot_skating(o) <= plausibility.foot_skating(t) + 1e-9
+    # only the root's horizontal travel changes
+    r = footlock.root_joint(t)
+    others = np.delete(np.arange(t.n_joints), r)
+    np.testing.assert_array_equal(o.translations[:, others], o_off.translations[:, others])
+    np.testing.assert_allclose(o.translations[:, r, 1], o_off.translations[:, r, 1])
+
+
+def test_tired_walk_leans_the_run_forward(clips):
+    b, e, t = clips
+    o = api.transfer(b, e, t, estimator=pa.NAME)[0]
+    lean_b, lean_e, lean_t, lean_o = (style.mean_trunk_lean(x) for x in (b, e, t, o))
+    assert lean_e > lean_b
+    assert lean_o - lean_t == pytest.approx(pa.DEFAULT_PARAMS["posture_weight"] * (lean_e - lean_b), rel=0.35)
+
+
+def test_component_file_round_trip(clips, tmp_path):
+    b, e, t = clips
+    c = api.extract(b, e, estimator=pa.NAME)
+    path = api.save_component(c, tmp_path / "tired.emotion.usda")
+    c2 = api.load_component(path)
+    np.testing.assert_allclose(c2.value("amp"), c.value("amp"))
+    assert c2.frame_ratio == pytest.approx(c.frame_ratio)
+    o1, o2 = api.apply(c, t), api.apply(c2, t)
+    assert o1.n_frames == o2.n_frames
+    assert _max_angle(o1.rotations, o2.rotations) < 1e-5
+
+
+def test_bad_params_and_foreign_components(clips):
+    b, e, t = clips
+    with pytest.raises(UsdemoError, match="no parameter 'alpha'"):
+        api.extract(b, e, estimator=pa.NAME, params={"alpha": 1})
+    with pytest.raises(UsdemoError, match="expected one of"):
+        pa.resolve_params({"timing": "fast"})
+    with pytest.raises(UsdemoError, match="expected a number >= 1"):
+        pa.resolve_params({"max_ratio": 0.5})
+    with pytest.raises(UsdemoError, match="expected true or false"):
+        pa.resolve_params({"posture": "maybe"})
+    assert pa.resolve_params({"posture": "false", "posture_weight": "0.25"})["posture_weight"] == 0.25
+    other = api.extract(b, e, estimator="variance-bbox")
+    with pytest.raises(PluginError, match="variance-bbox"):
+        pa.apply(other, t)
+    with pytest.raises(UsdemoError, match="needs at least"):
+        pa.estimate(b.replace(translations=b.translations[:2], rotations=b.rotations[:2]), e)
+
+
+# -- real captures ------------------------------------------------------------------------------
+D2 = "bandai/dataset-2/dataset-2_{}_{}_001.bvh"
+
+
+_READ: dict[str, Clip] = {}
+
+
+@pytest.fixture
+def bandai(data_file):
+    """B, E, T, G of the dataset-2 walk -> run exhausted case, read once per module."""
+    names = {"B": ("walk", "normal"), "E": ("walk", "exhausted"), "T": ("run", "normal"), "G": ("run", "exhausted")}
+    for k, v in names.items():
+        if k not in _READ:
+            _READ[k] = api.read_clip(data_file(D2.format(*v)))
+    return _READ
+
+
+def test_real_exhausted_run_is_plausible(bandai):
+    b, e, t = bandai["B"], bandai["E"], bandai["T"]
+    o, c = api.transfer(b, e, t, estimator=pa.NAME)
+    assert c.extra["timing_from"] == "period"
+    assert all(np.all(np.isfinite(v)) for v in c.values.values())
+    p_o, p_t = plausibility.measure(o, reference=t), plausibility.measure(t)
+    assert p_o.skating <= p_t.skating
+    assert p_o.bone_dev < 1e-6
+    # the exhausted walk leans forward of the neutral one, and so does O of T
+    assert (style.mean_trunk_lean(e) - style.mean_trunk_lean(b)) * (style.mean_trunk_lean(o) - style.mean_trunk_lean(t)) > 0
+
+
+def test_real_same_pair_is_identity(bandai):
+    b, t = bandai["B"], bandai["T"]
+    o = api.transfer(b, b, t, estimator=pa.NAME)[0]
+    np.testing.assert_array_equal(o.rotations, t.rotations)
+    np.testing.assert_array_equal(o.translations, t.translations)
