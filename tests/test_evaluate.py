@@ -199,6 +199,12 @@ def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2 * 3 and list(rows[0]) == list(runner.COLUMNS)
     assert {r["method"] for r in rows} == {"identity", "timing-only", "variance-bbox"}
+    with open(out / "sigma.csv", newline="") as fh:
+        sig = list(csv.DictReader(fh))
+    assert len(sig) == 2 * samples.neutral_run().n_joints
+    assert list(sig[0])[2:] == ["sigma_T_radps", "sigma_G_radps", "sigma_identity_radps",
+                                "sigma_timing-only_radps", "sigma_variance-bbox_radps"]
+    assert all(r["sigma_identity_radps"] == r["sigma_T_radps"] for r in sig)
     assert (out / "plots" / "gap_closed_samples_walk_-_run.png").stat().st_size > 1000
     assert (out / "plots" / "gap_closed_by_style.png").is_file()
     assert (out / "plots" / "sigma" / "synthetic-0.png").is_file()

@@ -1,4 +1,5 @@
-"""The evaluation report: ``report.md`` (Markdown tables), ``results.csv`` (every row), plots.
+"""The evaluation report: ``report.md`` (Markdown tables), ``results.csv`` (every row),
+``sigma.csv`` (per-joint sigma of T, G and each O), plots.
 
 report.md, in reading order:
   1. the headline: median share of the gap closed per method, overall and per group;
@@ -231,6 +232,22 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+def sigma_csv(run: Run) -> str:
+    """Per-joint sigma (rad/s) of T, G (mean of takes) and each method's O: one row per (case, joint)."""
+    labels = ["T", "G", *run.methods]
+    buf = io.StringIO()
+    wr = csv.writer(buf, lineterminator="\n")
+    wr.writerow(["case", "joint"] + [f"sigma_{k}_radps" for k in labels])
+    for res in run.results:
+        for j, name in enumerate(res.joints):
+            vals = []
+            for k in labels:
+                v = res.sigma.get(k)
+                vals.append(f"{v[j]:.6g}" if v is not None and len(v) == len(res.joints) else "nan")
+            wr.writerow([res.case.name, name, *vals])
+    return buf.getvalue()
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "all"
 
@@ -240,20 +257,21 @@ def _write_text(path: Path, text: str, force: bool) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-REPORT_FILES = ("report.md", "results.csv")
+REPORT_FILES = ("report.md", "results.csv", "sigma.csv")
 
 
 def write_report(run: Run, out_dir: str | os.PathLike, *, force: bool = False, plots: bool = True,
                  command: str | None = None, case_file: str | None = None) -> list[Path]:
-    """Write report.md, results.csv and (if ``plots`` and matplotlib is there) plots/; the paths written."""
+    """Write report.md, results.csv, sigma.csv and (if ``plots`` and matplotlib is there) plots/; the paths written."""
     out = Path(out_dir)
     written: list[Path] = []
     if plots:
         written += write_plots(run, out / "plots", force=force)
     md = summary_markdown(run, command=command, case_file=case_file, plots=bool(written))
     _write_text(out / "results.csv", rows_csv(run.rows), force)
+    _write_text(out / "sigma.csv", sigma_csv(run), force)
     _write_text(out / "report.md", md, force)
-    return [out / "report.md", out / "results.csv", *written]
+    return [out / "report.md", out / "results.csv", out / "sigma.csv", *written]
 
 
 def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
