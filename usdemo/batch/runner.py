@@ -243,8 +243,7 @@ def _ctrl_c_policy(stop_now: Callable[[], None]) -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
-              on_plan: Callable[[Plan], None] | None = None) -> BatchResult:
+def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> BatchResult:
     """Run the job at ``job_path``; see the module docstring. Raises UsdemoError before any work."""
     opts = opts or BatchOptions()
     t0 = time.monotonic()
@@ -252,8 +251,6 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None,
         prestart_local_pool()
     job = load_job(job_path)
     plan = build_plan(job)
-    if on_plan:
-        on_plan(plan)
     manifests = Manifests(plan.items)
     outcomes: dict[str, Outcome] = {}
     to_run: list[Item] = []
