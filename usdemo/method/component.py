@@ -30,7 +30,7 @@ import numpy as np
 from .. import rotations as rot
 from ..clip import Clip
 from . import quat
-from .directions import world_oriented
+from .directions import bone_directions, world_oriented
 from .features import Features, axis_frames, features, lat_lon
 
 #: a box needs at least this many measurable axes
@@ -82,9 +82,12 @@ def _box(x: np.ndarray, use: np.ndarray, count: np.ndarray, trim: float) -> tupl
 
 
 def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
-            joints: np.ndarray | None = None) -> Measure:
-    """Eq. (1)-(2) and (4) for ``clip`` (all joints, or the indices ``joints``), with eq. (5)'s box."""
-    f = features(clip, joints)
+            joints: np.ndarray | None = None, dirs: np.ndarray | None = None) -> Measure:
+    """Eq. (1)-(2) and (4) for ``clip`` (all joints, or the indices ``joints``), with eq. (5)'s box.
+
+    ``dirs``: the clip's (J, 3) joint-vector directions if already known.
+    """
+    f = features(clip, joints, dirs)
     rms_frame = np.sqrt(np.mean(f.theta ** 2, axis=0))
     use = f.defined & (f.theta >= axis_min_ratio * rms_frame) & (f.theta > 0)
     frames = axis_frames(f.v, f.axis, use)
@@ -119,9 +122,10 @@ def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
     rms, widths, count = np.zeros(j), np.zeros((j, 2)), np.zeros(j, dtype=np.int64)
     q = clip.rotations
     moving = np.flatnonzero(~np.all(q == q[:1], axis=(0, 2)))
+    dirs, _ = bone_directions(clip)
     for start in range(0, len(moving), CHUNK):
         part = moving[start:start + CHUNK]
-        m = measure(clip, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=part)
+        m = measure(clip, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=part, dirs=dirs)
         rms[part], widths[part], count[part] = m.rms, m.widths, m.count
     return Summary(rms=rms, widths=widths, count=count)
 

@@ -71,9 +71,13 @@ def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return theta, axis, defined
 
 
-def features(clip: Clip, joints: np.ndarray | None = None) -> Features:
-    """The features of ``clip``'s joints (all, or the indices ``joints`` (K,), in that order)."""
-    dirs, _ = bone_directions(clip)
+def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | None = None) -> Features:
+    """The features of ``clip``'s joints (all, or the indices ``joints`` (K,), in that order).
+
+    ``dirs``: the clip's (J, 3) joint-vector directions if already known (else computed).
+    """
+    if dirs is None:
+        dirs, _ = bone_directions(clip)
     q = clip.rotations
     if joints is not None:
         dirs, q = dirs[joints], q[:, joints]

@@ -41,6 +41,7 @@ from .. import rotations as rot
 from ..clip import Clip
 from . import quat
 from .component import CHUNK, measure
+from .directions import bone_directions
 from .features import from_lat_lon
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -71,9 +72,10 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
     # a loop over groups of joints, vectorised over frames: the arrays of one group stay small
     # enough (< 32 MB) for the allocator to reuse instead of mapping fresh pages each time
+    dirs, _ = bone_directions(target)
     for start in range(0, len(idx), CHUNK):
         part = slice(start, start + CHUNK)
-        s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part],
+        s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = np.empty_like(right)
         o[0] = right[0]
@@ -86,9 +88,13 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
 
 
 def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-           offset: np.ndarray, *, axis_min_ratio: float, box_trim: float) -> tuple[np.ndarray, np.ndarray]:
-    """For the target's joints ``idx`` (K,): O's swing steps S^O (F-1, K, 4) and O_0 R_n (F, K, 4)."""
-    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx)
+           offset: np.ndarray, dirs: np.ndarray, *, axis_min_ratio: float,
+           box_trim: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the target's joints ``idx`` (K,): O's swing steps S^O (F-1, K, 4) and O_0 R_n (F, K, 4).
+
+    dirs: the target's (J, 3) joint-vector directions.
+    """
+    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx, dirs=dirs)
     f = m.feats
     q_t = np.array(target.rotations[:, idx])
     theta, axis, defined, d = f.theta, f.axis, f.defined, f.dirs
