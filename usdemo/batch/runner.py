@@ -35,7 +35,7 @@ from .manifest import Manifests, stale_temporaries_of
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
 from .progress import Progress
 from .report import Outcome, format_table, report_dict, summarize, write_report
-from .tasks import ItemResult, Task
+from .tasks import ItemResult, Task, plugin_env
 
 
 @dataclass
@@ -82,14 +82,14 @@ ITEMS_PER_TASK = 4
 
 
 def _tasks(plan: Plan, to_run: list[Item], job_name: str) -> list[Task]:
-    plugins = plugin_modules()
+    plugins, env = plugin_modules(), plugin_env()
     tasks: list[Task] = []
     extract_task: dict[str, str] = {}
     for it in to_run:
         if isinstance(it, ExtractItem):
             tid = f"extract:{it.component}"
             extract_task[it.component] = tid
-            tasks.append(Task(tid, "extract", [it], job_name, plugins))
+            tasks.append(Task(tid, "extract", [it], job_name, plugins, env))
     groups: dict[tuple, list[ApplyItem]] = {}
     for it in to_run:
         if isinstance(it, ApplyItem):
@@ -102,7 +102,7 @@ def _tasks(plan: Plan, to_run: list[Item], job_name: str) -> list[Task]:
             deps = tuple(dict.fromkeys(extract_task[i.component] for i in items
                                        if i.component in extract_task))
             tasks.append(Task(f"apply:{n}:{Path(items[0].target.path).name}", "apply", items, job_name,
-                              plugins, deps))
+                              plugins, env, deps))
             n += 1
     return tasks
 

@@ -40,6 +40,7 @@ class Task:
     items: list[Item]
     job_name: str                     # the job file's name, for the recorded command
     plugins: tuple[tuple[str, str], ...] = ()   # in-process plugins to register: (name, module)
+    env: tuple[tuple[str, str], ...] = ()       # the coordinator's plugin environment
     deps: tuple[str, ...] = ()        # ids of the tasks this one needs (their components)
 
 
@@ -55,13 +56,26 @@ class ItemResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def ensure_plugins(plugins: Sequence[tuple[str, str]]) -> None:
-    """Make this process's plugin host include ``plugins`` (in-process registrations of the parent)."""
-    if not plugins:
-        return
+#: Environment variables that decide which plugins load (see :mod:`usdemo.plugins`).
+PLUGIN_ENV = ("USDEMO_DISABLE_PLUGIN_AUTOLOAD", "USDEMO_DISABLED_PLUGINS")
+
+
+def plugin_env() -> tuple[tuple[str, str], ...]:
+    return tuple((k, os.environ.get(k, "")) for k in PLUGIN_ENV)
+
+
+def ensure_plugins(plugins: Sequence[tuple[str, str]], env: Sequence[tuple[str, str]] = ()) -> None:
+    """Make this process's plugin host match the coordinator's: the same plugin environment
+    (a pool worker is forked from a fork server started earlier, maybe under another one) and
+    the coordinator's in-process registrations ``plugins``."""
     from ..plugins import PluginHost, get_host, reset_host
-    host = get_host()
-    if all(host.pm.get_plugin(name) is not None for name, _ in plugins):
+    stale = False
+    for k, v in env:
+        if os.environ.get(k, "") != v:
+            os.environ[k] = v
+            stale = True
+    host = None if stale else get_host()
+    if host is not None and all(host.pm.get_plugin(name) is not None for name, _ in plugins):
         return
     reset_host(PluginHost(extra_plugins={n: importlib.import_module(m) for n, m in plugins}))
 
@@ -195,7 +209,7 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
 
 def run_task(task: Task) -> list[ItemResult]:
     """Run every item of ``task``; one result per item, in order."""
-    ensure_plugins(task.plugins)
+    ensure_plugins(task.plugins, task.env)
     cpu0 = time.process_time()
     if task.kind == "extract":
         results = [_extract(task, it) for it in task.items]  # type: ignore[arg-type]
