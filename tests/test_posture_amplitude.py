@@ -144,8 +144,10 @@ def test_timing_uses_cycle_periods_not_clip_lengths(clips):
     slow = retiming.retime(b, int(round(b.n_frames * 1.25)))
     ratio, _ = timing.speed_ratio(b, slow, 3.0)
     assert ratio == pytest.approx(1.25, rel=0.03)
-    o = api.apply(api.extract(b, slow, estimator=pa.NAME), t)
-    assert o.n_frames == round(t.n_frames * ratio)
+    c = api.extract(b, slow, estimator=pa.NAME)
+    assert api.apply(c, t, params={"timing": "period"}).n_frames == round(t.n_frames * ratio)
+    assert api.apply(c, t, params={"timing": "eq9"}).n_frames == round(t.n_frames * c.extra["eq9_ratio"])
+    assert api.apply(c, t).n_frames == t.n_frames  # the default keeps T's timing (docs/method.md)
 
 
 def test_energy_duration_for_clips_without_a_cycle(clips):
@@ -182,8 +184,13 @@ def test_planted_feet_stay_planted(clips):
     c = api.extract(b, e, estimator=pa.NAME)
     o_off = api.apply(c, t, params={"foot_lock": "off"})
     o = api.apply(c, t)
-    assert plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
-    assert plausibility.foot_skating(o) <= plausibility.foot_skating(t) + 1e-9
+    exact = api.apply(c, t, params={"foot_smoothing": 0.0})
+    # the synthetic run skates (0.41 m/s); planted feet stay nearly put (double support averages two feet)
+    assert plausibility.foot_skating(exact) < 0.25 * plausibility.foot_skating(t)
+    assert plausibility.foot_skating(exact) <= plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
+    assert plausibility.foot_skating(o) <= plausibility.foot_skating(t)
+    # smoothing trades a little sliding for a smoother root: less jerk than the exact lock
+    assert plausibility.jerk(o) < plausibility.jerk(exact)
     # only the root's horizontal travel changes
     r = footlock.root_joint(t)
     others = np.delete(np.arange(t.n_joints), r)

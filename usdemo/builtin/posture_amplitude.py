@@ -54,10 +54,12 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "amplitude": ("principal", "'principal' = per-axis deviation gains in B's principal axes, "
                                "'isotropic' = one gain per joint, 'none' = keep T's amplitude"),
     "amplitude_weight": (0.3, "share of the amplitude change applied (an exponent on K)"),
-    "timing": ("period", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
+    "timing": ("none", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
                          "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing"),
     "foot_lock": ("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
                              "T plants them, 'off' = the root keeps T's path"),
+    "foot_smoothing": (0.5, "frames^2: weight of the root correction's smoothness against its contacts "
+                            "(0 = exact contacts, linear between)"),
     "min_amplitude": (0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1"),
     "max_ratio": (3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]"),
 }
@@ -199,7 +201,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         rotations = make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
                                     axis=0)
         if p["foot_lock"] != "off":
-            translations = footlock.lock_root(src, rotations, p["foot_lock"])
+            translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
     meta = dict(target.metadata)
     meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},
                                  "passthrough_joints": [n for n in target.joints if n not in pos],

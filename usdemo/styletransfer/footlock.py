@@ -22,6 +22,7 @@ position is the integral of v_root,O from T's first frame; its height is T's.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_banded
 
 from ..clip import Clip
 from ..kinematics import forward_kinematics
@@ -49,7 +50,35 @@ def _pairs(contact: np.ndarray) -> np.ndarray:
     return (contact[1:] & contact[:-1]).astype(np.float64)
 
 
-def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted") -> np.ndarray:
+def smooth_correction(w: np.ndarray, corr_k: np.ndarray, smoothing: float) -> np.ndarray | None:
+    """(N, 3) correction velocities c: argmin sum_f,k w_fk |c_f - corr_fk|^2 + smoothing sum_f |c_f+1 - c_f|^2.
+
+    w: (N, K) contact weights; corr_k: (N, K, 3). One tridiagonal solve per coordinate
+    ((W + smoothing L) c = sum_k w_k corr_k, L the path Laplacian): between contacts c runs
+    linearly from one contact to the next, and at a change of planted foot it turns over a few
+    frames instead of in one (a step in the root's velocity is a spike of jerk). None when no
+    foot is ever in contact.
+    """
+    total = w.sum(axis=1)
+    if not np.any(total > 0):
+        return None
+    n = len(total)
+    rhs = np.einsum("fk,fkc->fc", w, corr_k)
+    if smoothing <= 0 or n < 2:
+        have = total > 0
+        steps = np.arange(n)
+        c = rhs[have] / total[have, None]
+        return np.stack([np.interp(steps, steps[have], c[:, i]) for i in range(3)], axis=-1)
+    lap = np.full(n, 2.0)
+    lap[0] = lap[-1] = 1.0
+    ab = np.zeros((3, n))
+    ab[0, 1:] = -smoothing          # super-diagonal
+    ab[1] = total + smoothing * lap
+    ab[2, :-1] = -smoothing         # sub-diagonal
+    return solve_banded((1, 1), ab, rhs)
+
+
+def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted", smoothing: float = 0.0) -> np.ndarray:
     """(F, J, 3) translations of O = ``target`` posed with ``rotations`` (F, J, 4); see the module docstring."""
     if mode not in MODES:
         raise ValueError(f"foot lock mode {mode!r}, expected one of {MODES}")
@@ -70,13 +99,9 @@ def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted") -> np.
         want = np.diff(pos_t[:, feet], axis=0)
     corr_k = want - u_o - v_root_t[:, None]                    # v_root,O - v_root,T per foot
     corr_k -= (corr_k @ up)[..., None] * up
-    total = w.sum(axis=1)
-    have = total > 0
-    if not np.any(have):
+    corr = smooth_correction(w, corr_k, smoothing)
+    if corr is None:
         return target.translations
-    corr = np.einsum("fk,fkc->fc", w, corr_k)[have] / total[have, None]
-    steps = np.arange(len(w))
-    corr = np.stack([np.interp(steps, steps[have], corr[:, c]) for c in range(3)], axis=-1)
     offset = np.concatenate([np.zeros((1, 3)), np.cumsum(corr, axis=0)], axis=0)  # world metres
     parent = int(target.skeleton.parents[r])
     if parent >= 0:  # into the parent's frame
