@@ -350,3 +350,29 @@ def test_a_dying_worker_fails_its_items_and_the_batch_goes_on(tree):
     with registered_plugin(batch_support, name="tiny-test-plugin"):
         again = _run(job, workers=2)
     assert {i for i, s in _status(again).items() if s == "done"} <= {i for i, s in st.items() if s == "failed"}
+
+
+def test_an_unreadable_manifest_rebuilds_its_directory_only(tree):
+    job = write_job(tree)
+    assert _run(job).exit_code == 0
+    (tree / "out/proud" / MANIFEST_NAME).write_text("{not json")
+    stream = io.StringIO()
+    res = _run(job, stream=stream)
+    assert res.exit_code == 0
+    assert "ignoring unreadable manifest" in stream.getvalue()
+    done = {i for i, s in _status(res).items() if s == "done"}
+    assert done == {f"proud/run_{t}_x{x}.usda" for t in "abc" for x in ("0.5", "1.0")}
+    assert json.loads((tree / "out/proud" / MANIFEST_NAME).read_text())["format_version"] == 1
+
+
+def test_stale_temporaries_of_a_killed_run_are_removed(tree):
+    job = write_job(tree)
+    assert _run(job).exit_code == 0
+    leftover = tree / "out/tired/.run_a_x1.0.abc123_9.usda"     # as atomic_output names them
+    leftover.write_text("half a layer")
+    unrelated = tree / "out/tired/.notes.usda"
+    unrelated.write_text("mine")
+    (tree / "out/tired/run_a_x1.0.usda").unlink()
+    res = _run(job)
+    assert [i for i, s in _status(res).items() if s == "done"] == ["tired/run_a_x1.0.usda"]
+    assert not leftover.exists() and unrelated.read_text() == "mine"

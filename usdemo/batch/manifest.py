@@ -65,6 +65,7 @@ class Manifest:
         self.path = self.dir / MANIFEST_NAME
         self.entries: dict[str, dict[str, Any]] = {}
         self.warning: str | None = None
+        self.unreadable = False     # a manifest was there but could not be read
         self.dirty = False
         if self.path.exists():
             try:
@@ -76,12 +77,14 @@ class Manifest:
                 # an unreadable manifest vouches for nothing: everything in this directory is redone
                 self.warning = f"{self.path}: ignoring unreadable manifest ({exc}); its outputs will be rebuilt"
                 self.entries = {}
+                self.unreadable = True
 
     def status(self, item: Item, force: bool = False) -> Status:
         name = Path(item.output).name
         entry = self.entries.get(name)
         exists = os.path.exists(item.output)
-        owned = entry is not None or not exists
+        # a directory whose manifest is unreadable is still the batch's: its files may be replaced
+        owned = entry is not None or not exists or self.unreadable
         if not exists:
             return Status(False, "output missing", owned)
         if force:
