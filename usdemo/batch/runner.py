@@ -247,9 +247,9 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
     """Run the job at ``job_path``; see the module docstring. Raises UsdemoError before any work."""
     opts = opts or BatchOptions()
     t0 = time.monotonic()
-    if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
-        prestart_local_pool()
     job = load_job(job_path)
+    if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
+        prestart_local_pool()   # its imports overlap the planning (input hashing)
     plan = build_plan(job)
     manifests = Manifests(plan.items)
     outcomes: dict[str, Outcome] = {}
