@@ -207,7 +207,8 @@ def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
     for ax, proj in zip(axes, projs):
         ax.set_title(_short(proj.label), fontsize=8)
         artists.append(_draw_figure(ax, proj, 0, half, bottom, top))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    clock = fig.text(0.01, 0.01, "", fontsize=8, ha="left", va="bottom")
 
     def draw(k: int) -> list:
         # move the existing artists (no redraw of axes): far faster than drawing each frame anew
@@ -216,9 +217,10 @@ def animation(clips: Sequence[Clip], labels: Sequence[str], out: str | os.PathLi
             pts = proj.xy[f]
             lines.set_segments(pts[proj.segments])
             dots.set_offsets(pts)
-        return [a for pair in artists for a in pair]
+        clock.set_text(f"t = {times[k]:.2f} s")
+        return [clock] + [a for pair in artists for a in pair]
 
-    anim = FuncAnimation(fig, draw, frames=n, blit=True)
+    anim = FuncAnimation(fig, draw, frames=n, blit=False)
     path = Path(out)
     try:
         with atomic_output(path, inputs=inputs, force=force) as tmp:
