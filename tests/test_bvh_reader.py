@@ -447,15 +447,6 @@ def test_bvh_warning_is_a_user_warning():
     assert issubclass(BvhWarning, UserWarning)
 
 
-def test_forward_kinematics_blocks_do_not_change_the_result(data_file):
-    from usdemo.kinematics import forward_kinematics
-    clip = read_clip(data_file(f"{QUIRKS}/pybvh__cmu_12_01_walk.bvh"))
-    pos, q = clip.world()
-    pos7, q7 = forward_kinematics(clip.skeleton.parents, clip.translations, clip.rotations, block=7)
-    np.testing.assert_array_equal(pos7, pos)
-    np.testing.assert_array_equal(q7, q)
-
-
 def test_braces_on_the_name_line_spaced_names_and_keyword_case(tmp_path):
     text = ("HIERARCHY\nROOT Hips {\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
             " JOINT Left Up Leg{\n  offset 1 0 0\n  channels 3 zrotation xrotation yrotation\n"

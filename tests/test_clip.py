@@ -91,3 +91,26 @@ def test_with_joints_keeps_ancestry():
 
 def test_paths_follow_hierarchy():
     assert chain().skeleton.paths() == ("root", "root/mid", "root/mid/tip")
+
+
+def test_forward_kinematics_of_a_branching_tree_matches_per_frame_composition():
+    rng = np.random.default_rng(3)
+    parents = np.array([-1, 0, 1, 1, 0, 4, 2])
+    n, f = len(parents), 5
+    t = rng.normal(size=(f, n, 3))
+    q = Rotation.random(f * n, random_state=4).as_quat().reshape(f, n, 4)
+    s = rng.uniform(0.5, 2.0, size=(f, n, 3))
+    skel = Skeleton(tuple("abcdefg"), parents, t[0], q[0])
+    pos, wq = Clip(skel, t, q, fps=24, scales=s).world()
+    for frame in range(f):
+        world = []
+        for j, p in enumerate(parents):
+            local = Rotation.from_quat(q[frame, j])
+            if p < 0:
+                world.append((t[frame, j], local))
+                continue
+            ppos, prot = world[p]
+            world.append((ppos + prot.apply(t[frame, j] * s[frame, p]), prot * local))
+        np.testing.assert_allclose(pos[frame], [w[0] for w in world], atol=1e-12)
+        np.testing.assert_allclose(rot.angle_between(wq[frame], np.array([w[1].as_quat() for w in world])),
+                                   0, atol=1e-6)

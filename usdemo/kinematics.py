@@ -7,38 +7,30 @@ from . import rotations as rot
 
 
 def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations: np.ndarray,
-                       scales: np.ndarray | None = None, *, block: int = 2048
-                       ) -> tuple[np.ndarray, np.ndarray]:
+                       scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """World positions and rotations of every joint at every frame.
 
     parents: (J,) ancestral order, -1 for roots.
     translations: (F, J, 3) joint-local translations.
-    rotations: (F, J, 4) joint-local quaternions (x, y, z, w).
+    rotations: (F, J, 4) joint-local unit quaternions (x, y, z, w) (not re-normalised here).
     scales: optional (F, J, 3) joint-local scales; a parent's scale scales its children's
       translations (expressed in the parent's rotated frame).
-    block: frames per block of work (a speed knob; the result does not depend on it).
-    Returns (positions (F, J, 3), rotations (F, J, 4)) in the clip's space.
+    Returns (positions (F, J, 3), rotations (F, J, 4)) in the clip's space. They are views of
+    joint-major arrays, so ``positions[:, j]`` is contiguous.
     """
-    translations = np.asarray(translations, dtype=np.float64)
-    rotations = np.asarray(rotations, dtype=np.float64)
-    f, j = translations.shape[:2]
-    pos = np.empty((f, j, 3))
-    wq = np.empty((f, j, 4))
-    parent_of = [int(p) for p in parents]
-    # Blocks of frames: a joint's column of a whole (F, J, k) clip is a strided gather that
-    # misses the cache at every frame; within a block of frames it stays in cache.
-    for f0 in range(0, f, block):
-        f1 = min(f, f0 + block)
-        tb, qb, pb, wb = translations[f0:f1], rotations[f0:f1], pos[f0:f1], wq[f0:f1]
-        sb = None if scales is None else scales[f0:f1]
-        for k, p in enumerate(parent_of):
-            if p < 0:
-                pb[:, k] = tb[:, k]
-                wb[:, k] = qb[:, k]
-                continue
-            offset = tb[:, k]
-            if sb is not None:
-                offset = offset * sb[:, p]
-            pb[:, k] = pb[:, p] + rot.rotate(wb[:, p], offset)
-            wb[:, k] = rot.compose(wb[:, p], qb[:, k])
-    return pos, wq
+    # Work joint-major: each joint's column over all frames is then one contiguous array, and
+    # the per-joint products run at memory speed instead of gathering a stride per frame.
+    tj = np.ascontiguousarray(np.moveaxis(np.asarray(translations, dtype=np.float64), 1, 0))
+    qj = np.ascontiguousarray(np.moveaxis(np.asarray(rotations, dtype=np.float64), 1, 0))
+    sj = None if scales is None else np.ascontiguousarray(np.moveaxis(np.asarray(scales, float), 1, 0))
+    pos = np.empty_like(tj)
+    wq = np.empty_like(qj)
+    for k, p in enumerate(int(p) for p in parents):
+        if p < 0:
+            pos[k] = tj[k]
+            wq[k] = qj[k]
+            continue
+        offset = tj[k] if sj is None else tj[k] * sj[p]
+        pos[k] = pos[p] + rot.rotate(wq[p], offset)
+        wq[k] = rot.compose_unit(wq[p], qj[k])
+    return np.moveaxis(pos, 0, 1), np.moveaxis(wq, 0, 1)

@@ -38,9 +38,16 @@ def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     nb = np.sqrt(np.einsum("...i,...i->...", b, b))[..., None]
     if not (np.all(na > 0) and np.all(nb > 0)):
         raise ValueError("Found zero norm quaternions in `quat`.")
-    a, b = a / na, b / nb
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return compose_unit(a / na, b / nb)
+
+
+def compose_unit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``compose`` for inputs already known to be unit quaternions (no normalisation, no checks).
+
+    The hot path of forward kinematics, where every input comes from a validated Clip.
+    """
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack([aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw,
@@ -56,13 +63,22 @@ def inverse(q: np.ndarray) -> np.ndarray:
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by quaternions ``q`` (..., 4), broadcast over leading axes."""
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4), broadcast over leading axes.
+
+    Closed form ``v + w t + u x t`` with ``u = q.xyz``, ``t = 2 u x v``: the same result as
+    ``Rotation.apply`` (to rounding), without building a Rotation object per call, which
+    dominated forward kinematics.
+    """
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
-    qb = np.array(np.broadcast_to(q, shape + (4,))).reshape(-1, 4)
-    vb = np.array(np.broadcast_to(v, shape + (3,))).reshape(-1, 3)
-    return Rotation.from_quat(qb).apply(vb).reshape(shape + (3,))
+    ux, uy, uz, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    tx = 2.0 * (uy * vz - uz * vy)
+    ty = 2.0 * (uz * vx - ux * vz)
+    tz = 2.0 * (ux * vy - uy * vx)
+    return np.stack([vx + w * tx + (uy * tz - uz * ty),
+                     vy + w * ty + (uz * tx - ux * tz),
+                     vz + w * tz + (ux * ty - uy * tx)], axis=-1)
 
 
 def from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
