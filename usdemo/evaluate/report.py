@@ -53,6 +53,12 @@ def median(values: Iterable[Any]) -> float:
     return float(np.median(v)) if v else float("nan")
 
 
+def _wins(rows: Sequence[dict[str, Any]]) -> str:
+    """``k/n``: cases where the method's O is closer to G than T is (gap closed > 0)."""
+    vals = _finite(r["gap_closed"] for r in rows)
+    return f"{sum(v > 0 for v in vals)}/{len(rows)}"
+
+
 def _mean(values: Iterable[Any]) -> float:
     v = _finite(values)
     return float(np.mean(v)) if v else float("nan")
@@ -114,13 +120,14 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
       "difference). The ceiling is what a second real take of G reaches (1 - floor / d(T, G)).\n")
 
     w("\n## Median share of the gap closed\n\n")
-    head = ["method", "all cases"] + groups
+    head = ["method", "all cases"] + groups + ["cases closer to G than T"]
     body = [[m, _med_cell([r for r in rows if r["method"] == m], "gap_closed")]
             + [_med_cell([r for r in rows if r["method"] == m and r["group"] == g], "gap_closed") for g in groups]
+            + [_wins([r for r in rows if r["method"] == m])]
             for m in methods]
     body.append(["(ceiling: a second take of G)", _med_cell([r for r in rows if r["method"] == "identity"], "ceiling")]
                 + [_med_cell([r for r in rows if r["method"] == "identity" and r["group"] == g], "ceiling")
-                   for g in groups])
+                   for g in groups] + [""])
     w(_table(head, body) + "\n")
 
     w("\n## Median share of the gap closed, per style\n\n")
