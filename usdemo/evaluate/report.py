@@ -66,7 +66,7 @@ def _mean(values: Iterable[Any]) -> float:
 
 def _fmt(x: Any, digits: int = 2) -> str:
     if isinstance(x, str):
-        return x
+        return x.replace("|", "\\|")  # a case name must not split a Markdown table cell
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
     if isinstance(x, float):
