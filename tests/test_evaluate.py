@@ -215,6 +215,17 @@ def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
                  "--no-plots", "--subset", "1"]) == 0
 
 
+def test_intensity_zero_gives_the_target(tmp_path, synth):
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    out = tmp_path / "rep"
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "--intensity", "0", "-o", str(out),
+                 "--no-plots"]) == 0
+    with open(out / "results.csv", newline="") as fh:
+        rows = {r["method"]: r for r in csv.DictReader(fh)}
+    assert float(rows["variance-bbox"]["gap_closed"]) == pytest.approx(0.0, abs=1e-9)
+    assert rows["variance-bbox"]["d_OG"] == rows["identity"]["d_OG"]
+
+
 def test_unknown_estimator_fails_before_running(tmp_path, synth, capsys):
     f = _case_file(tmp_path / "c.toml", synth, n=1)
     assert main(["evaluate", str(f), "--estimator", "nope", "-o", str(tmp_path / "rep")]) == 1

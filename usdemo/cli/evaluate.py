@@ -9,6 +9,7 @@ estimator crashed on some case (any other exception; the report lists it) or on 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -36,6 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                       help="run only N cases, spread over groups and styles")
     size.add_argument("--quick", action="store_true",
                       help=f"run {QUICK_CASES} cases spread over groups and styles (for CI)")
+    p.add_argument("--intensity", type=float, metavar="S",
+                   help="apply every component at this intensity instead of the cases' own (default 1)")
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
     p.add_argument("--no-dtw", action="store_true", help="skip the DTW alignment errors")
     p.add_argument("--force", action="store_true", help="replace report files that exist")
@@ -64,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
                 raise UsdemoError(f"case name {c.name!r} appears in {seen[c.name]} and {c.source}")
             seen[c.name] = c.source
             cases.append(c)
+    if args.intensity is not None:
+        from ..emotion_transfer import check_intensity
+        s = check_intensity(args.intensity)
+        cases = [dataclasses.replace(c, intensity=s) for c in cases]
     n = QUICK_CASES if args.quick else args.subset
     if n:
         cases = case_mod.subset(cases, n)
