@@ -40,7 +40,7 @@ from ..method import quat
 from ..method import timing as retiming
 from ..records import EstimatorSpec
 from ..rotations import make_continuous
-from ..styletransfer import deviation, footlock, frames, timing
+from ..styletransfer import deviation, footik, footlock, frames, timing
 
 NAME = "posture-amplitude"
 VERSION = "1"
@@ -60,6 +60,8 @@ PARAMS: dict[str, tuple[Any, str]] = {
                              "T plants them, 'off' = the root keeps T's path"),
     "foot_smoothing": (0.5, "frames^2: weight of the root correction's smoothness against its contacts "
                             "(0 = exact contacts, linear between)"),
+    "foot_ik": (True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
+    "foot_ik_max": (0.05, "metres: the IK moves an ankle at most this far"),
     "min_amplitude": (0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1"),
     "max_ratio": (3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]"),
 }
@@ -202,6 +204,8 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
                                     axis=0)
         if p["foot_lock"] != "off":
             translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
+        if p["foot_ik"]:
+            rotations = make_continuous(footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
     meta = dict(target.metadata)
     meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},
                                  "passthrough_joints": [n for n in target.joints if n not in pos],

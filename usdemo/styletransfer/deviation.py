@@ -41,7 +41,8 @@ def deviations(q: np.ndarray, mean: np.ndarray) -> np.ndarray:
 
 def second_moment(d: np.ndarray) -> np.ndarray:
     """(J, 3, 3) mean outer product of deviations d (F, J, 3), rad^2."""
-    return np.einsum("fji,fjk->jik", d, d) / max(1, d.shape[0])
+    dj = np.ascontiguousarray(np.moveaxis(d, 1, 0))      # (J, F, 3): a batched BLAS product
+    return np.matmul(dj.transpose(0, 2, 1), dj) / max(1, d.shape[0])
 
 
 def amplitude_map(c_b: np.ndarray, c_e: np.ndarray, *, min_amplitude: float, max_ratio: float,
