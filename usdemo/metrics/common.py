@@ -14,8 +14,8 @@ Conventions (every metric follows them):
 from __future__ import annotations
 
 import re
+import weakref
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -48,6 +48,28 @@ def up_vector(clip: Clip) -> np.ndarray:
     return v
 
 
+class _PerClip:
+    """A cache keyed by clip object that forgets a clip when it is garbage collected.
+
+    Clips are immutable and hash by identity, so a value computed from a clip stays valid for
+    the clip's lifetime; weak keys keep the cache from holding clips alive.
+    """
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.values: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    def __call__(self, clip: Clip):
+        try:
+            return self.values[clip]
+        except KeyError:
+            value = self.values[clip] = self.fn(clip)
+            return value
+
+    def cache_clear(self) -> None:
+        self.values.clear()
+
+
 def world_m(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     """World joint positions in metres (F, J, 3) and world rotations (F, J, 4), read-only.
 
@@ -57,7 +79,7 @@ def world_m(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     return _world_cached(clip)
 
 
-@lru_cache(maxsize=32)
+@_PerClip
 def _world_cached(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     pos, q = clip.world()
     pos = pos * clip.meters_per_unit
@@ -118,8 +140,8 @@ def body(clip: Clip) -> Body:
     return _body_cached(clip)
 
 
-@lru_cache(maxsize=64)
-def _body_cached(clip: Clip) -> Body:  # Clip hashes by identity (eq=False)
+@_PerClip
+def _body_cached(clip: Clip) -> Body:
     return _find_body(clip)
 
 
