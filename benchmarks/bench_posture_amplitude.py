@@ -2,13 +2,22 @@
 
     python benchmarks/bench_posture_amplitude.py [--cycles 4 40 400] [--repeat 3]
     USDEMO_DATA=/work/shared/data python benchmarks/bench_posture_amplitude.py --bandai
+    USDEMO_DATA=/work/shared/data python benchmarks/bench_posture_amplitude.py --ablation [--subset 40]
 
 Synthetic: the 22-joint humanoid of :mod:`usdemo.samples` (neutral walk B, tired walk E, neutral
 run T) with ``--cycles`` gait cycles each (400 cycles: about 13,000 frames for B). --bandai adds
-the real dataset-2 case walk normal/exhausted 001 -> run normal 001 (273, 289 and 200 frames).
+the real dataset-2 case walk normal/exhausted 001 -> run normal 001 (273, 289 and 68 frames).
 For each estimator: extract (B, E), apply (onto T) and, for posture-amplitude, apply without the
-foot lock, which is its costliest step (forward kinematics of O). Wall-clock seconds, best of
+foot lock and leg IK, its costliest steps (forward kinematics of O, once for the root and once
+per leg). Wall-clock seconds, best of
 ``--repeat``; the ratio column is posture-amplitude's extract + apply over variance-bbox's.
+
+--ablation: the quality table of docs/method.md. The shipped case files
+(benchmarks/cases/bandai-dataset-*.toml; ``--subset N`` of them, spread over groups and styles
+as ``usdemo evaluate --subset`` does) are run through ``usdemo.evaluate.runner`` with
+posture-amplitude at its defaults and with one parameter changed per row (:data:`ABLATION`).
+Columns: median share of the gap closed (all cases and per group), the median distance terms,
+the median foot skating and jerk of O (T's beside) and the median |ln(period_O / period_G)|.
 """
 from __future__ import annotations
 
@@ -21,6 +30,70 @@ from pathlib import Path
 
 from usdemo import api
 from usdemo.testing import humanoid_clips
+
+
+#: row label -> params changed from the defaults (one choice at a time)
+ABLATION: dict[str, dict] = {
+    "defaults": {},
+    "posture=false": {"posture": False},
+    "posture_weight=1": {"posture_weight": 1.0},
+    "amplitude=none": {"amplitude": "none"},
+    "amplitude=isotropic": {"amplitude": "isotropic"},
+    "amplitude_weight=1": {"amplitude_weight": 1.0},
+    "posture_weight=1, amplitude_weight=1": {"posture_weight": 1.0, "amplitude_weight": 1.0},
+    "timing=period": {"timing": "period"},
+    "timing=eq9": {"timing": "eq9"},
+    "foot_lock=off, foot_ik=false": {"foot_lock": "off", "foot_ik": False},
+    "foot_lock=target, foot_ik=false": {"foot_lock": "target", "foot_ik": False},
+    "foot_ik=false": {"foot_ik": False},
+    "foot_smoothing=0": {"foot_smoothing": 0.0},
+    "foot_smoothing=4": {"foot_smoothing": 4.0},
+    "foot_ik_max=1 (uncapped)": {"foot_ik_max": 1.0},
+}
+
+
+def ablation(subset: int) -> int:
+    import dataclasses
+    import math
+
+    import numpy as np
+
+    from usdemo.evaluate import cases as case_mod
+    from usdemo.evaluate import runner
+
+    here = Path(__file__).resolve().parent / "cases"
+    cases = [c for f in sorted(here.glob("bandai-dataset-*.toml")) for c in case_mod.load_cases(f)]
+    cases = case_mod.subset(cases, subset) if subset else cases
+    groups = list(dict.fromkeys(c.group for c in cases))
+    cache = runner._Cache(None)
+    med = lambda xs: float(np.nanmedian(np.array(xs, dtype=float))) if len(xs) else math.nan  # noqa: E731
+    print(f"{len(cases)} cases; medians over them")
+    print("| params | gap, all | " + " | ".join(groups) + " | sigma | box | posture | lean | skating O (m/s) "
+          "| jerk O (m/s³) | abs ln(P_O/P_G) |")
+    print("|---|" + "---:|" * (len(groups) + 9))
+    t_rows: list[dict] = []
+    for label, params in ABLATION.items():
+        rows = []
+        for c in cases:
+            c = dataclasses.replace(c, params={"posture-amplitude": params})
+            res = runner.run_case(c, ["posture-amplitude"], cache, dtw=False).rows
+            rows += [r for r in res if r["method"] == "posture-amplitude"]
+            if label == "defaults":  # the identity baseline, once
+                t_rows += [r for r in res if r["method"] == "identity"]
+        per = [abs(math.log(r["period_O_s"] / r["period_G_s"])) for r in rows
+               if r["period_O_s"] > 0 and r["period_G_s"] > 0]
+        cells = [med([r["gap_closed"] for r in rows])]
+        cells += [med([r["gap_closed"] for r in rows if r["group"] == g]) for g in groups]
+        cells += [med([r[k] for r in rows]) for k in ("sigma_term", "box_term", "posture_term", "lean_term")]
+        cells += [med([r["skating_O_mps"] for r in rows]), med([r["jerk_O_mps3"] for r in rows]), med(per)]
+        fmt = ["{:+.3f}"] * (1 + len(groups)) + ["{:.2f}"] * 4 + ["{:.3f}", "{:.0f}", "{:.3f}"]
+        print(f"| {label} | " + " | ".join(f.format(v) for f, v in zip(fmt, cells)) + " |", flush=True)
+    per_t = [abs(math.log(r["period_O_s"] / r["period_G_s"])) for r in t_rows if r["period_O_s"] > 0 and r["period_G_s"] > 0]
+    print("| (identity: O = T) | +0.000 | " + " | ".join("+0.000" for _ in groups) + " | "
+          + " | ".join(f"{med([r[k] for r in t_rows]):.2f}" for k in ("sigma_term", "box_term", "posture_term", "lean_term"))
+          + f" | {med([r['skating_O_mps'] for r in t_rows]):.3f} | {med([r['jerk_O_mps3'] for r in t_rows]):.0f} "
+          f"| {med(per_t):.3f} |")
+    return 0
 
 
 def best(fn, repeat: int) -> float:
@@ -42,7 +115,7 @@ def measure(label: str, b, e, t, repeat: int) -> list[str]:
         times[est] = ex + ap
         extra = ""
         if est == "posture-amplitude":
-            extra = f"{best(lambda: api.apply(c, t, params={'foot_lock': 'off'}), repeat):.3f}"
+            extra = f"{best(lambda: api.apply(c, t, params={'foot_lock': 'off', 'foot_ik': False}), repeat):.3f}"
         rows.append((label, est, ex, ap, extra))
     ratio = times["posture-amplitude"] / times["variance-bbox"]
     return [f"| {lab} | {est} | {ex:.3f} | {ap:.3f} | {extra or '–'} | "
@@ -54,9 +127,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cycles", type=float, nargs="+", default=[4, 40, 400])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--bandai", action="store_true", help="add the real dataset-2 case (needs USDEMO_DATA)")
+    ap.add_argument("--ablation", action="store_true", help="the quality ablation table instead (needs USDEMO_DATA)")
+    ap.add_argument("--subset", type=int, default=40, help="--ablation: cases to run (0 = all 132)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
-    print("| clips (frames B/E/T) | estimator | extract (s) | apply (s) | apply, no foot lock (s) | ratio |")
+    if args.ablation:
+        if not os.environ.get("USDEMO_DATA"):
+            print("--ablation needs USDEMO_DATA", file=sys.stderr)
+            return 1
+        return ablation(args.subset)
+    print("| clips (frames B/E/T) | estimator | extract (s) | apply (s) | apply, no foot lock or IK (s) | ratio |")
     print("|---|---|---:|---:|---:|---:|")
     for n in args.cycles:
         b, e, t = humanoid_clips(n_cycles=n)
