@@ -1,9 +1,10 @@
 """Executors: where tasks run. One small interface, three implementations.
 
 ``InProcess``   runs each task when submitted, in this process (``--workers 1``; debuggable).
-``LocalPool``   a process pool (``concurrent.futures``) with the ``forkserver`` start method on
-                POSIX (``spawn`` elsewhere): workers start from a clean interpreter, never a fork of
-                a process that already runs USD's or numpy's threads. Default: one worker per core.
+``LocalPool``   a process pool (``concurrent.futures``). Start method (:func:`start_method`):
+                ``fork`` from a single-threaded coordinator that has not loaded USD (the CLI),
+                else ``forkserver`` (a clean, warm server; never a fork of a process running
+                USD's threads), else ``spawn``. Default: one worker per core.
 ``Dask``        ``dask.distributed`` (the ``usdemo[dask]`` extra, imported only here): a client of
                 the scheduler at ``--scheduler ADDRESS``, or of a ``LocalCluster`` started for
                 the run (``workers`` processes, one thread each; ``processes=False`` for threads).
@@ -19,11 +20,12 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import sys
+import threading
 from collections.abc import Iterable
 from typing import Any
 
 from ..errors import UsdemoError
-from .tasks import ItemResult, Task, init_worker, run_task
+from .tasks import ItemResult, Task, init_worker, run_task, warm_up
 
 EXECUTORS = ("local", "dask")
 
@@ -110,8 +112,18 @@ class InProcess:
         self.cancel()
 
 
-def _pool_context() -> Any:
-    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+def start_method() -> str:
+    """``fork`` when this process is single-threaded and has not loaded USD (the ``usdemo batch``
+    coordinator only plans and hashes): workers start at once, sharing its imports. Otherwise
+    (a process that runs USD or other threads, e.g. a test session or a DCC) ``forkserver``,
+    whose workers fork from a clean, warm server; ``spawn`` where neither exists."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and "pxr" not in sys.modules and threading.active_count() == 1:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
+
+
+def _pool_context(method: str) -> Any:
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":
         # the fork server imports this once; every worker forked from it starts warm
@@ -120,9 +132,9 @@ def _pool_context() -> Any:
 
 
 def prestart_local_pool() -> None:
-    """Start the fork server now, so its imports overlap the coordinator's planning and hashing."""
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        _pool_context()
+    """Start the fork server (if the pool will use one) now, so its imports overlap the planning."""
+    if start_method() == "forkserver":
+        _pool_context("forkserver")
         from multiprocessing import forkserver
         forkserver.ensure_running()
 
@@ -132,9 +144,15 @@ class LocalPool:
 
     def __init__(self, workers: int):
         self.workers = workers
-        self._ctx = _pool_context()
+        self.start_method = start_method()
+        self._ctx = _pool_context(self.start_method)
         self.pool = self._new_pool()
         self._futures: list[cf.Future] = []
+
+    def warm(self) -> None:
+        """Start the workers now, so that their imports overlap the coordinator's planning."""
+        for _ in range(self.workers):
+            self.pool.submit(warm_up)
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx, initializer=init_worker)

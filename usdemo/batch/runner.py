@@ -30,7 +30,7 @@ from typing import Any, TextIO
 
 from ..errors import OutputError
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
-from .jobfile import load_job
+from .jobfile import Job, load_job
 from .manifest import Manifests, stale_temporaries_of
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
 from .progress import Progress
@@ -248,8 +248,20 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
     opts = opts or BatchOptions()
     t0 = time.monotonic()
     job = load_job(job_path)
+    early = None
     if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
-        prestart_local_pool()   # its imports overlap the planning (input hashing)
+        # start the pool now: the workers' imports (pxr, plugins) overlap the planning (hashing)
+        prestart_local_pool()
+        early = make_executor(opts.executor, opts.workers)
+        early.warm()
+    try:
+        return _run_job(job, opts, t0, early)
+    finally:
+        if early is not None:
+            early.close()   # a no-op when _run_job used and closed it
+
+
+def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any) -> BatchResult:
     plan = build_plan(job)
     manifests = Manifests(plan.items)
     outcomes: dict[str, Outcome] = {}
@@ -296,7 +308,7 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
         ex = None
         with _ctrl_c_policy(lambda: run.stop_now(ex)):
             try:
-                ex = make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
+                ex = early or make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
                 ex_name, workers = ex.name, ex.workers
                 interrupted = run.execute(ex, tasks)
             except KeyboardInterrupt:  # before execute could handle it (starting the executor)

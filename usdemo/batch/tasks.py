@@ -91,6 +91,14 @@ def init_worker() -> None:
         raise SystemExit(128 + signum)
 
     signal.signal(signal.SIGTERM, _term)
+    try:  # load pxr and the plugins now (already done in a warm fork server)
+        importlib.import_module("usdemo.batch.warm")
+    except Exception:  # noqa: BLE001 - the first task reports whatever is really broken
+        pass
+
+
+def warm_up() -> None:
+    """A no-op task: submitting it makes a pool start its workers (and their imports) early."""
 
 
 def _relocated(clip: Clip, inp: Input) -> Clip:
