@@ -307,3 +307,44 @@ def test_real_same_pair_is_identity(bandai):
     o = api.transfer(b, b, t, estimator=pa.NAME)[0]
     np.testing.assert_array_equal(o.rotations, t.rotations)
     np.testing.assert_array_equal(o.translations, t.translations)
+
+
+def test_cli_extract_apply_and_bad_param(tmp_path, capsys):
+    """The estimator works through the commands like any other (--estimator, --param)."""
+    from usdemo.cli import main
+    b, e, t = humanoid_clips()
+    paths = {}
+    for name, clip in (("B", b), ("E", e), ("T", t)):
+        paths[name] = api.write_clip(clip, tmp_path / f"{name}.usda")
+    comp = tmp_path / "tired.emotion.usda"
+    assert main(["extract", "--estimator", pa.NAME, "--neutral", str(paths["B"]), "--emotional", str(paths["E"]),
+                 "-o", str(comp)]) == 0
+    out = tmp_path / "O.usda"
+    assert main(["apply", str(comp), str(paths["T"]), "-o", str(out), "--param", "posture_weight=1"]) == 0
+    o = api.read_clip(out)
+    assert o.n_frames == t.n_frames
+    assert _max_angle(o.rotations, t.rotations) > 0.01
+    capsys.readouterr()
+    assert main(["apply", str(comp), str(paths["T"]), "-o", str(tmp_path / "O2.usda"), "--param", "timing=fast"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["usdemo: error: posture-amplitude parameter timing='fast': expected one of period, eq9, none"]
+    assert not (tmp_path / "O2.usda").exists()
+
+
+def test_any_skeleton_not_only_bipeds():
+    """A plain chain (no pelvis, no legs): local rotations throughout, no foot lock, energy timing."""
+    from usdemo.testing import swinging_chain
+    b = swinging_chain(n_joints=4, amplitude=20.0, posture=0.0)
+    e = swinging_chain(n_joints=4, amplitude=30.0, posture=10.0)
+    t = swinging_chain(n_joints=4, amplitude=15.0, period=0.7, posture=-5.0)
+    assert api.apply(api.extract(b, b, estimator=pa.NAME), t).rotations.tolist() == t.rotations.tolist()
+    c = api.extract(b, e, estimator=pa.NAME)
+    assert c.extra["timing_from"] == "energy" and c.extra["pelvis"] is None
+    o = api.apply(c, t, params={"posture_weight": 1.0, "amplitude_weight": 1.0})
+    assert np.all(np.isfinite(o.rotations))
+    np.testing.assert_array_equal(o.translations, t.translations)
+    # mean posture moves by the 10 degree offset, the swing grows 1.5x about its own axis
+    x = np.degrees(2 * np.arctan2(o.rotations[..., 0], o.rotations[..., 3]))
+    x_t = np.degrees(2 * np.arctan2(t.rotations[..., 0], t.rotations[..., 3]))
+    np.testing.assert_allclose(x.mean(axis=0) - x_t.mean(axis=0), 10.0, atol=0.3)
+    np.testing.assert_allclose(x.std(axis=0) / x_t.std(axis=0), 1.5, rtol=0.02)

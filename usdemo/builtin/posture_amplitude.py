@@ -139,7 +139,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
         estimator=NAME, estimator_version=VERSION, joints=neutral.joints,
         values={"offset": offset, "amp": amp, "gains": gains},
         frame_ratio=ratio, params=p, fallbacks=fallbacks,
-        extra={"timing_from": how, "pelvis": neutral.joints[fb.pelvis],
+        extra={"timing_from": how, "pelvis": neutral.joints[fb.pelvis] if fb.pelvis >= 0 else None,
                "eq9_ratio": (emotional.n_frames / emotional.fps) / (neutral.n_frames / neutral.fps),
                "frames": {"neutral": neutral.n_frames, "emotional": emotional.n_frames}})
 
@@ -202,9 +202,10 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         # joints not rebuilt are copied bit for bit (to_local recomputes the pelvis)
         rotations = make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
                                     axis=0)
-        if p["foot_lock"] != "off":
+        feet = pf.pelvis >= 0  # foot lock and IK need a biped's landmarks
+        if feet and p["foot_lock"] != "off":
             translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
-        if p["foot_ik"]:
+        if feet and p["foot_ik"]:
             rotations = make_continuous(footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
     meta = dict(target.metadata)
     meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..clip import Clip
+from ..errors import UsdemoError
 from ..method import quat
 from ..metrics import common
 from ..metrics.style import heading_yaw
@@ -36,13 +37,25 @@ class PostureFrames:
     above: np.ndarray
 
 
+def biped(clip: Clip) -> common.Body | None:
+    """The clip's landmarks, or None for a skeleton without a pelvis and two legs (a chain, a prop)."""
+    try:
+        return common.body(clip)
+    except UsdemoError:
+        return None
+
+
 def posture_frames(clip: Clip) -> PostureFrames:
-    """The :class:`PostureFrames` of ``clip``."""
-    b = common.body(clip)
+    """The :class:`PostureFrames` of ``clip``; without a biped (:func:`biped`) every joint is local."""
+    b = biped(clip)
+    ident = np.tile([0.0, 0.0, 0.0, 1.0], (clip.n_frames, 1))
+    if b is None:
+        return PostureFrames(q=np.array(clip.rotations), pelvis=-1, heading=ident, parent_world=ident,
+                             above=np.zeros(clip.n_joints, dtype=bool))
     _, wq = common.world_m(clip)
     pelvis = b.pelvis
     parent = int(clip.skeleton.parents[pelvis])
-    parent_world = np.array(wq[:, parent]) if parent >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (clip.n_frames, 1))
+    parent_world = np.array(wq[:, parent]) if parent >= 0 else ident
     heading = heading_yaw(clip)
     q = np.array(clip.rotations)
     rel = quat.mul(quat.conj(heading), wq[:, pelvis])
@@ -66,5 +79,7 @@ def to_local(frames: PostureFrames, q: np.ndarray) -> np.ndarray:
     """
     out = np.array(q)
     p = frames.pelvis
+    if p < 0:
+        return out
     out[:, p] = quat.normalize(quat.mul(quat.conj(frames.parent_world), quat.mul(frames.heading, q[:, p])))
     return out

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..clip import Clip
+from ..errors import UsdemoError
 from ..method import quat
 from ..metrics.timing import gait_period
 
@@ -38,9 +39,17 @@ def energy_duration(clip: Clip, energy_share: float = ENERGY_SHARE) -> float:
     return float(active[-1] - active[0] + 1) / clip.fps
 
 
+def _period(clip: Clip) -> float:
+    """The gait period, NaN when there is none or the skeleton has no legs to find it from."""
+    try:
+        return gait_period(clip)
+    except UsdemoError:
+        return math.nan
+
+
 def speed_ratio(neutral: Clip, emotional: Clip, max_ratio: float) -> tuple[float, str]:
     """(ratio, how): ``how`` is "period" or "energy" (module docstring)."""
-    p_b, p_e = gait_period(neutral), gait_period(emotional)
+    p_b, p_e = _period(neutral), _period(emotional)
     if math.isfinite(p_b) and math.isfinite(p_e) and p_b > 0 and p_e > 0:
         ratio, how = p_e / p_b, "period"
     else:
