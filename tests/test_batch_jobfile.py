@@ -170,3 +170,12 @@ def test_key_locator_handles_arrays_strings_inline_tables_and_array_tables():
     assert loc.locate(("apply", 1, "params", "k")) == (15, 1)
     assert loc.locate(("apply", 0, "fake")) == (7, 1)          # inside the string: not a key
     assert loc.locate(("nowhere",)) == (None, None)
+
+
+def test_parameter_values_are_checked_and_defaults_are_located(tree):
+    text = _job(**{'estimator = "variance-bbox"': 'estimator = "variance-bbox"\nparams = { max_ratio = "lots" }'})
+    e = _reject(tree, text, "max_ratio")
+    assert e.line == _line_of(text, "max_ratio")        # in [defaults], not the component's header
+    text = _job(**{'estimator = "variance-bbox"': 'estimator = "nope"'})
+    e = _reject(tree, text, "unknown estimator 'nope'")
+    assert e.line == _line_of(text, 'estimator = "nope"')

@@ -32,6 +32,7 @@ from ..errors import UsdemoError
 from ..plugins import PluginHost, get_host
 from .jobfile import ApplySpec, ComponentSpec, Job, Options
 
+DEFAULT_ESTIMATOR = "variance-bbox"
 COMPONENT_SUFFIXES = (".usda", ".usdc", ".usd")
 OVER_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
 
@@ -178,21 +179,29 @@ class _Planner:
             raise self.job.error(f"joint map: {exc}", key + ("joint_map",)) from None
         return inp.path, inp.sha256
 
+    def where(self, key: tuple, *names: str) -> tuple:
+        """``key + names`` if the job defines it there, else the [defaults] key it inherits."""
+        if key + names in self.job.locator.where or ("defaults", *names) not in self.job.locator.where:
+            return key + names
+        return ("defaults", *names)
+
     def estimator(self, opts: Options, key: tuple) -> tuple[str, Any]:
-        name = opts.estimator or "variance-bbox"
+        name = opts.estimator or DEFAULT_ESTIMATOR
         try:
             spec = self.host.by_name("estimator", name)
         except UsdemoError as exc:
-            raise self.job.error(exc.message, key + ("estimator",)) from None
+            raise self.job.error(exc.message, self.where(key, "estimator")) from None
         self.check_params(spec, opts.params, key)
         return name, spec
 
     def check_params(self, spec: Any, params: Mapping[str, Any], key: tuple) -> None:
-        known = spec.default_params
-        for k in params:
-            if k not in known:
-                raise self.job.error(f"estimator {spec.name!r} has no parameter {k!r} (known: "
-                                     f"{', '.join(known) or 'none'})", key + ("params", k))
+        """Unknown names and values of the wrong type fail here, before any work."""
+        from ..emotion_transfer import resolve_params
+        for k, v in params.items():
+            try:
+                resolve_params(spec, {k: v})
+            except UsdemoError as exc:
+                raise self.job.error(exc.message, self.where(key, "params", k)) from None
 
     def output(self, rel: str, key: tuple) -> Path:
         p = Path(rel)
