@@ -3,5 +3,6 @@
 frames     the rotations statistics are taken on: joint-local, the pelvis heading-free
 deviation  each joint's mean posture and its frames' deviations from it (tangent vectors)
 timing     the speed ratio from gait periods (or motion-energy durations)
-footlock   the root translation corrected so that feet planted in the target stay planted
+footlock   the root translation corrected so that feet O plants do not slide
+footik     two-bone leg IK that holds each planted foot after the root correction
 """
