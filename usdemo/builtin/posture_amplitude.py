@@ -35,6 +35,8 @@ import numpy as np
 from ..clip import Clip
 from ..emotion import EmotionComponent
 from ..errors import PluginError, UsdemoError
+from ..estimator_params import Param, defaults, require_frames, require_same_joints, stored_params
+from ..estimator_params import resolve_params as _resolve
 from ..hookspecs import hookimpl
 from ..method import quat
 from ..method import timing as retiming
@@ -47,67 +49,38 @@ VERSION = "1"
 MIN_FRAMES = 3
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
-#: parameter -> (default, description)
-PARAMS: dict[str, tuple[Any, str]] = {
-    "posture": (True, "add the change of mean posture P = M_E M_B^-1"),
-    "posture_weight": (0.5, "share of P applied (an exponent: 0 = none, 1 = E's full offset)"),
-    "amplitude": ("principal", "'principal' = per-axis deviation gains in B's principal axes, "
-                               "'isotropic' = one gain per joint, 'none' = keep T's amplitude"),
-    "amplitude_weight": (0.3, "share of the amplitude change applied (an exponent on K)"),
-    "timing": ("none", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
-                         "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing"),
-    "foot_lock": ("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
-                             "T plants them, 'off' = the root keeps T's path"),
-    "foot_smoothing": (0.5, "frames^2: weight of the root correction's smoothness against its contacts "
-                            "(0 = exact contacts, linear between)"),
-    "foot_ik": (True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
-    "foot_ik_max": (0.05, "metres: the IK moves an ankle at most this far"),
-    "min_amplitude": (0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1"),
-    "max_ratio": (3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]"),
+#: parameter -> Param(default, description, checks)
+PARAMS: dict[str, Param] = {
+    "posture": Param(True, "add the change of mean posture P = M_E M_B^-1"),
+    "posture_weight": Param(0.5, "share of P applied (an exponent: 0 = none, 1 = E's full offset)", minimum=0.0),
+    "amplitude": Param("principal", "'principal' = per-axis deviation gains in B's principal axes, "
+                                    "'isotropic' = one gain per joint, 'none' = keep T's amplitude",
+                       choices=("principal", "isotropic", "none")),
+    "amplitude_weight": Param(0.3, "share of the amplitude change applied (an exponent on K)", minimum=0.0),
+    "timing": Param("none", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
+                            "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing",
+                    choices=("period", "eq9", "none")),
+    "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
+                                  "T plants them, 'off' = the root keeps T's path",
+                       choices=("planted", "target", "off")),
+    "foot_smoothing": Param(0.5, "frames^2: weight of the root correction's smoothness against its contacts "
+                                 "(0 = exact contacts, linear between)", minimum=0.0),
+    "foot_ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
+    "foot_ik_max": Param(0.05, "metres: the IK moves an ankle at most this far", minimum=0.0),
+    "min_amplitude": Param(0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1",
+                           minimum=0.0, above=True),
+    "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
 }
-DEFAULT_PARAMS = {k: v for k, (v, _) in PARAMS.items()}
-_CHOICES = {"amplitude": ("principal", "isotropic", "none"), "timing": ("period", "eq9", "none"),
-            "foot_lock": ("planted", "target", "off")}
-_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+DEFAULT_PARAMS = defaults(PARAMS)
 
 
 def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
     """Defaults overridden by each layer in turn, coerced and checked (a UsdemoError names the key)."""
-    out = dict(DEFAULT_PARAMS)
-    for layer in layers:
-        for key, raw in (layer or {}).items():
-            if key not in PARAMS:
-                raise UsdemoError(f"estimator {NAME!r} has no parameter {key!r} (known: {', '.join(PARAMS)})")
-            out[key] = raw
-    for key, raw in out.items():
-        if key in _CHOICES:
-            if str(raw) not in _CHOICES[key]:
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected one of {', '.join(_CHOICES[key])}")
-            out[key] = str(raw)
-        elif isinstance(DEFAULT_PARAMS[key], bool):
-            if isinstance(raw, str) and raw.lower() in _TRUE + _FALSE:
-                raw = raw.lower() in _TRUE
-            if not isinstance(raw, (bool, np.bool_)):
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected true or false")
-            out[key] = bool(raw)
-        else:
-            try:
-                val = float(raw)
-            except (TypeError, ValueError):
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number") from None
-            need = {"max_ratio": (val >= 1.0, ">= 1"), "min_amplitude": (val > 0.0, "> 0")}.get(
-                key, (val >= 0.0, ">= 0"))
-            if not (math.isfinite(val) and need[0]):
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number {need[1]}")
-            out[key] = val
-    return out
+    return _resolve(NAME, PARAMS, *layers)
 
 
 def _check_frames(clip: Clip, role: str) -> None:
-    if clip.n_frames < MIN_FRAMES:
-        where = f" ({clip.source.path})" if clip.source.path else ""
-        raise UsdemoError(f"the {role} clip{where} has {clip.n_frames} frame(s); {NAME} needs at least "
-                          f"{MIN_FRAMES}", path=clip.source.path)
+    require_frames(NAME, clip, role, MIN_FRAMES)
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
@@ -115,9 +88,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     p = resolve_params(params)
     _check_frames(neutral, "neutral")
     _check_frames(emotional, "emotional")
-    if neutral.joints != emotional.joints:
-        raise UsdemoError(f"{NAME}: the neutral and emotional clips must have the same joints in the same "
-                          "order (match them by name first)")
+    require_same_joints(NAME, neutral, emotional)
     fb, fe = frames.posture_frames(neutral), frames.posture_frames(emotional)
     m_b, m_e = deviation.mean_posture(fb.q), deviation.mean_posture(fe.q)
     offset = quat.normalize(quat.mul(m_e, quat.conj(m_b)))
@@ -179,7 +150,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
     if s == 0.0:
         return target
-    p = resolve_params({k: v for k, v in component.params.items() if k in PARAMS}, params)
+    p = resolve_params(stored_params(PARAMS, component.params), params)
     _check_frames(target, "target")
     src = _retimed(component, target, s, p["timing"])
     pf = frames.posture_frames(src)

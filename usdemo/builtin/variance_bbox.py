@@ -23,6 +23,8 @@ import numpy as np
 from ..clip import Clip
 from ..emotion import EmotionComponent
 from ..errors import PluginError, UsdemoError
+from ..estimator_params import Param, defaults, require_frames, require_same_joints, stored_params
+from ..estimator_params import resolve_params as _resolve
 from ..hookspecs import hookimpl
 from ..method import component as comp
 from ..method import synthesis, timing
@@ -32,62 +34,36 @@ NAME = "variance-bbox"
 VERSION = "1"
 MIN_FRAMES = 3
 
-#: parameter -> (default, description); the keys estimate records and apply reads
-PARAMS: dict[str, tuple[Any, str]] = {
-    "axis_min_ratio": (0.1, "axes of steps with theta below this fraction of the joint's RMS theta are "
-                            "left out of the box (their direction is noise)"),
-    "box_trim": (0.0, "0 = the paper's bounding box (min/max); q > 0 = the q and 1-q quantiles"),
-    "static_speed": (0.05, "rad/s: a joint with RMS angular speed below this is static (alpha floor)"),
-    "min_width": (math.radians(2.0), "radians: floor for box widths (hinge joints have ~0)"),
-    "max_ratio": (4.0, "alpha, beta and gamma are clamped to [1/max_ratio, max_ratio]"),
-    "pose_offset": ("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1, "
-                               "'none' = O starts from T's first pose"),
-    "drift_window": (0.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
-                          "the posture offset (0 = the paper's plain integration)"),
-    "timing": ("eq9", "'eq9' = resample to (n_E/n_B) n_T frames, 'none' = keep n_T"),
+#: the parameters estimate records and apply reads
+PARAMS: dict[str, Param] = {
+    "axis_min_ratio": Param(0.1, "axes of steps with theta below this fraction of the joint's RMS theta are "
+                                 "left out of the box (their direction is noise)", minimum=0.0, maximum=1.0),
+    "box_trim": Param(0.0, "0 = the paper's bounding box (min/max); q > 0 = the q and 1-q quantiles",
+                      minimum=0.0, maximum=0.5),
+    "static_speed": Param(0.05, "rad/s: a joint with RMS angular speed below this is static (alpha floor)",
+                          minimum=0.0, above=True),
+    "min_width": Param(math.radians(2.0), "radians: floor for box widths (hinge joints have ~0)",
+                       minimum=0.0, above=True),
+    "max_ratio": Param(4.0, "alpha, beta and gamma are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
+    "pose_offset": Param("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1, "
+                                    "'none' = O starts from T's first pose",
+                         choices=("initial", "mean", "none")),
+    "drift_window": Param(0.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
+                               "the posture offset (0 = the paper's plain integration)", minimum=0.0),
+    "timing": Param("eq9", "'eq9' = resample to (n_E/n_B) n_T frames, 'none' = keep n_T",
+                    choices=("eq9", "none")),
 }
-DEFAULT_PARAMS = {k: v for k, (v, _) in PARAMS.items()}
-_CHOICES = {"pose_offset": ("initial", "mean", "none"), "timing": ("eq9", "none")}
-_RANGES = {"axis_min_ratio": (0.0, 1.0, "in [0, 1)"), "box_trim": (0.0, 0.5, "in [0, 0.5)"),
-           "static_speed": (0.0, math.inf, "> 0"), "min_width": (0.0, math.inf, "> 0"),
-           "max_ratio": (1.0, math.inf, ">= 1"), "drift_window": (0.0, math.inf, ">= 0")}
+DEFAULT_PARAMS = defaults(PARAMS)
 _ESTIMATE_KEYS = ("axis_min_ratio", "box_trim", "static_speed", "min_width", "max_ratio")
 
 
 def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
     """Defaults overridden by each layer in turn, coerced (CLI strings are fine) and checked."""
-    out = dict(DEFAULT_PARAMS)
-    for layer in layers:
-        for key, raw in (layer or {}).items():
-            if key not in PARAMS:
-                raise UsdemoError(f"estimator {NAME!r} has no parameter {key!r} "
-                                  f"(known: {', '.join(PARAMS)})")
-            out[key] = raw
-    for key, raw in out.items():
-        if key in _CHOICES:
-            val = str(raw)
-            if val not in _CHOICES[key]:
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected one of {', '.join(_CHOICES[key])}")
-        else:
-            try:
-                val = float(raw)
-            except (TypeError, ValueError):
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number") from None
-            lo, hi, text = _RANGES[key]
-            ok = math.isfinite(val) and (lo <= val < hi if key in ("axis_min_ratio", "box_trim") else
-                                         (val > lo if text == "> 0" else val >= lo))
-            if not ok:
-                raise UsdemoError(f"{NAME} parameter {key}={raw!r}: expected a number {text}")
-        out[key] = val
-    return out
+    return _resolve(NAME, PARAMS, *layers)
 
 
 def _check_frames(clip: Clip, role: str) -> None:
-    if clip.n_frames < MIN_FRAMES:
-        where = f" ({clip.source.path})" if clip.source.path else ""
-        raise UsdemoError(f"the {role} clip{where} has {clip.n_frames} frame(s); {NAME} needs at least "
-                          f"{MIN_FRAMES} (eq. 1 measures motion between consecutive frames)",
-                          path=clip.source.path)
+    require_frames(NAME, clip, role, MIN_FRAMES, "eq. 1 measures motion between consecutive frames")
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
@@ -95,9 +71,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     p = resolve_params(params)
     _check_frames(neutral, "neutral")
     _check_frames(emotional, "emotional")
-    if neutral.joints != emotional.joints:
-        raise UsdemoError(f"{NAME}: the neutral and emotional clips must have the same joints in the same "
-                          "order (match them by name first)")
+    require_same_joints(NAME, neutral, emotional)
     values, fallbacks = comp.estimate(neutral, emotional, **{k: p[k] for k in _ESTIMATE_KEYS})
     from ..method.directions import bone_directions, world_oriented
     _, how = bone_directions(neutral)
@@ -125,8 +99,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
     if s == 0.0:
         return target
-    stored = {k: v for k, v in component.params.items() if k in PARAMS}
-    p = resolve_params(stored, params)
+    p = resolve_params(stored_params(PARAMS, component.params), params)
     _check_frames(target, "target")
     pos = {n: i for i, n in enumerate(component.joints)}
     idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
