@@ -97,6 +97,24 @@ def test_stage_metadata_and_layout(tmp_path):
         assert attr.HasAuthoredValue() and str(attr.GetTypeName()) == type_name
 
 
+def test_record_lists_are_keyed_zero_padded_so_usdcat_lists_them_in_order(tmp_path):
+    from usdemo.usd.stage_util import from_usd_value, layer_info
+
+    sources = [{"path": f"in{i}.bvh", "sha256": f"{i:02x}"} for i in range(11)]
+    path = tmp_path / "o.usda"
+    write(make_clip(), path, provenance={"version": "9", "sources": sources, "one": [{"a": 1}]})
+    keys = list(Sdf.Layer.FindOrOpen(str(path)).customLayerData["usdemo"]["sources"])
+    assert sorted(keys) == [f"{i:02d}" for i in range(11)]  # string order is index order
+    text = path.read_text()
+    assert text.index('"09"') < text.index('"10"')
+    info = layer_info(path)["usdemo"]
+    assert info["sources"] == sources and info["one"] == [{"a": 1}]
+    # layers written before the padding (keys "0" ... "10") still read back in index order
+    assert from_usd_value({str(i): {"i": i} for i in (10, 2, 0, 1, 3, 4, 5, 6, 7, 8, 9)}) == \
+        [{"i": i} for i in range(11)]
+    assert from_usd_value({"0": 1, "00": 2}) == {"0": 1, "00": 2}  # not an index list
+
+
 def test_root_name_option_and_fallback(tmp_path):
     stage = write(make_clip(), tmp_path / "a.usda", root_name="Hero 1")
     assert stage.GetRootLayer().defaultPrim == "Hero_1"

@@ -1,8 +1,10 @@
 """Small pxr helpers shared by the UsdSkel writer, the validator and ``usdemo inspect``.
 
 - customData/customLayerData: USD dictionaries cannot hold a list of dictionaries (usda has no
-  syntax for it), so :func:`to_usd_dict` stores such a list as a dictionary keyed ``"0"``,
-  ``"1"``, ... and :func:`from_usd_dict` turns it back into a list.
+  syntax for it), so :func:`to_usd_dict` stores such a list as a dictionary keyed by position,
+  zero-padded to the width of the last index (``"0"`` ... ``"9"``; ``"00"`` ... ``"10"`` for 11
+  items) so that usdcat, which sorts keys as strings, lists them in order;
+  :func:`from_usd_dict` turns it back into a list (padded or unpadded keys).
 - matrices: USD's are row-vector (``p' = p M``): the rotation block is scipy's matrix
   transposed and the translation is the last row.
 - opening stages with errors a user can read (file, line, column).
@@ -41,7 +43,8 @@ def to_usd_value(v: Any) -> Any:
         if all(isinstance(x, (int, float, np.integer, np.floating))
                and not isinstance(x, (bool, np.bool_)) for x in items):
             return Vt.DoubleArray([float(x) for x in items])
-        return {str(i): to_usd_value(x) for i, x in enumerate(items)}
+        width = len(str(len(items) - 1))
+        return {str(i).zfill(width): to_usd_value(x) for i, x in enumerate(items)}
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     if _is_int(v):
@@ -59,11 +62,14 @@ def to_usd_dict(d: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def from_usd_value(v: Any) -> Any:
-    """The inverse of :func:`to_usd_value` (arrays become lists, index-keyed dicts lists)."""
+    """The inverse of :func:`to_usd_value` (arrays become lists; a dict keyed by the indices
+    0..n-1, zero-padded or not, becomes a list in index order)."""
     if isinstance(v, Mapping):
         keys = list(v.keys())
-        if keys and all(k.isdigit() for k in keys) and sorted(int(k) for k in keys) == list(range(len(keys))):
-            return [from_usd_value(v[str(i)]) for i in range(len(keys))]
+        if keys and all(k.isascii() and k.isdigit() for k in keys):
+            by_index = {int(k): k for k in keys}
+            if sorted(by_index) == list(range(len(keys))):
+                return [from_usd_value(v[by_index[i]]) for i in range(len(keys))]
         return {k: from_usd_value(x) for k, x in v.items()}
     if hasattr(v, "__len__") and not isinstance(v, str):
         return [from_usd_value(x) for x in v]
