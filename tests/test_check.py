@@ -176,6 +176,18 @@ def test_cli_unreadable_layer_is_one_error_line_with_the_line_number(tmp_path, c
     assert len(err) == 1 and err[0].startswith(f"usdemo: error: {bad}:4:")
 
 
+def test_cli_unresolved_reference_is_a_finding_and_usd_noise_one_warning_line(tmp_path, capfd):
+    bad = tmp_path / "refs.usda"
+    bad.write_text('#usda 1.0\n(\n    defaultPrim = "A"\n    metersPerUnit = 0.01\n    upAxis = "Y"\n)\n'
+                   'def Xform "A" (\n    prepend references = @missing.usda@\n)\n{\n}\n')
+    assert main(["check", str(bad)]) == 1
+    out, err = capfd.readouterr()
+    assert "CompositionError" in out and "missing.usda" in out
+    lines = err.strip().splitlines()
+    assert lines and all(line.startswith("usdemo: warning: ") for line in lines)  # no C++ noise
+    assert "missing.usda" in err
+
+
 def test_cli_refuses_non_usd_and_missing_files(tmp_path, capsys):
     (tmp_path / "a.bvh").write_text("HIERARCHY\n")
     assert main(["check", str(tmp_path / "a.bvh")]) == 1

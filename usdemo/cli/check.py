@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from . import common
 
 USD_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 
@@ -35,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if path.suffix.lower() not in USD_EXTENSIONS:
         raise InputError(f"usdemo check validates USD files ({', '.join(USD_EXTENSIONS)})", path=path)
     from ..usd.validate import failed, validate_file
-    issues = validate_file(path)
+    issues = validate_file(path, warn=common.warn)
     bad = failed(issues)
     shown = [i for i in issues if args.verbose or i.fails]
     if args.json:

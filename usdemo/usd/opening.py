@@ -22,6 +22,7 @@ from pathlib import Path
 from pxr import Sdf, Tf, Usd
 
 from ..errors import InputError
+from .stage_util import tf_error_text
 
 _CAPTURE_LOCK = threading.RLock()
 _DIAG = re.compile(r"^(?:Warning|Coding Error|Runtime Error|Error): in \S+ at line \d+ of \S+ -- (.*)$")
@@ -68,12 +69,6 @@ def usd_diagnostics(lines: list[str]) -> list[str]:
     return out
 
 
-def tf_message(exc: BaseException) -> tuple[str, int | None, int | None]:
-    """(message, line, column) of a Tf.ErrorException (the parser's location when given)."""
-    from .stage_util import tf_error_text
-    return tf_error_text(exc)
-
-
 def _refresh_cached_layer(path: Path) -> None:
     # Sdf keeps layers that are still referenced somewhere in memory; a file rewritten on disk
     # since then must not be read stale.
@@ -82,9 +77,9 @@ def _refresh_cached_layer(path: Path) -> None:
         layer.Reload()
 
 
-def open_stage_for_reading(path: str | os.PathLike,
-                           warn: Callable[[str], None] | None = None) -> Usd.Stage:
-    """The composed stage of ``path`` (everything loaded), or an InputError saying why not."""
+def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
+    """(stage, USD's captured diagnostic lines, path); InputError for a missing file, a
+    directory or a layer USD cannot open (line and column when the text parser gave them)."""
     p = Path(path)
     if not p.exists():
         raise InputError("no such file", path=p)
@@ -100,13 +95,35 @@ def open_stage_for_reading(path: str | os.PathLike,
         else:
             error = None
     if error is not None:
-        msg, line, col = tf_message(error)
+        msg, line, col = tf_error_text(error)
         if p.suffix.lower() == ".usdz" and msg.startswith("Failed to open layer"):
             msg = ("the .usdz package holds no USD layer USD can open (its first file must be "
                    ".usda/.usdc/.usd)")
         raise InputError(f"cannot open as USD: {msg}", path=p, line=line, column=col)
     if stage is None:
         raise InputError("cannot open as USD", path=p)
+    return stage, noise, p
+
+
+def open_stage(path: str | os.PathLike, warn: Callable[[str], None] | None = None) -> Usd.Stage:
+    """The composed stage of ``path`` (everything loaded), composition errors and all (for
+    validators, which report them); InputError if it cannot be opened at all."""
+    stage, noise, p = _open(path)
+    _warn_diagnostics(p, noise, warn)
+    return stage
+
+
+def _warn_diagnostics(p: Path, noise: list[str], warn: Callable[[str], None] | None) -> None:
+    if warn is not None:
+        for msg in usd_diagnostics(noise):
+            warn(f"{p}: USD: {msg}")
+
+
+def open_stage_for_reading(path: str | os.PathLike,
+                           warn: Callable[[str], None] | None = None) -> Usd.Stage:
+    """The composed stage of ``path`` (everything loaded), or an InputError saying why not
+    (composition errors included)."""
+    stage, noise, p = _open(path)
     errors = stage.GetCompositionErrors()
     if errors:
         first = errors[0]
@@ -114,7 +131,5 @@ def open_stage_for_reading(path: str | os.PathLike,
         site = getattr(getattr(first, "rootSite", None), "path", None)
         where = f" at prim <{site}>" if site is not None and str(site) not in ("", "/") else ""
         raise InputError(f"composition error{where}: {first}{more}", path=p)
-    if warn is not None:
-        for msg in usd_diagnostics(noise):
-            warn(f"{p}: USD: {msg}")
+    _warn_diagnostics(p, noise, warn)
     return stage

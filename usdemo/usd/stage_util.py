@@ -1,4 +1,4 @@
-"""Small pxr helpers shared by the UsdSkel writer, the validator and ``usdemo inspect``.
+"""Small pxr helpers shared by the UsdSkel writer, the reader and ``usdemo inspect``.
 
 - customData/customLayerData: USD dictionaries cannot hold a list of dictionaries (usda has no
   syntax for it), so :func:`to_usd_dict` stores such a list as a dictionary keyed by position,
@@ -7,7 +7,8 @@
   :func:`from_usd_dict` turns it back into a list (padded or unpadded keys).
 - matrices: USD's are row-vector (``p' = p M``): the rotation block is scipy's matrix
   transposed and the translation is the last row.
-- opening stages with errors a user can read (file, line, column).
+- USD errors a user can read (:func:`tf_error_text`: message, line, column) and a layer's
+  metadata without composing a stage (:func:`layer_info`).
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, Vt
+from pxr import Sdf, Tf, Vt
 
 from .. import rotations as rot
 from ..errors import InputError
@@ -102,11 +103,6 @@ def matrix_array(m: np.ndarray) -> Vt.Matrix4dArray:
     return Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(m, dtype=np.float64))
 
 
-def as_numpy(value: Any, dtype: Any = np.float64) -> np.ndarray:
-    """A Vt array (or a list of Gf values) as a numpy array of ``dtype``."""
-    return np.array(value, dtype=dtype)
-
-
 _TF_ERROR = re.compile(r"Error in '[^']*'(?: at line \d+ in file [^:]*)? : '(.*?)'\s*$", re.S | re.M)
 _NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+_\d+__pxrReserved__::")
 _LOCATION = re.compile(r"^(?P<path>.*?):(?P<line>\d+):(?P<col>\d+):\s*(?P<msg>.*)$", re.S)
@@ -122,23 +118,6 @@ def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
     if loc:
         return _NAMESPACE.sub("", loc.group("msg")), int(loc.group("line")), int(loc.group("col"))
     return _NAMESPACE.sub("", msg), None, None
-
-
-def open_stage(path: str | os.PathLike) -> Usd.Stage:
-    """Open a USD stage; a missing or unreadable file is an InputError naming file and line."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("no such file", path=p)
-    if p.is_dir():
-        raise InputError("is a directory, expected a USD file", path=p)
-    try:
-        stage = Usd.Stage.Open(os.fspath(p))
-    except Tf.ErrorException as exc:
-        msg, line, col = tf_error_text(exc)
-        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
-    if stage is None:
-        raise InputError("not a readable USD layer", path=p)
-    return stage
 
 
 _LAYER_KEYS = ("defaultPrim", "upAxis", "metersPerUnit", "timeCodesPerSecond", "framesPerSecond",

@@ -25,13 +25,14 @@ Severity: ``error`` breaks playback or data, ``warning`` breaks a convention too
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from pxr import Sdf, Usd, UsdSkel, UsdValidation
 
-from .stage_util import open_stage
+from .opening import open_stage
 
 KEYWORDS = ("UsdCoreValidators", "UsdGeomValidators", "UsdSkelValidators")
 QUAT_TOLERANCE = 1e-3  # quatf holds ~7 digits; a written unit quaternion is within 1e-6
@@ -299,9 +300,12 @@ def validate_stage(stage: Usd.Stage) -> list[Issue]:
     return issues + meta + ours
 
 
-def validate_file(path: str | os.PathLike) -> list[Issue]:
-    """Open ``path`` (InputError if it cannot be read) and validate its stage."""
-    return validate_stage(open_stage(path))
+def validate_file(path: str | os.PathLike, warn: Callable[[str], None] | None = None) -> list[Issue]:
+    """Open ``path`` (InputError if it cannot be read) and validate its stage.
+
+    USD's own diagnostics while opening go to ``warn`` (one message each), dropped without it;
+    composition errors are not raised but reported by the validators."""
+    return validate_stage(open_stage(path, warn))
 
 
 #: the name :func:`usdemo.testing.assert_valid_layer` looks for
