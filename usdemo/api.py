@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -48,10 +48,6 @@ def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *
     except OSError as exc:  # disk full, permission denied: the user's problem, not a bug
         raise OutputError(f"cannot write: {exc}", path=out) from exc
     return out
-
-
-def _options(params: Mapping[str, Any] | None) -> dict[str, Any]:
-    return dict(params or {})
 
 
 # Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component_file).

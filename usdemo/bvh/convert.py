@@ -83,7 +83,13 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
 
 def make_clip(h: Hierarchy, keep: list[int], translations: np.ndarray, rotations: np.ndarray,
               fps: float, *, meters_per_unit: float, source: ClipSource | None = None) -> Clip:
-    """The Clip of :func:`joint_motion`'s result, with the skeleton and metadata of ``h``."""
+    """The Clip of :func:`joint_motion`'s result, at ``fps`` frames per second, with the
+    skeleton and metadata of ``h``.
+
+    metadata: ``bvh_channels`` (per clip joint, the channel names as written; End Sites []),
+    ``bvh_end_sites`` (names of the joints that were End Sites, [] when dropped) and
+    ``original_names`` (the joint names as in the file; End Sites get their generated name).
+    """
     kept = [h.joints[i] for i in keep]
     new_index = {old: new for new, old in enumerate(keep)}
     parents = np.array([-1 if j.parent < 0 else new_index[j.parent] for j in kept], dtype=np.int64)
@@ -98,16 +104,3 @@ def make_clip(h: Hierarchy, keep: list[int], translations: np.ndarray, rotations
     return Clip(skeleton=skeleton, translations=translations, rotations=rotations,
                 fps=fps, meters_per_unit=meters_per_unit, up_axis="Y",
                 source=source or ClipSource(format="bvh"), metadata=metadata)
-
-
-def to_clip(h: Hierarchy, rows: np.ndarray, fps: float, *, meters_per_unit: float,
-            drop_end_sites: bool = False, source: ClipSource | None = None) -> Clip:
-    """The clip of motion ``rows`` (F, C), C = ``h.n_channels``, at ``fps`` frames per second.
-
-    metadata: ``bvh_channels`` (per clip joint, the channel names as written; End Sites []),
-    ``bvh_end_sites`` (names of the joints that were End Sites, [] when dropped) and
-    ``original_names`` (the joint names as in the file; End Sites get their generated name).
-    """
-    keep, translations, rotations = joint_motion(h, rows, drop_end_sites)
-    return make_clip(h, keep, translations, rotations, fps, meters_per_unit=meters_per_unit,
-                     source=source)

@@ -40,7 +40,6 @@ authored sample time of the asset's animation, else the asset's startTimeCode, e
 from __future__ import annotations
 
 import os
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -51,10 +50,10 @@ from pxr import Sdf, Tf, Usd, UsdSkel, Vt
 from .. import rotations as rot
 from ..atomic import sha256_file
 from ..clip import Clip
-from ..errors import OutputError, UsdemoError, UsdemoWarning
+from ..errors import OutputError, UsdemoError
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
-from .reader import animation_index_map, authored_times, joint_names, sample_animation, stage_units
+from .reader import authored_times, joint_names, sample_animation, stage_units, warner
 
 EXTENSIONS = (".usda", ".usdc", ".usd")
 ASSET_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
@@ -62,13 +61,6 @@ ANIMATION_NAME = "Animation"
 #: rotation taking the first axis to the second, applied to root joints
 _AXIS_CHANGE = {("Y", "Z"): rot.from_euler("XYZ", np.array([90.0, 0.0, 0.0])),
                 ("Z", "Y"): rot.from_euler("XYZ", np.array([-90.0, 0.0, 0.0]))}
-
-
-def _warner(options: Mapping[str, Any]) -> Callable[[str], None]:
-    warn = options.get("warn")
-    if callable(warn):
-        return warn
-    return lambda msg: warnings.warn(msg, UsdemoWarning, stacklevel=4)
 
 
 # -- which skeleton, which joints ---------------------------------------------------------
@@ -205,7 +197,7 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
     from .stage_util import to_usd_dict
 
     options = dict(options or {})
-    warn = _warner(options)
+    warn = warner(options)
     out = Path(path)
     if out.suffix.lower() not in EXTENSIONS:
         raise OutputError(f"an override layer is a {', '.join(EXTENSIONS)} file, not "

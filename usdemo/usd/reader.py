@@ -50,7 +50,8 @@ from .timing import FrameGrid, decide_grid
 FORMAT = "usdskel"
 
 
-def _warner(options: Mapping[str, Any]) -> Callable[[str], None]:
+def warner(options: Mapping[str, Any]) -> Callable[[str], None]:
+    """The ``warn`` option when callable, else one that issues a UsdemoWarning."""
     warn = options.get("warn")
     if callable(warn):
         return warn
@@ -247,7 +248,7 @@ def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = No
     :class:`~usdemo.errors.UsdemoWarning`).
     """
     options = dict(options or {})
-    warn = _warner(options)
+    warn = warner(options)
     p = Path(path)
     digest = _HashInBackground(p) if p.is_file() else None  # hashlib releases the GIL
     stage = open_stage_for_reading(p, warn)
