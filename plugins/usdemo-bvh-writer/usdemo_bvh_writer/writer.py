@@ -31,13 +31,12 @@ from typing import Any
 import numpy as np
 
 from usdemo import rotations as rot
+from usdemo.bvh import UNITS  # metres per BVH length unit: the reader's ``units`` table
 from usdemo.clip import Clip
 from usdemo.errors import UsdemoError, UsdemoWarning
 
 from .layout import JointLayout, _kind, complete_rotation, depth_first, plan
 
-#: metres per BVH length unit, the same table as usdemo's BVH reader's ``units`` option
-UNITS = {"cm": 0.01, "m": 1.0, "mm": 0.001, "inch": 0.0254}
 DEFAULT_PRECISION = 10
 # values per block formatted at once: bounds the temporary list of Python floats
 _BLOCK_VALUES = 1 << 18
