@@ -64,7 +64,7 @@ def test_posture_offset_is_the_change_of_mean_posture(clips):
     j = b.skeleton.index("LeftArm")
     r = rot.from_euler("XYZ", [20.0, -10.0, 5.0])
     q = np.array(b.rotations)
-    q[:, j] = quat.mul(r, q[:, j])
+    q[:, j] = rot.compose_unit(r, q[:, j])
     e = _with_rotations(b, q)
     c = api.extract(b, e, estimator=pa.NAME)
     assert rot.angle_between(c.value("offset")[j], r) < 1e-6
@@ -72,10 +72,10 @@ def test_posture_offset_is_the_change_of_mean_posture(clips):
     assert _max_angle(c.value("offset")[others], np.array([0, 0, 0, 1.0])) < 1e-9
     o = api.apply(c, t, params={**PLAIN, "amplitude": "none"})
     m_t = rot.mean_rotation(t.rotations[:, j])
-    assert rot.angle_between(rot.mean_rotation(o.rotations[:, j]), quat.mul(r, m_t)) < 1e-6
+    assert rot.angle_between(rot.mean_rotation(o.rotations[:, j]), rot.compose_unit(r, m_t)) < 1e-6
     # the deviations about the mean are the target's own: no drift, frame by frame
     d_t = deviation.deviations(t.rotations[:, [j]], m_t[None])
-    d_o = deviation.deviations(o.rotations[:, [j]], quat.mul(r, m_t)[None])
+    d_o = deviation.deviations(o.rotations[:, [j]], rot.compose_unit(r, m_t)[None])
     np.testing.assert_allclose(d_o, d_t, atol=1e-9)
     np.testing.assert_array_equal(o.rotations[:, others], t.rotations[:, others])
 
@@ -85,7 +85,7 @@ def test_posture_weight_and_intensity_scale_the_offset_angle(clips):
     j = b.skeleton.index("Spine1")
     r = rot.from_euler("XYZ", [24.0, 0.0, 0.0])
     q = np.array(b.rotations)
-    q[:, j] = quat.mul(r, q[:, j])
+    q[:, j] = rot.compose_unit(r, q[:, j])
     c = api.extract(b, _with_rotations(b, q), estimator=pa.NAME)
     m_t = rot.mean_rotation(t.rotations[:, j])
     for weight, s in ((1.0, 0.5), (0.5, 1.0), (0.5, 2.0)):
@@ -101,7 +101,7 @@ def test_amplitude_gain_along_the_principal_axis(clips):
     m = rot.mean_rotation(b.rotations[:, j])
     d = deviation.deviations(b.rotations[:, [j]], m[None])[:, 0]
     q = np.array(b.rotations)
-    q[:, j] = quat.mul(m, quat.exp(2.0 * d))
+    q[:, j] = rot.compose_unit(m, quat.exp(2.0 * d))
     e = _with_rotations(b, q)
     c = api.extract(b, e, estimator=pa.NAME)
     gains = c.value("gains")[j]
@@ -165,7 +165,7 @@ def test_pelvis_posture_ignores_the_direction_of_travel(clips):
     b = clips[0]
     yaw = rot.from_euler("XYZ", [0.0, 90.0, 0.0])
     turned = b.replace(rotations=rot.make_continuous(
-        np.concatenate([quat.mul(yaw, b.rotations[:, :1]), b.rotations[:, 1:]], axis=1)),
+        np.concatenate([rot.compose_unit(yaw, b.rotations[:, :1]), b.rotations[:, 1:]], axis=1)),
         translations=np.concatenate([rot.rotate(yaw, b.translations[:, :1]), b.translations[:, 1:]], axis=1))
     c = api.extract(b, turned, estimator=pa.NAME)
     pelvis = frames.posture_frames(b).pelvis

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import rotations as rot
 from ..clip import Clip
 from ..emotion import EmotionComponent
 from ..errors import PluginError, UsdemoError
@@ -41,7 +42,6 @@ from ..hookspecs import hookimpl
 from ..method import quat
 from ..method import timing as retiming
 from ..records import EstimatorSpec
-from ..rotations import make_continuous
 from ..styletransfer import deviation, footik, footlock, frames, timing
 
 NAME = "posture-amplitude"
@@ -91,7 +91,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     require_same_joints(NAME, neutral, emotional)
     fb, fe = frames.posture_frames(neutral), frames.posture_frames(emotional)
     m_b, m_e = deviation.mean_posture(fb.q), deviation.mean_posture(fe.q)
-    offset = quat.normalize(quat.mul(m_e, quat.conj(m_b)))
+    offset = rot.normalize(rot.compose_unit(m_e, rot.inverse(m_b)))
     c_b = deviation.second_moment(deviation.deviations(fb.q, m_b))
     c_e = deviation.second_moment(deviation.deviations(fe.q, m_e))
     amp, gains = deviation.amplitude_map(c_b, c_e, min_amplitude=p["min_amplitude"], max_ratio=p["max_ratio"],
@@ -128,7 +128,7 @@ def _maps(component: EmotionComponent, cidx: np.ndarray, p: Mapping[str, Any], s
     """(K, 4) offsets P^(s w_P) and (K, 3, 3) maps K^(s w_A) of the component joints ``cidx``."""
     n = len(cidx)
     offset = component.value("offset")[cidx] if p["posture"] else np.tile(IDENTITY, (n, 1))
-    offset = quat.slerp(np.broadcast_to(IDENTITY, offset.shape), offset, np.full(n, s * p["posture_weight"]))
+    offset = rot.slerp(np.broadcast_to(IDENTITY, offset.shape), offset, np.full(n, s * p["posture_weight"]))
     k = component.value("amp")[cidx] if p["amplitude"] != "none" else np.tile(np.eye(3), (n, 1, 1))
     if p["amplitude"] == "isotropic":
         k = np.cbrt(np.abs(np.linalg.det(k)))[:, None, None] * np.eye(3)[None]
@@ -167,17 +167,18 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         m_t = deviation.mean_posture(qt)
         d_o = np.einsum("jik,fjk->fji", ka, deviation.deviations(qt, m_t))
         q = np.array(pf.q)
-        q[:, j] = quat.normalize(quat.mul(quat.mul(oa, m_t)[None], quat.exp(d_o)))
+        q[:, j] = rot.normalize(rot.compose_unit(rot.compose_unit(oa, m_t)[None], quat.exp(d_o)))
         rebuilt = np.zeros(src.n_joints, dtype=bool)
         rebuilt[j] = True
         # joints not rebuilt are copied bit for bit (to_local recomputes the pelvis)
-        rotations = make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
+        rotations = rot.make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
                                     axis=0)
         feet = pf.pelvis >= 0  # foot lock and IK need a biped's landmarks
         if feet and p["foot_lock"] != "off":
             translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
         if feet and p["foot_ik"]:
-            rotations = make_continuous(footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
+            rotations = rot.make_continuous(
+                footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
     meta = dict(target.metadata)
     meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},
                                  "passthrough_joints": [n for n in target.joints if n not in pos],

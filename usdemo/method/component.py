@@ -29,7 +29,6 @@ import numpy as np
 
 from .. import rotations as rot
 from ..clip import Clip
-from . import quat
 from .directions import bone_directions, world_oriented
 from .features import Features, axis_frames, features, lat_lon
 
@@ -164,7 +163,7 @@ def remove_heading(q: np.ndarray, up: np.ndarray) -> np.ndarray:
     twist = np.concatenate([proj, q[..., 3:]], axis=-1)
     n = np.linalg.norm(twist, axis=-1, keepdims=True)
     twist = np.where(n > 1e-12, twist / np.maximum(n, 1e-300), np.array([0.0, 0.0, 0.0, 1.0]))
-    return quat.normalize(quat.mul(q, quat.conj(twist)))
+    return rot.normalize(rot.compose_unit(q, rot.inverse(twist)))
 
 
 def pose_offsets(neutral: Clip, emotional: Clip) -> tuple[np.ndarray, np.ndarray]:
@@ -173,8 +172,8 @@ def pose_offsets(neutral: Clip, emotional: Clip) -> tuple[np.ndarray, np.ndarray
     Both (J, 4). For world-oriented joints (a root, or Bandai's Hips below a static root) the
     heading (twist about the up axis) is removed: it says where the performer faced, not how.
     """
-    initial = quat.mul(emotional.rotations[0], quat.conj(neutral.rotations[0]))
-    mean = quat.mul(rot.mean_rotation(emotional.rotations), quat.conj(rot.mean_rotation(neutral.rotations)))
+    initial = rot.compose_unit(emotional.rotations[0], rot.inverse(neutral.rotations[0]))
+    mean = rot.compose_unit(rot.mean_rotation(emotional.rotations), rot.inverse(rot.mean_rotation(neutral.rotations)))
     mask, up = world_oriented(neutral)
     initial[mask] = remove_heading(initial[mask], up[mask])
     mean[mask] = remove_heading(mean[mask], up[mask])

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..clip import Clip
-from . import quat
+from .. import rotations as rot
 
 #: below this length (clip units) an offset counts as zero
 ZERO_LENGTH = 1e-9
@@ -60,7 +60,7 @@ def bone_directions(clip: Clip) -> tuple[np.ndarray, list[str]]:
     lengths = np.linalg.norm(offs, axis=-1)
     units = np.where(lengths[:, None] > ZERO_LENGTH, offs / np.maximum(lengths, ZERO_LENGTH)[:, None], 0.0)
     sizes = _subtree_sizes(parents)
-    rest_inv = quat.conj(sk.rest_rotations)
+    rest_inv = rot.inverse(sk.rest_rotations)
     dirs = np.empty((sk.n_joints, 3))
     how: list[str] = []
     for j, kids in enumerate(sk.children()):
@@ -75,7 +75,7 @@ def bone_directions(clip: Clip) -> tuple[np.ndarray, list[str]]:
             dirs[j] = units[best]
             how.append("largest-subtree")
         elif lengths[j] > ZERO_LENGTH:
-            d = quat.rotate(rest_inv[j], units[j])
+            d = rot.rotate(rest_inv[j], units[j])
             dirs[j] = d / np.linalg.norm(d)
             how.append("own-bone")
         else:
@@ -105,11 +105,11 @@ def world_oriented(clip: Clip, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarra
             mask[j] = True
             world_q[j] = q[0, j]
             continue
-        world_q[j] = quat.mul(world_q[p], q[0, j])
+        world_q[j] = rot.compose_unit(world_q[p], q[0, j])
         if mask[p]:
             if p not in static:  # the parent's rotation never changes
                 static[p] = bool(np.all(np.abs(q[:, p] - q[0, p]) <= tol))
             if static[p]:
                 mask[j] = True
-                up[j] = quat.rotate(quat.conj(world_q[p]), up_vector(clip))
+                up[j] = rot.rotate(rot.inverse(world_q[p]), up_vector(clip))
     return mask, up

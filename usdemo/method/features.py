@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import rotations as rot
 from ..clip import Clip
 from . import quat
 from .directions import bone_directions
@@ -56,7 +57,7 @@ class Features:
 
 def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
-    v = quat.rotate(rotations, dirs[None])
+    v = rot.rotate(rotations, dirs[None])
     return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
 
 

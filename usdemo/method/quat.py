@@ -1,35 +1,16 @@
-"""Raw quaternion kernels the method needs in bulk: the Hamilton product and its prefix scan.
+"""Quaternion kernels the method needs beyond :mod:`usdemo.rotations`: log/exp maps, axis-angle,
+the cross product and the prefix product of a sequence of rotations.
 
-Quaternions are scalar-last ``(x, y, z, w)`` like everywhere in usdemo (:mod:`usdemo.rotations`);
-``mul(a, b)`` is the rotation "apply b, then a". These are plain numpy so that a product over
-20,000 frames x 60 joints costs a few array operations instead of a scipy object per step.
+Quaternions are scalar-last ``(x, y, z, w)`` like everywhere in usdemo; the product, inverse,
+rotate, normalize and slerp are :mod:`usdemo.rotations`' (``compose_unit(a, b)`` is the rotation
+"apply b, then a"). All plain numpy, so that work over 20,000 frames x 60 joints costs a few
+array operations instead of a scipy object per step.
 """
 from __future__ import annotations
 
 import numpy as np
 
-_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of (..., 4) quaternions (x, y, z, w), broadcast."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
-    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
-    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
-    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
-    return out
-
-
-def conj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (= inverse for unit quaternions), (..., 4)."""
-    out = np.array(q, dtype=np.float64)
-    out[..., :3] *= -1.0
-    return out
+from ..rotations import IDENTITY, compose_unit, normalize
 
 
 def log(q: np.ndarray) -> np.ndarray:
@@ -70,41 +51,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4): ``v + 2 u x (u x v + w v)``."""
-    q = np.asarray(q, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    u, w = q[..., :3], q[..., 3:]
-    t = cross(u, v) + w * v
-    return v + 2.0 * cross(u, t)
-
-
-def normalize(q: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4); inputs are assumed non-zero."""
-    return q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Shortest-path spherical interpolation of (..., 4) quaternions at fractions t (...,).
-
-    Plain numpy (the same result as :func:`usdemo.rotations.slerp`, several times faster on
-    millions of quaternions); nearly equal pairs fall back to normalised linear interpolation.
-    """
-    q0 = np.asarray(q0, dtype=np.float64)
-    q1 = np.asarray(q1, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
-    dot = np.einsum("...i,...i->...", q0, q1)
-    q1 = np.where(dot[..., None] < 0, -q1, q1)
-    dot = np.minimum(np.abs(dot), 1.0)
-    omega = np.arccos(dot)
-    sin = np.sin(omega)
-    small = sin < 1e-6
-    safe = np.where(small, 1.0, sin)
-    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
-    w1 = np.where(small, t, np.sin(t * omega) / safe)
-    return normalize(w0[..., None] * q0 + w1[..., None] * q1)
-
-
 def left_cumprod(q: np.ndarray) -> np.ndarray:
     """Inclusive left-multiplying prefix product along axis 0: ``out[k] = q[k] q[k-1] ... q[0]``.
 
@@ -123,16 +69,16 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
     nb = -(-n // k)
     pad = nb * k - n
     rest = q.shape[1:]
-    blocks = np.concatenate([q, np.broadcast_to(_IDENTITY, (pad,) + rest)], axis=0) if pad else q
+    blocks = np.concatenate([q, np.broadcast_to(IDENTITY, (pad,) + rest)], axis=0) if pad else q
     # (k, nb, ...): position in block first, so every step of the inner scan is contiguous
     blocks = np.ascontiguousarray(blocks.reshape((nb, k) + rest).swapaxes(0, 1))
     inner = np.empty_like(blocks)
     inner[0] = blocks[0]
     for i in range(1, k):  # scan within every block at once
-        inner[i] = mul(blocks[i], inner[i - 1])
+        inner[i] = compose_unit(blocks[i], inner[i - 1])
     carry = np.empty((nb,) + rest)  # product of all steps before block b: a scan of block totals
-    carry[0] = _IDENTITY
+    carry[0] = IDENTITY
     if nb > 1:
         carry[1:] = left_cumprod(inner[-1, :-1])
-    out = mul(inner, carry[None]).swapaxes(0, 1)
+    out = compose_unit(inner, carry[None]).swapaxes(0, 1)
     return normalize(out.reshape((nb * k,) + rest)[:n])

@@ -79,8 +79,8 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = np.empty_like(right)
         o[0] = right[0]
-        o[1:] = quat.mul(quat.left_cumprod(s_o), right[1:])
-        o = quat.normalize(o)
+        o[1:] = rot.compose_unit(quat.left_cumprod(s_o), right[1:])
+        o = rot.normalize(o)
         if window:
             o = contain_drift(o, out[:, idx[part]], offset[part], window)
         out[:, idx[part]] = rot.make_continuous(o, axis=0)
@@ -117,21 +117,21 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
 
     # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
     # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    p = quat.mul(quat.from_axis_angle(axis, -theta), q_t[1:])  # S_f^-1 T_f+1
+    p = rot.compose_unit(quat.from_axis_angle(axis, -theta), q_t[1:])  # S_f^-1 T_f+1
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
-    td = quat.mul(q_t[:-1], d0)
+    td = rot.compose_unit(q_t[:-1], d0)
     tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))
     half = 0.5 * np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
 
     # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
-    o0 = quat.mul(offset, q_t[0])
-    o0d = quat.mul(o0, d0)
+    o0 = rot.compose_unit(offset, q_t[0])
+    o0d = rot.compose_unit(o0, d0)
     right = np.cos(half)[..., None] * o0 + np.sin(half)[..., None] * o0d
     return s_o, right
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
     """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset."""
-    low = uniform_filter1d(quat.log(quat.mul(o, quat.conj(q_t))), size=window, axis=0, mode="nearest")
-    corr = quat.mul(offset, quat.conj(quat.exp(low)))
-    return quat.normalize(quat.mul(corr, o))
+    low = uniform_filter1d(quat.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
+    corr = rot.compose_unit(offset, rot.inverse(quat.exp(low)))
+    return rot.normalize(rot.compose_unit(corr, o))

@@ -36,7 +36,7 @@ def mean_posture(q: np.ndarray) -> np.ndarray:
 
 def deviations(q: np.ndarray, mean: np.ndarray) -> np.ndarray:
     """(F, J, 3) rotation vectors log(M^-1 q_f), radians."""
-    return quat.log(quat.mul(quat.conj(mean)[None], q))
+    return quat.log(rot.compose_unit(rot.inverse(mean)[None], q))
 
 
 def second_moment(d: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import rotations as rot
 from ..clip import Clip
 from ..kinematics import forward_kinematics
 from ..method import quat
@@ -121,12 +122,12 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
         ok = nn[:, 0] > 1e-9
         n = np.where(ok[:, None], n / np.where(ok[:, None], nn, 1.0), [1.0, 0.0, 0.0])
         r_knee = quat.from_axis_angle(n, np.where(ok, want - cur, 0.0))
-        a_new = kk + quat.rotate(r_knee, v)
+        a_new = kk + rot.rotate(r_knee, v)
         r_hip = _shortest_arc(a_new - hh, target - hh)
         w_parent = wq[:, int(par[hip])] if par[hip] >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (len(wq), 1))
-        w_hip = quat.mul(r_hip, wq[:, hip])
-        w_knee = quat.mul(r_hip, quat.mul(r_knee, wq[:, knee]))
-        rotations[:, hip] = quat.normalize(quat.mul(quat.conj(w_parent), w_hip))
-        rotations[:, knee] = quat.normalize(quat.mul(quat.conj(w_hip), w_knee))
-        rotations[:, ankle] = quat.normalize(quat.mul(quat.conj(w_knee), wq[:, ankle]))
+        w_hip = rot.compose_unit(r_hip, wq[:, hip])
+        w_knee = rot.compose_unit(r_hip, rot.compose_unit(r_knee, wq[:, knee]))
+        rotations[:, hip] = rot.normalize(rot.compose_unit(rot.inverse(w_parent), w_hip))
+        rotations[:, knee] = rot.normalize(rot.compose_unit(rot.inverse(w_hip), w_knee))
+        rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), wq[:, ankle]))
     return rotations

@@ -26,7 +26,7 @@ from scipy.linalg import solve_banded
 
 from ..clip import Clip
 from ..kinematics import forward_kinematics
-from ..method import quat
+from .. import rotations as rot
 from ..metrics import common
 from ..metrics.plausibility import foot_contacts
 
@@ -105,7 +105,7 @@ def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted", smooth
     offset = np.concatenate([np.zeros((1, 3)), np.cumsum(corr, axis=0)], axis=0)  # world metres
     parent = int(target.skeleton.parents[r])
     if parent >= 0:  # into the parent's frame
-        offset = quat.rotate(quat.conj(wq_o[:, parent]), offset)
+        offset = rot.rotate(rot.inverse(wq_o[:, parent]), offset)
     out = np.array(target.translations)
     out[:, r] += offset / target.meters_per_unit
     return out

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..clip import Clip
 from ..errors import UsdemoError
-from ..method import quat
+from .. import rotations as rot
 from ..metrics import common
 from ..metrics.style import heading_yaw
 
@@ -58,7 +58,7 @@ def posture_frames(clip: Clip) -> PostureFrames:
     parent_world = np.array(wq[:, parent]) if parent >= 0 else ident
     heading = heading_yaw(clip)
     q = np.array(clip.rotations)
-    rel = quat.mul(quat.conj(heading), wq[:, pelvis])
+    rel = rot.compose_unit(rot.inverse(heading), wq[:, pelvis])
     # continuous over frames, starting in the w >= 0 hemisphere
     rel = rel * np.where(rel[:1, 3:] < 0, -1.0, 1.0)
     dots = np.sum(rel[1:] * rel[:-1], axis=-1)
@@ -81,5 +81,5 @@ def to_local(frames: PostureFrames, q: np.ndarray) -> np.ndarray:
     p = frames.pelvis
     if p < 0:
         return out
-    out[:, p] = quat.normalize(quat.mul(quat.conj(frames.parent_world), quat.mul(frames.heading, q[:, p])))
+    out[:, p] = rot.normalize(rot.compose_unit(rot.inverse(frames.parent_world), rot.compose_unit(frames.heading, q[:, p])))
     return out

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from .. import rotations as rot
 from ..clip import Clip
 from ..errors import UsdemoError
 from ..method import quat
@@ -31,7 +32,7 @@ def energy_duration(clip: Clip, energy_share: float = ENERGY_SHARE) -> float:
     q = clip.rotations
     if clip.n_frames < 2:
         return clip.n_frames / clip.fps
-    step = np.linalg.norm(quat.log(quat.mul(quat.conj(q[:-1]), q[1:])), axis=-1).sum(axis=1) * clip.fps
+    step = np.linalg.norm(quat.log(rot.compose_unit(rot.inverse(q[:-1]), q[1:])), axis=-1).sum(axis=1) * clip.fps
     hi = float(np.percentile(step, 95))
     if not hi > 0:
         return clip.n_frames / clip.fps
