@@ -109,7 +109,7 @@ def _animated(clip: Clip) -> np.ndarray:
 
 def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
     """(J, 3) rotation vectors of mean_to * mean_from^-1, the short way round."""
-    d = tangent.mul(mean_to, rot.inverse(mean_from))
+    d = rot.compose_unit(mean_to, rot.inverse(mean_from))
     d = np.where(d[..., 3:] < 0, -d, d)
     return tangent.log(d)
 
@@ -210,9 +210,9 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
     at = series.aligned(ft.rot_coeffs, phi)[ti]
     ao = at + s * dc[ci]
     tangent_o = ft.rot_tangent[:, ti] + series.synthesize(ao, u_o) - series.synthesize(at, u_t)
-    mean_o = tangent.mul(tangent.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
+    mean_o = rot.compose_unit(tangent.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
     q = np.array(target.rotations)
-    q[:, ti] = tangent.mul(mean_o[None], tangent.exp(tangent_o))
+    q[:, ti] = rot.compose_unit(mean_o[None], tangent.exp(tangent_o))
     q = rot.make_continuous(rot.normalize(q), axis=0)
 
     t = np.array(target.translations)

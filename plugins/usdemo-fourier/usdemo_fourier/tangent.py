@@ -16,22 +16,6 @@ import numpy as np
 from usdemo import rotations as rot
 
 
-def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of (..., 4) xyzw quaternions, broadcast; signs kept.
-
-    The same as :func:`usdemo.rotations.compose` but in plain numpy: scipy's ``Rotation``
-    product costs about a microsecond per rotation, which dominated a fit.
-    """
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
-
-
 def log(q: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) of quaternions (..., 4); angle in [0, 2 pi], sign of w kept."""
     q = np.asarray(q, dtype=np.float64)
@@ -64,7 +48,7 @@ def karcher_mean(q: np.ndarray, iterations: int = 3) -> np.ndarray:
     for _ in range(iterations):
         e = relative(q, mean)
         step = e.mean(axis=0)
-        mean = rot.normalize(mul(mean, exp(step)))
+        mean = rot.normalize(rot.compose_unit(mean, exp(step)))
     return mean
 
 
@@ -75,7 +59,7 @@ def relative(q: np.ndarray, mean: np.ndarray, window: slice = slice(None)) -> np
     frames ``window`` is non-negative (the series sits around the identity there, not around
     its antipode).
     """
-    rel = mul(rot.inverse(mean)[None], q)
+    rel = rot.compose_unit(rot.inverse(mean)[None], q)
     rel = rot.make_continuous(rel, axis=0)
     flip = rel[window, :, 3].sum(axis=0) < 0
     rel[:, flip] *= -1.0
