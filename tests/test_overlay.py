@@ -233,6 +233,22 @@ def test_clip_rate_other_than_the_assets_maps_frames_to_its_time_codes(tmp_path)
     assert_world_is(query, np.array([0.5, 2.0]), clip, np.array([1, 4]))
 
 
+def test_an_asset_with_a_zero_time_code_rate_is_refused_naming_it(tmp_path):
+    asset = tmp_path / "char.usda"
+    asset.write_text(ASSET_NO_ANIM.replace("timeCodesPerSecond = 30", "timeCodesPerSecond = 0"))
+    from usdemo.clip import Clip, Skeleton
+    from usdemo.errors import InputError
+    sk = Skeleton(joints=("Hips", "Spine", "Head"), parents=np.array([-1, 0, 1]),
+                  rest_translations=[[0, 1, 0], [0, 0.5, 0], [0, 0.5, 0]],
+                  rest_rotations=np.tile(rot.IDENTITY, (3, 1)))
+    clip = Clip(skeleton=sk, translations=np.tile(sk.rest_translations, (3, 1, 1)),
+                rotations=np.tile(rot.IDENTITY, (3, 3, 1)), fps=30.0, meters_per_unit=1.0)
+    with pytest.raises(InputError, match="timeCodesPerSecond is 0") as info:
+        usdemo.write_clip(clip, tmp_path / "over.usda", over=asset)
+    assert info.value.path == os.fspath(asset)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["char.usda"]
+
+
 def test_transfer_over_the_target_asset(tmp_path, cesium, capsys):
     """usdemo transfer ... TARGET.usdz --over: the output overrides the target asset."""
     clip = usdemo.read_clip(cesium)

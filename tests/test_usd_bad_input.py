@@ -90,6 +90,12 @@ def no_skeleton(tmp_path):
     return p
 
 
+def rate_file(tmp_path, tcps):
+    p = skel_file(tmp_path, "rate.usda")
+    p.write_text(p.read_text().replace("#usda 1.0\n", f"#usda 1.0\n(\n    timeCodesPerSecond = {tcps}\n)\n", 1))
+    return p
+
+
 def non_finite_value(tmp_path):
     return skel_file(tmp_path, "nan.usda", translations="[(0,0,0), (0,nan,0)]")
 
@@ -104,6 +110,9 @@ CASES = {
     "sample of wrong length": (wrong_length_sample, ["len.usda", "</R/S/A.rotations>", "time code 2", "2 joint"], None),
     "default of wrong length": (wrong_length_default, ["lend.usda", "</R/S/A.translations>", "default value"], None),
     "non-finite value": (non_finite_value, ["nan.usda", "</R/S/A.translations>", "non-finite"], None),
+    "zero timeCodesPerSecond": (lambda tmp: rate_file(tmp, 0), ["rate.usda", "timeCodesPerSecond is 0"], None),
+    "negative timeCodesPerSecond": (lambda tmp: rate_file(tmp, -30), ["rate.usda", "timeCodesPerSecond is -30"],
+                                    None),
     "blend shapes only": (blend_shape_only, ["bs.usda", "only blend shapes"], None),
     "no skeleton": (no_skeleton, ["mesh.usda", "no Skeleton"], None),
 }

@@ -50,10 +50,11 @@ from pxr import Sdf, Tf, Usd, UsdSkel, Vt
 from .. import rotations as rot
 from ..atomic import sha256_file
 from ..clip import Clip
-from ..errors import OutputError, UsdemoError
+from ..errors import InputError, OutputError, UsdemoError
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
 from .reader import authored_times, joint_names, sample_animation, stage_units, warner
+from .timing import check_rates
 
 EXTENSIONS = (".usda", ".usdc", ".usd")
 ASSET_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
@@ -240,7 +241,11 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
              f"{', ...' if len(unused) > 5 else ''}")
 
     mpu, up = stage_units(stage)
-    tcps = float(stage.GetTimeCodesPerSecond())
+    try:
+        tcps, asset_fps = check_rates(stage.GetTimeCodesPerSecond(), stage.GetFramesPerSecond())
+    except InputError as exc:
+        exc.path = os.fspath(asset)
+        raise
     start = _start_time(stage, binding)
     times = start + np.arange(clip.n_frames, dtype=np.float64) * (tcps / clip.fps)
     ct, cq, cs = clip_in_asset_space(clip, mpu, up)
@@ -288,7 +293,7 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
             if asset_root.pseudoRoot.HasInfo(key):
                 layer.pseudoRoot.SetInfo(key, asset_root.pseudoRoot.GetInfo(key))
         layer.timeCodesPerSecond = tcps
-        layer.framesPerSecond = float(stage.GetFramesPerSecond())
+        layer.framesPerSecond = asset_fps
         layer.startTimeCode = float(times[0])
         layer.endTimeCode = float(times[-1])
         layer.customLayerData = {"usdemo": to_usd_dict(provenance)}

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
+
 #: Largest distance, in frame steps, of an authored time from the fitted uniform grid for the
 #: grid to count as regular (BrainStem's float-rounded times are off by up to 0.2%).
 JITTER_TOLERANCE = 0.05
@@ -68,6 +70,20 @@ def snap_rate(rate: float) -> float:
     return float(rate)
 
 
+def check_rates(time_codes_per_second: float, frames_per_second: float) -> tuple[float, float]:
+    """(tcps, fps) as floats; InputError unless both are finite and positive (USD refuses a
+    zero framesPerSecond when it parses a layer, but not a zero or negative timeCodesPerSecond)."""
+    out = []
+    for name, value in (("timeCodesPerSecond", time_codes_per_second),
+                        ("framesPerSecond", frames_per_second)):
+        value = float(value)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"the stage's {name} is {value:g}; expected a positive number "
+                             "(time codes or frames per second)")
+        out.append(value)
+    return out[0], out[1]
+
+
 def _regular_step(times: np.ndarray) -> tuple[float, float] | None:
     """(step, max deviation in steps) of the least-squares uniform grid through ``times``,
     or None when some time is further than JITTER_TOLERANCE steps from it."""
@@ -93,10 +109,11 @@ def decide_grid(sample_times: Sequence[np.ndarray], *, time_codes_per_second: fl
     """The frame grid for attributes whose authored sample times are ``sample_times``.
 
     sample_times: one (n_i,) array of time codes per attribute that has time samples (empty
-    sequence when all are defaults). Stage start/end time codes are only reported.
+    sequence when all are defaults). Stage start/end time codes are only reported. InputError
+    when a rate is not positive (:func:`check_rates`) or sparse keys would make more than
+    :data:`MAX_FRAMES` frames.
     """
-    tcps = float(time_codes_per_second)
-    stage_fps = float(frames_per_second)
+    tcps, stage_fps = check_rates(time_codes_per_second, frames_per_second)
     frame_codes = tcps / stage_fps  # time codes in one stage frame
     facts: dict[str, Any] = {
         "time_codes_per_second": tcps,
@@ -135,7 +152,6 @@ def decide_grid(sample_times: Sequence[np.ndarray], *, time_codes_per_second: fl
     span = float(union[-1] - union[0])
     n = int(math.ceil(span / frame_codes - 1e-6)) + 1
     if n > MAX_FRAMES:
-        from ..errors import InputError
         raise InputError(f"keys from time code {union[0]:g} to {union[-1]:g} would make {n} frames at "
                          f"{stage_fps:g} fps; refusing more than {MAX_FRAMES}")
     times = union[0] + np.arange(n, dtype=np.float64) * frame_codes
