@@ -60,10 +60,7 @@ def posture_frames(clip: Clip) -> PostureFrames:
     q = np.array(clip.rotations)
     rel = rot.compose_unit(rot.inverse(heading), wq[:, pelvis])
     # continuous over frames, starting in the w >= 0 hemisphere
-    rel = rel * np.where(rel[:1, 3:] < 0, -1.0, 1.0)
-    dots = np.sum(rel[1:] * rel[:-1], axis=-1)
-    sign = np.concatenate([[1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))])
-    q[:, pelvis] = rel * sign[:, None]
+    q[:, pelvis] = rot.make_continuous(rel * np.where(rel[:1, 3:] < 0, -1.0, 1.0), axis=0)
     above = np.zeros(clip.n_joints, dtype=bool)
     j = parent
     while j >= 0:
