@@ -32,6 +32,7 @@ from .atomic import sha256_file
 from .clip import Clip
 from .emotion import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
+from .estimator_params import check_intensity
 from .joint_map import JointMap, as_joint_map, match_pair, match_target
 from .plugins import get_host
 from .records import EstimatorSpec
@@ -129,22 +130,6 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
 def check_params(estimator: str, params: Mapping[str, Any] | None) -> dict[str, Any]:
     """The merged params ``estimator`` would use for ``params`` (for failing before reading inputs)."""
     return resolve_params(_estimator(estimator), params)
-
-
-def check_intensity(intensity: Any) -> float:
-    """``intensity`` as a finite float (strings are parsed); UsdemoError otherwise."""
-    value = intensity
-    if isinstance(value, str):
-        try:
-            value = float(value.strip())
-        except ValueError:
-            raise UsdemoError(f"intensity must be a number, got {intensity!r}") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise UsdemoError(f"intensity must be a number, got {intensity!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
-    return value
 
 
 # -- helpers ----------------------------------------------------------------------------------

@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .clip import Clip
-from .errors import UsdemoError
+from .errors import PluginError, UsdemoError
+
+if TYPE_CHECKING:
+    from .emotion import EmotionComponent
 
 TRUE_WORDS = ("true", "yes", "on", "1")
 FALSE_WORDS = ("false", "no", "off", "0")
@@ -30,7 +33,7 @@ class Param:
     description: one line for docs and ``usdemo plugins``.
     choices: the allowed strings, for a string parameter.
     minimum, maximum: bounds for a number; ``minimum`` is inclusive unless ``above`` (strictly
-      greater), ``maximum`` is exclusive.
+      greater), ``maximum`` is exclusive. A number is a float (bools are refused).
     """
 
     default: Any
@@ -41,11 +44,14 @@ class Param:
     above: bool = False
 
     def expected(self) -> str:
+        """What a number must be, for messages: "a number in [0, 1)", "a number > 0", ..."""
         if self.minimum is not None and self.maximum is not None:
-            return f"in [{_num(self.minimum)}, {_num(self.maximum)})"
+            return f"a number in {'(' if self.above else '['}{_num(self.minimum)}, {_num(self.maximum)})"
         if self.minimum is not None:
-            return f"{'>' if self.above else '>='} {_num(self.minimum)}"
-        return "finite"
+            return f"a number {'>' if self.above else '>='} {_num(self.minimum)}"
+        if self.maximum is not None:
+            return f"a number < {_num(self.maximum)}"
+        return "a finite number"
 
     def coerce(self, estimator: str, key: str, raw: Any) -> Any:
         where = f"{estimator} parameter {key}={raw!r}"
@@ -59,6 +65,8 @@ class Param:
             if not isinstance(raw, (bool, np.bool_)):
                 raise UsdemoError(f"{where}: expected true or false")
             return bool(raw)
+        if isinstance(raw, (bool, np.bool_)):
+            raise UsdemoError(f"{where}: expected a number")
         try:
             val = float(raw)
         except (TypeError, ValueError):
@@ -69,7 +77,7 @@ class Param:
         if ok and self.maximum is not None:
             ok = val < self.maximum
         if not ok:
-            raise UsdemoError(f"{where}: expected a number {self.expected()}")
+            raise UsdemoError(f"{where}: expected {self.expected()}")
         return val
 
 
@@ -114,3 +122,30 @@ def require_same_joints(estimator: str, neutral: Clip, emotional: Clip) -> None:
     if neutral.joints != emotional.joints:
         raise UsdemoError(f"{estimator}: the neutral and emotional clips must have the same joints in the "
                           "same order (match them by name first)")
+
+
+def check_intensity(intensity: Any) -> float:
+    """``intensity`` as a finite float (strings are parsed); UsdemoError otherwise."""
+    value = intensity
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise UsdemoError(f"intensity must be a number, got {intensity!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise UsdemoError(f"intensity must be a number, got {intensity!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    return value
+
+
+def check_component(estimator: str, component: "EmotionComponent", version: str | None = None) -> None:
+    """Refuse, in ``apply``, a component another estimator made (or, given ``version``, another
+    version of this one): PluginError naming the estimator to use."""
+    if component.estimator != estimator:
+        raise PluginError(f"this component was made by estimator {component.estimator!r}; {estimator} cannot "
+                          f"apply it (use --estimator {component.estimator})")
+    if version is not None and str(component.estimator_version) != version:
+        raise PluginError(f"component from {estimator} version {component.estimator_version!r}; this is "
+                          f"version {version}")

@@ -26,7 +26,6 @@ pelvis's ancestors (a static BVH root).
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -35,8 +34,8 @@ import numpy as np
 from .. import rotations as rot
 from ..clip import Clip
 from ..emotion import EmotionComponent
-from ..errors import PluginError, UsdemoError
-from ..estimator_params import Param, defaults, require_frames, require_same_joints, stored_params
+from ..estimator_params import (Param, check_component, check_intensity, defaults, require_frames,
+                                require_same_joints, stored_params)
 from ..estimator_params import resolve_params as _resolve
 from ..hookspecs import hookimpl
 from ..method import quat
@@ -142,12 +141,8 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     The target is retimed first, so that posture, amplitude and foot lock all work on the frames
     O will have (resampling after the foot lock would blur the planted frames again).
     """
-    if component.estimator != NAME:
-        raise PluginError(f"this component was made by estimator {component.estimator!r}; {NAME} cannot "
-                          f"apply it (use --estimator {component.estimator})")
-    s = float(intensity)
-    if not math.isfinite(s):
-        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    check_component(NAME, component)
+    s = check_intensity(intensity)
     if s == 0.0:
         return target
     p = resolve_params(stored_params(PARAMS, component.params), params)

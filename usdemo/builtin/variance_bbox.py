@@ -22,12 +22,13 @@ import numpy as np
 
 from ..clip import Clip
 from ..emotion import EmotionComponent
-from ..errors import PluginError, UsdemoError
-from ..estimator_params import Param, defaults, require_frames, require_same_joints, stored_params
+from ..estimator_params import (Param, check_component, check_intensity, defaults, require_frames,
+                                require_same_joints, stored_params)
 from ..estimator_params import resolve_params as _resolve
 from ..hookspecs import hookimpl
 from ..method import component as comp
 from ..method import synthesis, timing
+from ..method.directions import bone_directions, world_oriented
 from ..records import EstimatorSpec
 
 NAME = "variance-bbox"
@@ -73,7 +74,6 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     _check_frames(emotional, "emotional")
     require_same_joints(NAME, neutral, emotional)
     values, fallbacks = comp.estimate(neutral, emotional, **{k: p[k] for k in _ESTIMATE_KEYS})
-    from ..method.directions import bone_directions, world_oriented
     _, how = bone_directions(neutral)
     mask, _ = world_oriented(neutral)
     return EmotionComponent(
@@ -88,15 +88,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None) -> Clip:
     """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
-    if component.estimator != NAME:
-        raise PluginError(f"this component was made by estimator {component.estimator!r}; {NAME} cannot "
-                          "apply it (use --estimator " + component.estimator + ")")
-    if str(component.estimator_version) != VERSION:
-        raise PluginError(f"component from {NAME} version {component.estimator_version!r}; this is "
-                          f"version {VERSION}")
-    s = float(intensity)
-    if not math.isfinite(s):
-        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    check_component(NAME, component, VERSION)
+    s = check_intensity(intensity)
     if s == 0.0:
         return target
     p = resolve_params(stored_params(PARAMS, component.params), params)
