@@ -108,7 +108,7 @@ class InProcess:
     def terminate(self) -> None:
         self.cancel()
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
         self.cancel()
 
 
@@ -205,7 +205,12 @@ class LocalPool:
             if proc.is_alive():
                 proc.terminate()
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
+        """Shut the pool down; ``kill`` (after a Ctrl-C or an error) first stops the workers, so
+        that none is left waiting for work."""
+        if kill:
+            self.cancel()
+            self.terminate()
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -264,8 +269,10 @@ class Dask:
     def terminate(self) -> None:
         self.cancel()
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
         try:
+            if kill:
+                self.cancel()
             self.client.close()
         finally:
             if self.cluster is not None:

@@ -220,27 +220,35 @@ class _Run:
         return interrupted
 
 
-@contextlib.contextmanager
-def _ctrl_c_policy(stop_now: Callable[[], None]) -> Iterator[None]:
-    """The first Ctrl-C raises KeyboardInterrupt (the runner cancels what has not started and
-    waits for the rest); any later one calls ``stop_now`` instead of raising, so it cannot
-    interrupt the shutdown itself half-way."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    seen = []
+class _CtrlC:
+    """The batch's Ctrl-C policy, from the moment workers may exist until they are gone.
 
-    def handler(signum: int, frame: Any) -> None:
-        if not seen:
-            seen.append(signum)
+    The first Ctrl-C raises KeyboardInterrupt (the runner cancels what has not started and
+    waits for the rest); any later one calls :attr:`stop_now` instead of raising, so it cannot
+    break the shutdown half-way (which left pool workers waiting for a sentinel that never came,
+    and the coordinator waiting for them at exit).
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self.stop_now: Callable[[], None] = lambda: None
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if not self.seen:
+            self.seen = True
             raise KeyboardInterrupt
-        stop_now()
+        self.stop_now()
 
-    old = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
+    @contextlib.contextmanager
+    def installed(self) -> Iterator["_CtrlC"]:
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        old = signal.signal(signal.SIGINT, self._handler)
+        try:
+            yield self
+        finally:
+            signal.signal(signal.SIGINT, old)
 
 
 def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> BatchResult:
@@ -248,20 +256,26 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
     opts = opts or BatchOptions()
     t0 = time.monotonic()
     job = load_job(job_path)
-    early = None
-    if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
-        # start the pool now: the workers' imports (pxr, plugins) overlap the planning (hashing)
-        prestart_local_pool()
-        early = make_executor(opts.executor, opts.workers)
-        early.warm()
-    try:
-        return _run_job(job, opts, t0, early)
-    finally:
-        if early is not None:
-            early.close()   # a no-op when _run_job used and closed it
+    ctrl_c = _CtrlC()
+    with ctrl_c.installed():
+        early = None
+        failed = True
+        try:
+            if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
+                # start the pool now: the workers' imports (pxr, plugins) overlap the planning
+                prestart_local_pool()
+                early = make_executor(opts.executor, opts.workers)
+                ctrl_c.stop_now = early.terminate
+                early.warm()
+            result = _run_job(job, opts, t0, early, ctrl_c)
+            failed = False
+            return result
+        finally:
+            if early is not None:
+                early.close(kill=failed)   # a no-op when _run_job used and closed it
 
 
-def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any) -> BatchResult:
+def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     plan = build_plan(job)
     manifests = Manifests(plan.items)
     outcomes: dict[str, Outcome] = {}
@@ -306,18 +320,18 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any) -> BatchResult
         run = _Run(plan, opts, outcomes, manifests, progress)
         run.t0 = t0
         ex = None
-        with _ctrl_c_policy(lambda: run.stop_now(ex)):
-            try:
-                ex = early or make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
-                ex_name, workers = ex.name, ex.workers
-                interrupted = run.execute(ex, tasks)
-            except KeyboardInterrupt:  # before execute could handle it (starting the executor)
-                interrupted = True
-            finally:
-                manifests.flush(now=True)
-                progress.close()
-                if ex is not None:
-                    ex.close()
+        try:
+            ex = early or make_executor(opts.executor, opts.workers, opts.scheduler, opts.processes)
+            ctrl_c.stop_now = lambda: run.stop_now(ex)
+            ex_name, workers = ex.name, ex.workers
+            interrupted = run.execute(ex, tasks)
+        except KeyboardInterrupt:  # before execute could handle it (starting the executor)
+            interrupted = True
+        finally:
+            manifests.flush(now=True)
+            progress.close()
+            if ex is not None:
+                ex.close(kill=interrupted)
     return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
 
 

@@ -18,6 +18,7 @@ import functools
 import importlib
 import os
 import signal
+import threading
 import time
 import traceback
 import warnings
@@ -88,13 +89,30 @@ def init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def _term(signum: int, frame: Any) -> None:
-        raise SystemExit(128 + signum)
+        if not _busy:
+            os._exit(128 + signum)      # idle or still starting: nothing to roll back
+        raise SystemExit(128 + signum)  # inside a task: unwind so atomic_output cleans up
 
     signal.signal(signal.SIGTERM, _term)
+    _watch_parent()
     try:  # load pxr and the plugins now (already done in a warm fork server)
         importlib.import_module("usdemo.batch.warm")
     except Exception:  # noqa: BLE001 - the first task reports whatever is really broken
         pass
+
+
+def _watch_parent(interval: float = 0.5) -> None:
+    """Exit when the coordinator (or fork server) that started this worker is gone (SIGKILL,
+    a crashed node): an orphaned worker would otherwise wait for work for ever."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="usdemo-batch-parent-watch", daemon=True).start()
 
 
 def warm_up() -> None:
@@ -215,14 +233,22 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
     return out
 
 
+_busy = False   # a pool worker is inside run_task (see init_worker's SIGTERM handler)
+
+
 def run_task(task: Task) -> list[ItemResult]:
     """Run every item of ``task``; one result per item, in order."""
-    ensure_plugins(task.plugins, task.env)
-    cpu0 = time.process_time()
-    if task.kind == "extract":
-        results = [_extract(task, it) for it in task.items]  # type: ignore[arg-type]
-    else:
-        results = _apply_all(task, task.items)  # type: ignore[arg-type]
+    global _busy
+    _busy = True
+    try:
+        ensure_plugins(task.plugins, task.env)
+        cpu0 = time.process_time()
+        if task.kind == "extract":
+            results = [_extract(task, it) for it in task.items]  # type: ignore[arg-type]
+        else:
+            results = _apply_all(task, task.items)  # type: ignore[arg-type]
+    finally:
+        _busy = False
     cpu = (time.process_time() - cpu0) / max(1, len(results))
     for r in results:
         r.cpu_seconds = cpu
