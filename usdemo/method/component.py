@@ -15,7 +15,7 @@ paper's bounding box).
 
 Guards (each use is reported as a fallback {"joint", "quantity", "reason"}):
   - a joint whose RMS angular speed is below ``static_speed`` rad/s in both clips: ratio 1;
-    in only the neutral one: the floor ``static_speed`` stands in for sigma_B;
+    in only one of them: the floor ``static_speed`` stands in for that clip's sigma;
   - fewer than ``MIN_AXES`` measurable axes in either clip: beta = gamma = 1;
   - a box width below ``min_width`` radians (a hinge such as the knee has latitude and
     longitude widths ~ 0): both below -> 1; one below -> the floor stands in for it;

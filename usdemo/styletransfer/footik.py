@@ -8,8 +8,9 @@ Per leg (:func:`legs`: hip, knee, ankle and toe down the leg's chain):
 
 Targets. A contact segment is a run of frames where the ankle or the toe is in contact
 (:data:`CONTACT_HEIGHT` rule of :mod:`.footlock`). Inside a segment the foot is moved
-horizontally by delta_f so that its pivot does not slide: the ankle while it is in contact at
-both frames of a step (heel down), else the toe (heel off, the foot rolls over the toe):
+horizontally by delta_f so that its pivot does not slide: the toe while it is in contact at both
+frames of a step (a flat foot, or heel off: the foot rolls over the toe), else the ankle (heel
+down, toe up):
 
     delta_f = - sum over the segment's steps g < f of v_pivot,g     (horizontal, m; 0 at landing)
 
@@ -53,8 +54,9 @@ def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe:
                  up: np.ndarray, release: int) -> np.ndarray:
     """(F, 3) horizontal corrections delta_f of one foot (module docstring).
 
-    ankle, toe: (F, 3) positions; c_ankle, c_toe: (F,) bool contacts. The pivot of a step is
-    the ankle when it is in contact at both frames, else the toe when it is.
+    ankle, toe: (F, 3) positions, metres; c_ankle, c_toe: (F,) bool contacts; up: (3,) unit up
+    axis. The pivot of a step is the toe when it is in contact at both frames, else the ankle
+    when it is.
     """
     f = len(ankle)
     frames = np.arange(f)
