@@ -290,6 +290,16 @@ def test_failing_write_leaves_nothing_behind(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_layer_that_cannot_be_written_is_an_output_error_with_usds_reason(tmp_path):
+    (tmp_path / "file").write_text("")
+    target = tmp_path / "file" / "o.usda"  # the parent is a file
+    with pytest.raises(OutputError) as info:
+        usd_writer.write_usdskel(make_clip(), target)
+    msg = str(info.value)
+    assert str(target) in msg and "Could not create directory" in msg
+    assert "pxrInternal" not in msg and "Error in" not in msg
+
+
 def test_unknown_extension_is_refused(tmp_path):
     with pytest.raises(OutputError, match="usdskel writer"):
         usd_writer.write_usdskel(make_clip(), tmp_path / "o.abc", {})

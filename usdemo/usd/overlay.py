@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdSkel, Vt
+from pxr import Sdf, Usd, UsdSkel, Vt
 
 from .. import rotations as rot
 from ..atomic import sha256_file
@@ -54,6 +54,7 @@ from ..errors import InputError, OutputError, UsdemoError
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
 from .reader import authored_times, joint_names, sample_animation, stage_units, warner
+from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
 
 EXTENSIONS = (".usda", ".usdc", ".usd")
@@ -195,8 +196,6 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
     ``path`` is normally the temporary file of :func:`usdemo.atomic.atomic_output`, in the
     directory of the final output (the sublayer path is relative to that directory).
     """
-    from .stage_util import to_usd_dict
-
     options = dict(options or {})
     warn = warner(options)
     out = Path(path)
@@ -310,9 +309,4 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
             rel_spec.targetPathList.explicitItems = [new_anim_path]
             anim_spec = Sdf.PrimSpec(skel_spec, new_anim_path.name, Sdf.SpecifierDef, "SkelAnimation")
             _author(layer, anim_spec, times, t, q, s, out_paths)
-    try:
-        ok = layer.Export(os.fspath(out))
-    except Tf.ErrorException as exc:
-        raise OutputError(f"cannot write the override layer: {exc}", path=out) from exc
-    if not ok:
-        raise OutputError("cannot write the override layer", path=out)
+    export_layer(layer, out, "the override layer")

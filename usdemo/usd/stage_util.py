@@ -22,7 +22,7 @@ import numpy as np
 from pxr import Sdf, Tf, Vt
 
 from .. import rotations as rot
-from ..errors import InputError
+from ..errors import InputError, OutputError
 
 
 def _is_int(v: Any) -> bool:
@@ -118,6 +118,16 @@ def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
     if loc:
         return _NAMESPACE.sub("", loc.group("msg")), int(loc.group("line")), int(loc.group("col"))
     return _NAMESPACE.sub("", msg), None, None
+
+
+def export_layer(layer: Sdf.Layer, path: str | os.PathLike, what: str = "the layer") -> None:
+    """``layer.Export(path)``; a failure is an OutputError naming ``path`` with USD's reason."""
+    try:
+        ok = layer.Export(os.fspath(path))
+    except Tf.ErrorException as exc:
+        raise OutputError(f"cannot write {what}: {tf_error_text(exc)[0]}", path=path) from None
+    if not ok:
+        raise OutputError(f"cannot write {what}", path=path)
 
 
 _LAYER_KEYS = ("defaultPrim", "upAxis", "metersPerUnit", "timeCodesPerSecond", "framesPerSecond",

@@ -35,12 +35,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Vt
+from pxr import Sdf, Vt
 
 from ..clip import Clip
 from ..errors import OutputError
 from . import names as nm
-from .stage_util import matrix_array, to_usd_dict, trs_matrices
+from .stage_util import export_layer, matrix_array, to_usd_dict, trs_matrices
 
 SKELETON_NAME = "Skeleton"
 ANIMATION_NAME = "Animation"
@@ -157,9 +157,4 @@ def write_usdskel(clip: Clip, path: str | os.PathLike, options: Mapping[str, Any
                           path=path)
     layer = Sdf.Layer.CreateAnonymous("usdemo" + (".usda" if ext in TEXT_EXTENSIONS else ".usdc"))
     build_layer(clip, layer, options)
-    try:
-        ok = layer.Export(os.fspath(path))
-    except Tf.ErrorException as exc:
-        raise OutputError(f"cannot write the layer: {exc}", path=path) from exc
-    if not ok:
-        raise OutputError("cannot write the layer", path=path)
+    export_layer(layer, path)
