@@ -126,3 +126,32 @@ def test_sigint_stops_cleanly_with_exit_130_then_rerun_finishes(tree):
     assert res.exit_code == 0
     assert {i for i, s in status.items() if s == "skipped"} == recorded
     assert len(status) == TOTAL
+
+
+def _processes_running(job: Path) -> list[int]:
+    """Pids of live processes whose command line names ``job`` (the batch and its pool workers)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+                state = (d / "stat").read_text().split()[2]
+            except OSError:
+                continue
+            if str(job).encode() in cmd and state != "Z":
+                pids.append(int(d.name))
+    return pids
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
+def test_sigkill_of_the_coordinator_leaves_no_orphan_workers(tree):
+    job = write_job(tree, intensities=INTENSITIES)
+    proc = _start(job, "--workers", "2")
+    _wait_for_progress(proc, job, 3)
+    assert len(_processes_running(job)) >= 3          # the coordinator and its two workers
+    proc.send_signal(signal.SIGKILL)
+    _finish(proc, job)
+    deadline = time.monotonic() + 10
+    while _processes_running(job) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _processes_running(job) == []
