@@ -57,8 +57,7 @@ def atomic_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike
     """
     out = check_output_path(path, inputs=inputs, force=force)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix + ".tmp"
-                                    if out.suffix == "" else out.suffix, dir=out.parent)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix or ".tmp", dir=out.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     os.chmod(tmp, _FILE_MODE)
