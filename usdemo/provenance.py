@@ -15,9 +15,11 @@ from . import __version__
 from .atomic import sha256_file
 
 
-def source_entry(path: str | os.PathLike, role: str | None = None) -> dict[str, str]:
-    """``{"path": ..., "sha256": ...}`` (plus ``role`` when given) for one input file."""
-    entry = {"path": os.fspath(path), "sha256": sha256_file(path)}
+def source_entry(path: str | os.PathLike, role: str | None = None, *,
+                 sha256: str | None = None) -> dict[str, str]:
+    """``{"path": ..., "sha256": ...}`` (plus ``role`` when given) for one input file; the file
+    is hashed unless its ``sha256`` (hex) is given."""
+    entry = {"path": os.fspath(path), "sha256": sha256 or sha256_file(path)}
     if role:
         entry["role"] = role
     return entry

@@ -118,13 +118,7 @@ def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLik
     """
     known = {os.path.abspath(c.source.path): c.source.sha256 for c in clips
              if c.source.path and c.source.sha256}
-    sources = []
-    for p, role in inputs:
-        sha = known.get(os.path.abspath(p))
-        if sha is None:
-            sources.append(source_entry(p, role))
-        else:
-            sources.append({"path": os.fspath(p), "sha256": sha, **({"role": role} if role else {})})
+    sources = [source_entry(p, role, sha256=known.get(os.path.abspath(p))) for p, role in inputs]
     return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
 
 
