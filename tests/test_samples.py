@@ -3,6 +3,8 @@ that leans and shrinks its movements, deterministic output."""
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -112,3 +114,10 @@ def test_deterministic_and_parameterised():
 def test_bad_gait_parameters(bad):
     with pytest.raises(UsdemoError, match="gait"):
         samples.neutral_walk(**bad)
+
+
+def test_samples_and_rotations_import_without_scipy():
+    # scipy.spatial is ~0.2 s; `usdemo --help` imports both modules (cli/demo imports samples)
+    code = "import sys, usdemo.samples, usdemo.rotations; print('scipy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

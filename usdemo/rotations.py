@@ -10,8 +10,12 @@ All functions are vectorised over leading axes; none loops over frames in Python
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -22,10 +26,17 @@ def _flat(q: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
     return q.reshape(-1, 4), q.shape[:-1]
 
 
-def as_rotation(q: np.ndarray) -> Rotation:
+def _scipy_rotation() -> type["Rotation"]:
+    # imported on first use: scipy.spatial costs ~0.2 s, most of ``import usdemo``
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
+def as_rotation(q: np.ndarray) -> "Rotation":
     """A flat scipy ``Rotation`` of ``(..., 4)`` quaternions (leading axes flattened)."""
     flat, _ = _flat(q)
-    return Rotation.from_quat(flat)
+    return _scipy_rotation().from_quat(flat)
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -85,13 +96,13 @@ def from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
     """Quaternions from intrinsic Euler angles in degrees; ``angles_deg`` (..., 3) in ``order``."""
     a = np.array(angles_deg, dtype=np.float64)
     shape = a.shape[:-1]
-    return Rotation.from_euler(order.upper(), a.reshape(-1, 3), degrees=True).as_quat().reshape(shape + (4,))
+    return _scipy_rotation().from_euler(order.upper(), a.reshape(-1, 3), degrees=True).as_quat().reshape(shape + (4,))
 
 
 def to_euler(order: str, q: np.ndarray) -> np.ndarray:
     """Intrinsic Euler angles in degrees (..., 3) in ``order``, from quaternions (..., 4)."""
     flat, shape = _flat(q)
-    return Rotation.from_quat(flat).as_euler(order.upper(), degrees=True).reshape(shape + (3,))
+    return _scipy_rotation().from_quat(flat).as_euler(order.upper(), degrees=True).reshape(shape + (3,))
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
@@ -165,11 +176,11 @@ def mean_rotation(q: np.ndarray, axis: int = 0) -> np.ndarray:
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """3x3 rotation matrices (..., 3, 3), column-vector convention."""
     flat, shape = _flat(q)
-    return Rotation.from_quat(flat).as_matrix().reshape(shape + (3, 3))
+    return _scipy_rotation().from_quat(flat).as_matrix().reshape(shape + (3, 3))
 
 
 def from_matrix(m: np.ndarray) -> np.ndarray:
     """Quaternions from 3x3 rotation matrices (..., 3, 3), column-vector convention."""
     m = np.asarray(m, float)
     shape = m.shape[:-2]
-    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
+    return _scipy_rotation().from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))

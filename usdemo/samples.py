@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import rotations as rot
 from .clip import Clip, ClipSource, Skeleton
@@ -122,6 +121,9 @@ NEUTRAL_RUN = Gait(cadence=1.4, hip_swing=35.0, knee_swing=100.0, knee_stance=25
 
 
 def _axis_quats(axis: str, deg: np.ndarray) -> np.ndarray:
+    """(F, 4) rotations by ``deg`` (F,) degrees about the axis ``"x"``, ``"y"`` or ``"z"``."""
+    from scipy.spatial.transform import Rotation  # not at import: ``usdemo --help`` imports this module
+
     return Rotation.from_euler(axis, np.atleast_1d(np.asarray(deg, dtype=np.float64))[:, None], degrees=True).as_quat()
 
 
