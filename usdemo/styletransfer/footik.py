@@ -100,9 +100,10 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     ui = common.up_index(clip)
     mpu = clip.meters_per_unit
     rotations = np.array(rotations)
+    # one pass of FK serves every leg: re-aiming a leg moves only its own chain
+    pos, wq = forward_kinematics(par, translations, rotations, clip.scales)
+    pos = pos * mpu
     for hip, knee, ankle, toe in legs(clip):
-        pos, wq = forward_kinematics(par, translations, rotations, clip.scales)
-        pos = pos * mpu
         hf = pos[:, [ankle, toe], ui]
         c = (hf - np.percentile(hf, 5, axis=0)) < CONTACT_HEIGHT
         delta = hold_targets(pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], up, release)
