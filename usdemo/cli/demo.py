@@ -56,11 +56,11 @@ def run(args: argparse.Namespace) -> int:
         prov = make_provenance((), argv=argv, sample=name, gait=clip.metadata.get("gait"))
         api.write_clip(clip, paths[name], force=args.force, provenance=prov)
         print(f"wrote {paths[name]}: {name.replace('_', ' ')}, {clip.n_frames} frames at {clip.fps:g} fps")
+    shas = {name: sha256_file(p) for name, p in paths.items()}
 
     def sourced(name: str):
         # the component's sources are the files just written
-        p = paths[name]
-        return clips[name].replace(source=ClipSource(path=str(p), format="usdskel", sha256=sha256_file(p),
+        return clips[name].replace(source=ClipSource(path=str(paths[name]), format="usdskel", sha256=shas[name],
                                                      producer=clips[name].source.producer))
 
     component = api.extract(sourced("neutral_walk"), sourced("tired_walk"), estimator=estimator,
@@ -72,9 +72,8 @@ def run(args: argparse.Namespace) -> int:
 
     result = api.apply(component, sourced("neutral_run"), intensity=intensity)
     prov = make_provenance(
-        [{"path": str(p), "sha256": sha256_file(p), "role": role}
-         for p, role in ((paths["neutral_walk"], "neutral"), (paths["tired_walk"], "emotional"),
-                         (paths["neutral_run"], "target"))],
+        [{"path": str(paths[name]), "sha256": shas[name], "role": role}
+         for name, role in (("neutral_walk", "neutral"), ("tired_walk", "emotional"), ("neutral_run", "target"))],
         argv=argv, estimator=estimator_record(component), params=dict(component.params),
         intensity=intensity, component=component_summary(component, path=comp_path))
     api.write_clip(result, result_path, force=args.force, provenance=prov)

@@ -78,5 +78,6 @@ def to_local(frames: PostureFrames, q: np.ndarray) -> np.ndarray:
     p = frames.pelvis
     if p < 0:
         return out
-    out[:, p] = rot.normalize(rot.compose_unit(rot.inverse(frames.parent_world), rot.compose_unit(frames.heading, q[:, p])))
+    world = rot.compose_unit(frames.heading, q[:, p])
+    out[:, p] = rot.normalize(rot.compose_unit(rot.inverse(frames.parent_world), world))
     return out
