@@ -134,6 +134,24 @@ def test_cli_convert_over_round_trips_the_asset(tmp_path, cesium, capsys):
     assert main(["check", str(out)]) == 0
 
 
+def test_cli_convert_over_hashes_the_asset_once(tmp_path, cesium, monkeypatch, capsys):
+    import usdemo.provenance
+    import usdemo.usd.overlay
+    import usdemo.usd.reader
+    hashed = []
+
+    def counting(path, *args):
+        hashed.append(os.path.abspath(path))
+        return sha256_file(path, *args)
+    for module in (usdemo.usd.reader, usdemo.usd.overlay, usdemo.provenance):
+        monkeypatch.setattr(module, "sha256_file", counting)
+    out = tmp_path / "anim.usda"
+    assert main(["convert", str(cesium), "-o", str(out), "--over"]) == 0
+    assert hashed == [os.path.abspath(cesium)]  # the reader's hash serves sources and over
+    prov = Sdf.Layer.FindOrOpen(str(out)).customLayerData["usdemo"]
+    assert prov["over"]["asset_sha256"] == prov["sources"]["0"]["sha256"] == sha256_file(cesium)
+
+
 def test_only_the_chosen_skeleton_of_two_is_overridden(tmp_path, data_file):
     asset = data_file(ELEPHANT)
     clip = usdemo.read_clip(asset, skeleton=ELEFANT_SKEL)

@@ -165,6 +165,16 @@ def _relative_asset_path(asset: Path, layer_path: Path) -> str:
     return rel.replace(os.sep, "/")
 
 
+def _asset_sha256(asset: Path, provenance: Mapping[str, Any]) -> str:
+    """The asset's SHA-256: the one recorded for it among the provenance ``sources`` (the
+    reader hashed it when the asset is also the input), else hashed now."""
+    for src in provenance.get("sources") or ():
+        if (isinstance(src, Mapping) and src.get("sha256") and src.get("path")
+                and os.path.abspath(src["path"]) == os.path.abspath(asset)):
+            return str(src["sha256"])
+    return sha256_file(asset)
+
+
 def _free_child_name(stage: Usd.Stage, parent: Sdf.Path, base: str) -> str:
     name, k = base, 2
     while stage.GetPrimAtPath(parent.AppendChild(name)):
@@ -277,7 +287,7 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
     layer = Sdf.Layer.CreateAnonymous("usdemo_over" + out.suffix.lower())
     rel = _relative_asset_path(asset, out)
     provenance = dict(options.get("provenance") or {})
-    provenance["over"] = {"asset": rel, "asset_sha256": sha256_file(asset),
+    provenance["over"] = {"asset": rel, "asset_sha256": _asset_sha256(asset, provenance),
                           "skeleton": binding.path}
     new_anim_path = None
     needs_binding_api = not skel_prim.HasAPI(UsdSkel.BindingAPI)
