@@ -346,7 +346,7 @@ def test_bvh_layer_clip_layer_round_trip(tmp_path, data_file):
         scale = max(1.0, float(np.max(np.abs(a.translations))))
         np.testing.assert_allclose(b.translations, a.translations, atol=2e-7 * scale)
         np.testing.assert_allclose(np.abs(np.sum(b.rotations * a.rotations, -1)), 1.0, atol=1e-6)
-        assert b.fps == pytest.approx(a.fps) and b.n_frames == a.n_frames
+        assert b.fps == a.fps and b.n_frames == a.n_frames  # 1 / 0.0333333, not snapped to 30
     assert twice.skeleton.joint_paths == again.skeleton.joint_paths
 
 
@@ -361,6 +361,8 @@ def test_reader_is_the_builtin_for_usd_extensions():
 def test_grid_authored_when_dense_and_regular_else_stage_frames():
     dense = decide_grid([np.arange(10) * 1.0000001 + 1], time_codes_per_second=60, frames_per_second=60)
     assert dense.kind == "authored" and dense.fps == 60.0 and dense.n_frames == 10
+    for rate in (23.976, 1 / 0.0333333, 29.97):  # one sample per time code: the layer's own rate
+        assert decide_grid([np.arange(10.0)], time_codes_per_second=rate, frames_per_second=rate).fps == rate
     sparse = decide_grid([np.array([0.0, 30.0])], time_codes_per_second=24, frames_per_second=24)
     assert sparse.kind == "regular" and sparse.n_frames == 31
     gap = decide_grid([np.array([0.0, 1, 2, 4, 5])], time_codes_per_second=24, frames_per_second=24)
@@ -373,6 +375,9 @@ def test_grid_authored_when_dense_and_regular_else_stage_frames():
 
 def test_snap_rate():
     assert snap_rate(59.999997) == 60.0
+    assert snap_rate(23.976, declared=23.976) == 23.976  # the declared rate wins over NTSC
+    assert snap_rate(1 / 0.0333333 + 1e-9, declared=1 / 0.0333333) == 1 / 0.0333333
+    assert snap_rate(37.50004, declared=37.0) == 37.5
     assert snap_rate(37.50004) == 37.5
     assert snap_rate(24000 / 1001 + 1e-7) == pytest.approx(24000 / 1001, abs=1e-12)
     assert snap_rate(41.234567) == 41.234567

@@ -11,8 +11,9 @@ decides a grid:
     The union of the authored sample times of translations/rotations/scales, when it is
     *regular* (every time within :data:`JITTER_TOLERANCE` of a frame step of the fitted
     uniform grid) and *dense* (the step is at most one stage frame, ``tcps / fps`` time codes).
-    The clip keeps exactly the authored samples; its ``fps`` is ``tcps / step``, snapped to a
-    "nice" rate (3 decimals, or NTSC ``k * 1000 / 1001``) when within 1e-5 relative.
+    The clip keeps exactly the authored samples; its ``fps`` is ``tcps / step``, snapped when
+    within 1e-5 relative to ``tcps`` itself (one sample per time code reads back at exactly the
+    rate the layer declares), else to a "nice" rate (NTSC ``k * 1000 / 1001``, or 3 decimals).
 ``regular``
     Otherwise (sparse keys, different key times per attribute, irregular times): one frame per
     stage frame, ``tcps / fps`` time codes apart, from the first authored time until the last
@@ -57,13 +58,16 @@ class FrameGrid:
         return int(len(self.times))
 
 
-def snap_rate(rate: float) -> float:
-    """``rate`` snapped to 3 decimals or to an NTSC rate (``k*1000/1001``) when within
-    :data:`SNAP_TOLERANCE` relative; unchanged otherwise."""
+def snap_rate(rate: float, declared: float | None = None) -> float:
+    """``rate`` snapped, when within :data:`SNAP_TOLERANCE` relative, to the ``declared`` rate
+    (the stage's timeCodesPerSecond: a layer that says 30.00003 or 23.976 is read at exactly
+    that), else to an NTSC rate (``k*1000/1001``), else to 3 decimals; unchanged otherwise."""
     candidates = [round(rate, 3)]
     k = round(rate * 1001 / 1000)
     if k > 0:
         candidates.insert(0, k * 1000 / 1001)
+    if declared is not None:
+        candidates.insert(0, float(declared))
     for c in candidates:
         if c > 0 and abs(c - rate) <= SNAP_TOLERANCE * rate:
             return float(c)
@@ -144,7 +148,7 @@ def decide_grid(sample_times: Sequence[np.ndarray], *, time_codes_per_second: fl
     reg = _regular_step(union)
     if reg is not None and reg[0] <= frame_codes * (1 + 1e-6):
         step, dev = reg
-        fps = snap_rate(tcps / step)
+        fps = snap_rate(tcps / step, declared=tcps)
         facts.update(grid="authored", frames=int(len(union)), frame_step_time_codes=step,
                      max_time_jitter_frames=dev, clip_fps=fps, sampled_at="authored sample times")
         return FrameGrid(times=union, fps=fps, kind="authored", facts=facts)
