@@ -134,6 +134,19 @@ def test_constant_attributes_get_defaults_animated_get_one_sample_per_frame(tmp_
     np.testing.assert_array_equal(np.array(anim.GetScalesAttr().Get()), np.ones((clip.n_joints, 3)))
 
 
+def test_a_held_pose_keeps_its_frame_count(tmp_path):
+    clip = make_clip(frames=1, moving_root=False)
+    held = clip.replace(translations=np.repeat(clip.translations, 8, axis=0),
+                        rotations=np.repeat(clip.rotations, 8, axis=0))
+    stage = write(held, tmp_path / "o.usda")
+    anim = UsdSkel.Animation(stage.GetPrimAtPath("/walk_tired/Skeleton/Animation"))
+    assert anim.GetRotationsAttr().GetTimeSamples() == [float(f) for f in range(8)]
+    assert anim.GetTranslationsAttr().GetNumTimeSamples() == 0
+    from usdemo.api import read_clip
+    back = read_clip(tmp_path / "o.usda")
+    assert back.n_frames == 8 and back.fps == held.fps
+
+
 # -- values read back -----------------------------------------------------------------------
 
 def test_anim_query_returns_the_clip_at_every_frame(tmp_path):

@@ -16,7 +16,8 @@ Layer written (``.usda`` text; ``.usdc`` and ``.usd`` crate)::
 
 Frame ``f`` is time code ``f``. An animated attribute gets one time sample per frame; one that
 is the same at every frame (after conversion to its USD precision) gets a default value
-instead. Values are in the clip's unit (metersPerUnit says which) and up axis.
+instead, except that a clip of several frames that holds one pose keeps its rotation samples
+(defaults alone would read back as a single frame). Values are in the clip's unit (metersPerUnit says which) and up axis.
 
 Everything is authored with Sdf inside one ``Sdf.ChangeBlock`` (no Usd call inside it), from
 numpy arrays converted in bulk; the only Python loop is over frames, one bulk array per
@@ -78,9 +79,11 @@ def _attr(prim: Sdf.PrimSpec, name: str, type_name: Any, *, uniform: bool = Fals
     return Sdf.AttributeSpec(prim, name, type_name, variability)
 
 
-def _author_samples(layer: Sdf.Layer, attr: Sdf.AttributeSpec, data: np.ndarray, make: Any) -> None:
-    """Default value if ``data`` (F, J, k) is constant over frames, else one sample per frame."""
-    if _constant(data):
+def _author_samples(layer: Sdf.Layer, attr: Sdf.AttributeSpec, data: np.ndarray, make: Any,
+                    *, samples: bool | None = None) -> None:
+    """Default value if ``data`` (F, J, k) is constant over frames, else one sample per frame
+    (``samples`` True/False forces either)."""
+    if samples is False or (samples is None and _constant(data)):
         attr.default = make(np.ascontiguousarray(data[0]))
         return
     path = attr.path
@@ -129,8 +132,11 @@ def build_layer(clip: Clip, layer: Sdf.Layer, options: Mapping[str, Any]) -> Non
         _attr(anim, "joints", Sdf.ValueTypeNames.TokenArray, uniform=True).default = tokens
         _author_samples(layer, _attr(anim, "translations", Sdf.ValueTypeNames.Float3Array),
                         translations, Vt.Vec3fArray.FromNumpy)
+        # a held pose of several frames keeps its rotation samples: defaults alone would read
+        # back as one frame
+        held = n > 1 and _constant(translations) and _constant(rotations) and _constant(scales)
         _author_samples(layer, _attr(anim, "rotations", Sdf.ValueTypeNames.QuatfArray),
-                        rotations, Vt.QuatfArray.FromNumpy)
+                        rotations, Vt.QuatfArray.FromNumpy, samples=True if held else None)
         _author_samples(layer, _attr(anim, "scales", Sdf.ValueTypeNames.Half3Array),
                         scales, Vt.Vec3hArray.FromNumpy)
 
