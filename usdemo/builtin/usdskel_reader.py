@@ -8,6 +8,9 @@ from typing import Any
 from ..hookspecs import hookimpl
 from ..records import ReaderSpec
 
+#: the file extensions USD opens (``.usdz``: a package; its first file is the layer)
+EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
+
 
 def _read(path: Path, options: Mapping[str, Any]):
     from ..usd.reader import read_usdskel  # pxr is imported only when a USD file is read
@@ -16,6 +19,6 @@ def _read(path: Path, options: Mapping[str, Any]):
 
 @hookimpl
 def usdemo_readers():
-    return [ReaderSpec(name="usdskel", extensions=(".usda", ".usdc", ".usd", ".usdz"), read=_read,
+    return [ReaderSpec(name="usdskel", extensions=EXTENSIONS, read=_read,
                        description="UsdSkel: the animation a Skeleton plays (option skeleton=PRIM_PATH "
                                    "when a stage has several)")]

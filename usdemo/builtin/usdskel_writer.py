@@ -13,6 +13,9 @@ from ..clip import Clip
 from ..hookspecs import hookimpl
 from ..records import WriterSpec
 
+#: the layer formats written: ``.usda`` text, ``.usdc`` and ``.usd`` crate
+EXTENSIONS = (".usda", ".usdc", ".usd")
+
 
 def write(clip: Clip, path: Path, options: Mapping[str, Any]) -> None:
     from ..usd.writer import write_usdskel
@@ -21,5 +24,5 @@ def write(clip: Clip, path: Path, options: Mapping[str, Any]) -> None:
 
 @hookimpl
 def usdemo_writers():
-    return [WriterSpec(name="usdskel", extensions=(".usda", ".usdc", ".usd"), write=write,
+    return [WriterSpec(name="usdskel", extensions=EXTENSIONS, write=write,
                        description="UsdSkel animation layer: SkelRoot, Skeleton, SkelAnimation")]

@@ -12,10 +12,10 @@ import dataclasses
 import json
 from pathlib import Path
 
+from ..builtin.usdskel_reader import EXTENSIONS as USD_EXTENSIONS
 from ..errors import InputError
 from . import common
 
-USD_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

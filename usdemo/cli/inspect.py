@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 
 from .. import rotations as rot
+from ..builtin.usdskel_reader import EXTENSIONS as USD_EXTENSIONS
 from ..clip import Clip
 from ..errors import InputError
 from . import common
 
-USD_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 
 
 @dataclass(frozen=True)

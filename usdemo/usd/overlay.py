@@ -49,6 +49,8 @@ from pxr import Sdf, Usd, UsdSkel, Vt
 
 from .. import rotations as rot
 from ..atomic import sha256_file
+from ..builtin.usdskel_reader import EXTENSIONS as ASSET_EXTENSIONS
+from ..builtin.usdskel_writer import EXTENSIONS
 from ..clip import Clip
 from ..errors import InputError, OutputError, UsdemoError
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
@@ -57,8 +59,6 @@ from .reader import authored_times, joint_names, sample_animation, stage_units, 
 from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
 
-EXTENSIONS = (".usda", ".usdc", ".usd")
-ASSET_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 ANIMATION_NAME = "Animation"
 #: rotation taking the first axis to the second, applied to root joints
 _AXIS_CHANGE = {("Y", "Z"): rot.from_euler("XYZ", np.array([90.0, 0.0, 0.0])),

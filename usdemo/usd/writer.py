@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from pxr import Sdf, Vt
 
+from ..builtin.usdskel_writer import EXTENSIONS
 from ..clip import Clip
 from ..errors import OutputError
 from . import names as nm
@@ -47,7 +48,6 @@ SKELETON_NAME = "Skeleton"
 ANIMATION_NAME = "Animation"
 DEFAULT_ROOT_NAME = "Character"
 TEXT_EXTENSIONS = (".usda",)
-EXTENSIONS = (".usda", ".usdc", ".usd")
 
 
 def root_name_for(clip: Clip, options: Mapping[str, Any]) -> str:
