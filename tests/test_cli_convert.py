@@ -143,6 +143,15 @@ def test_existing_output_needs_force(tmp_path, clip_file, capsys):
     assert out.read_bytes().startswith(b"#usda 1.0")
 
 
+def test_a_directory_output_is_refused_as_a_directory(tmp_path, clip_file, capsys):
+    out = tmp_path / "shots.usda"
+    out.mkdir()
+    for extra in ((), ("--force",)):
+        code, _, err = run(capsys, "convert", clip_file, "-o", out, *extra)
+        assert code == 1 and err.strip() == f"usdemo: error: output {out} is a directory; expected a file path"
+    assert out.is_dir() and SEEN_OPTIONS == []
+
+
 def test_output_equal_to_input_is_refused_even_with_force(tmp_path, clip_file, capsys):
     before = clip_file.read_bytes()
     code, _, err = run(capsys, "convert", clip_file, "-o", clip_file, "--force")

@@ -39,10 +39,10 @@ def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.Path
     for inp in inputs:
         if _same_file(out, Path(inp)):
             raise OutputError(f"output {out} is also an input; usdemo never overwrites its inputs")
+    if out.is_dir():
+        raise OutputError(f"output {out} is a directory; expected a file path")
     if out.exists() and not force:
         raise OutputError(f"output {out} exists; pass --force to replace it")
-    if out.is_dir():
-        raise OutputError(f"output {out} is a directory")
     return out
 
 
