@@ -155,6 +155,23 @@ def test_sigma_matches_the_swing():
     assert np.isnan(style.sigma_per_frame(c)[c.skeleton.index("Head")])
 
 
+def test_style_stats_take_the_methods_eq_1_2_and_agree_with_the_single_metrics():
+    from usdemo.method import features
+    c = biped(n=60, lean_deg=5.0)
+    theta, r = style.joint_rotation_features(c)
+    leg, child = c.skeleton.index("UpperLeg_L"), c.skeleton.index("LowerLeg_L")
+    d = np.array(BIPED[child][2]) / np.linalg.norm(BIPED[child][2])
+    ref_theta, ref_axis, ok = features.features_of_vectors(features.joint_vectors(c.rotations[:, [leg]], d[None]))
+    np.testing.assert_allclose(theta[:, leg], ref_theta[:, 0], atol=1e-12)
+    np.testing.assert_allclose(r[ok[:, 0], leg], ref_axis[ok[:, 0], 0], atol=1e-12)
+    assert np.isnan(theta[:, c.skeleton.index("Head")]).all()  # no bone child: no vector
+    s = style.style_stats(c)  # eq. 1-2 once for both
+    np.testing.assert_array_equal(s.sigma_frame, style.sigma_per_frame(c))
+    np.testing.assert_array_equal(s.box, style.axis_box_widths(c))
+    one = style.style_stats(biped(n=1))
+    assert np.isnan(one.sigma_frame).all() and np.isnan(one.box).all()
+
+
 def test_axis_box_of_a_hinge_is_narrow_and_a_cone_is_wide():
     c = biped(n=120)
     box = style.axis_box_widths(c)

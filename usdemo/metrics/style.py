@@ -3,7 +3,7 @@
 Joint vector (the paper's v, one decision made here for every metric): for joint i, the
 vector from i to its "bone child" c(i), expressed in i's PARENT frame:
 
-    v_i(t) = R_i(t) o_c             (R_i local rotation of i, o_c the bone offset of c)
+    v_i(t) = R_i(t) o_c / |o_c|     (R_i local rotation of i, o_c the bone offset of c; unit)
 
 so v measures the joint's own swing, not its ancestors'. The bone offset o_c is the median over
 frames of c's local translation (it equals the rest offset for BVH joints; a root's travel
@@ -49,6 +49,7 @@ import numpy as np
 
 from .. import rotations as rot
 from ..clip import Clip
+from ..method import features
 from . import common
 
 #: theta below this share of a joint's sigma leaves its axis out of the box
@@ -75,28 +76,33 @@ def bone_children(clip: Clip) -> np.ndarray:
 
 
 def joint_vectors(clip: Clip) -> np.ndarray:
-    """(F, J, 3) joint vectors in the parent frame, clip units; NaN for joints without one."""
+    """(F, J, 3) unit joint vectors in the parent frame; NaN for joints without one.
+
+    ``R_i o_c / |o_c|`` (module docstring), by :func:`usdemo.method.features.joint_vectors`.
+    """
     child = bone_children(clip)
     has = child >= 0
     v = np.full(clip.translations.shape, np.nan)
     if np.any(has):
         j = np.nonzero(has)[0]
-        v[:, j] = rot.rotate(clip.rotations[:, j], bone_offsets(clip)[child[j]][None])
+        v[:, j] = features.joint_vectors(clip.rotations[:, j], bone_offsets(clip)[child[j]])
     return v
 
 
 def joint_rotation_features(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
-    """theta (F-1, J) radians and unit axes r (F-1, J, 3) of paper eq. 1-2 (NaN where undefined)."""
-    v = joint_vectors(clip)
-    a, b = v[:-1], v[1:]
-    cr = np.cross(a, b)
-    s = np.linalg.norm(cr, axis=-1)
-    c = np.sum(a * b, axis=-1)
-    theta = np.arctan2(s, c)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        r = cr / s[..., None]
-    r = np.where((s > 0)[..., None], r, np.nan)
-    return theta, r
+    """theta (F-1, J) radians and unit axes r (F-1, J, 3) of paper eq. 1-2 (NaN where undefined).
+
+    Computed by :func:`usdemo.method.features.features_of_vectors` (the method's own eq. 1-2);
+    theta is NaN for joints without a vector, r also where |v_t x v_t+1| is below
+    :data:`usdemo.method.features.DEFINED` (theta ~ 0 or ~ pi: no axis).
+    """
+    theta, axis, defined = features.features_of_vectors(joint_vectors(clip))
+    return theta, np.where(defined[..., None], axis, np.nan)
+
+
+def _sigma(theta: np.ndarray) -> np.ndarray:
+    """(J,) RMS over frames of theta (T, J), in theta's unit; NaN where theta is."""
+    return np.sqrt(np.sum(theta ** 2, axis=0) / theta.shape[0])
 
 
 def sigma_per_frame(clip: Clip) -> np.ndarray:
@@ -104,7 +110,7 @@ def sigma_per_frame(clip: Clip) -> np.ndarray:
     if clip.n_frames < 2:
         return np.full(clip.n_joints, np.nan)
     theta, _ = joint_rotation_features(clip)
-    return np.sqrt(np.sum(theta ** 2, axis=0) / theta.shape[0])
+    return _sigma(theta)
 
 
 def sigma_per_second(clip: Clip) -> np.ndarray:
@@ -115,12 +121,16 @@ def sigma_per_second(clip: Clip) -> np.ndarray:
 def axis_box_widths(clip: Clip) -> np.ndarray:
     """(J, 2) latitude and longitude widths of the rotation-axis distribution, radians (NaN if none)."""
     theta, r = joint_rotation_features(clip)
-    J = clip.n_joints
+    return _box_widths(theta, r, common.up_vector(clip))
+
+
+def _box_widths(theta: np.ndarray, r: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """(J, 2) axis-box widths from theta (T, J) radians, axes r (T, J, 3) and the (3,) up axis."""
+    J = theta.shape[1]
     out = np.full((J, 2), np.nan)
     if theta.shape[0] < 2:
         return out
-    sig = np.sqrt(np.nansum(theta ** 2, axis=0) / theta.shape[0])
-    up = common.up_vector(clip)
+    sig = _sigma(np.nan_to_num(theta))
     for j in range(J):  # a loop over joints, vectorised over frames
         ok = np.isfinite(theta[:, j]) & (theta[:, j] > AXIS_MIN_SHARE * sig[j]) & np.all(np.isfinite(r[:, j]), axis=-1)
         if np.count_nonzero(ok) < 2:
@@ -229,6 +239,10 @@ class StyleStats:
 
 def style_stats(clip: Clip) -> StyleStats:
     """All style statistics of ``clip``."""
-    sf = sigma_per_frame(clip)
+    if clip.n_frames < 2:
+        sf, box = np.full(clip.n_joints, np.nan), np.full((clip.n_joints, 2), np.nan)
+    else:  # eq. 1-2 once for sigma and the box
+        theta, r = joint_rotation_features(clip)
+        sf, box = _sigma(theta), _box_widths(theta, r, common.up_vector(clip))
     return StyleStats(joints=clip.joints, sigma_frame=sf, sigma_second=sf * clip.fps,
-                      box=axis_box_widths(clip), posture=style_posture(clip), lean=mean_trunk_lean(clip))
+                      box=box, posture=style_posture(clip), lean=mean_trunk_lean(clip))
