@@ -21,6 +21,8 @@ import numpy as np
 
 from ..clip import Clip
 from ..errors import UsdemoError
+from ..method import directions
+
 
 def side_of(name: str) -> str | None:
     """``"L"``, ``"R"`` or None for a joint name (``UpperLeg_L``, ``LeftFoot``, ``LHipJoint``)."""
@@ -41,11 +43,7 @@ def up_index(clip: Clip) -> int:
     return 1 if clip.up_axis == "Y" else 2
 
 
-def up_vector(clip: Clip) -> np.ndarray:
-    """(3,) unit vector of the clip's up axis."""
-    v = np.zeros(3)
-    v[up_index(clip)] = 1.0
-    return v
+up_vector = directions.up_vector  # (3,) unit vector of the clip's up axis
 
 
 class _PerClip:
