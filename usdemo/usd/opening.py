@@ -109,14 +109,16 @@ def open_stage(path: str | os.PathLike, warn: Callable[[str], None] | None = Non
     """The composed stage of ``path`` (everything loaded), composition errors and all (for
     validators, which report them); InputError if it cannot be opened at all."""
     stage, noise, p = _open(path)
-    _warn_diagnostics(p, noise, warn)
+    warn_diagnostics(p, noise, warn)
     return stage
 
 
-def _warn_diagnostics(p: Path, noise: list[str], warn: Callable[[str], None] | None) -> None:
+def warn_diagnostics(path: str | os.PathLike, lines: list[str],
+                     warn: Callable[[str], None] | None) -> None:
+    """Hand each USD diagnostic of the captured ``lines`` to ``warn`` as ``"<path>: USD: <message>"``."""
     if warn is not None:
-        for msg in usd_diagnostics(noise):
-            warn(f"{p}: USD: {msg}")
+        for msg in usd_diagnostics(lines):
+            warn(f"{path}: USD: {msg}")
 
 
 def open_stage_for_reading(path: str | os.PathLike,
@@ -131,5 +133,5 @@ def open_stage_for_reading(path: str | os.PathLike,
         site = getattr(getattr(first, "rootSite", None), "path", None)
         where = f" at prim <{site}>" if site is not None and str(site) not in ("", "/") else ""
         raise InputError(f"composition error{where}: {first}{more}", path=p)
-    _warn_diagnostics(p, noise, warn)
+    warn_diagnostics(p, noise, warn)
     return stage

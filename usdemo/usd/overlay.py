@@ -54,7 +54,7 @@ from ..builtin.usdskel_writer import EXTENSIONS
 from ..clip import Clip
 from ..errors import InputError, OutputError, UsdemoError
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
-from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
+from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
 from .reader import authored_times, joint_names, sample_animation, stage_units, warner
 from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
@@ -226,8 +226,7 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
         if exc.path is None:
             exc.path = os.fspath(asset)
         raise
-    for msg in usd_diagnostics(noise):
-        warn(f"{asset}: USD: {msg}")
+    warn_diagnostics(asset, noise, warn)
     skel_prim = binding.skeleton.GetPrim()
     anim_prim = binding.animation.GetPrim() if binding.animation is not None else None
     for prim in (skel_prim, anim_prim):

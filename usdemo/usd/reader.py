@@ -43,7 +43,7 @@ from ..clip import Clip, ClipSource, Skeleton
 from ..errors import InputError, UsdemoError, UsdemoWarning
 from . import names
 from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose, stage_path_of
-from .opening import captured_stderr, open_stage_for_reading, usd_diagnostics
+from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
 from .samples import sample_array
 from .timing import FrameGrid, decide_grid
 
@@ -265,7 +265,6 @@ def read_usdskel(path: str | os.PathLike, options: Mapping[str, Any] | None = No
         if exc.path is None:
             exc.path = os.fspath(p)
         raise
-    for msg in usd_diagnostics(noise):
-        warn(f"{p}: USD: {msg}")
+    warn_diagnostics(p, noise, warn)
     _timing_warnings(clip, warn)
     return clip
