@@ -563,3 +563,28 @@ def test_a_failed_layer_write_leaves_no_component_either(tmp_path, files, tiny, 
               "-o", tmp_path / "o.fail", "--component-out", old, "--force", "--estimator", "tiny"], tmp_path,
              capsys, "disk full (test writer)")
     assert old.read_bytes() == before
+
+
+@pytest.mark.parametrize("estimator", ["variance-bbox", "posture-amplitude"])
+def test_clips_of_either_up_axis_give_the_same_motion(estimator):
+    # BVH is Y-up, USD exports are often Z-up, and a root's rotation is a world orientation:
+    # a Z-up E used to put the 90 deg between the worlds into the component (O's root tipped
+    # over), and a Z-up T got the root's posture offset about the wrong axes
+    from usdemo.joint_map import to_up_axis
+
+    b, e, t = samples.neutral_walk(), samples.tired_walk(), samples.neutral_run()
+    q = np.array(e.rotations)  # a sideways roll of the pelvis: an offset that does not commute with the turn
+    q[:, 0] = rot.compose(rot.from_euler("XYZ", np.array([0.0, 0.0, 8.0])), q[:, 0])
+    e = e.replace(rotations=q)
+    same = api.extract(b, e, estimator=estimator)
+    assert same.extra["up_axis"] == "Y"
+    mixed = api.extract(b, to_up_axis(e, "Z"), estimator=estimator)
+    for key, value in same.values.items():
+        np.testing.assert_allclose(mixed.values[key], value, atol=1e-9, err_msg=key)
+    ref = api.apply(same, t)
+    tz = to_up_axis(t, "Z")
+    out = api.apply(same, tz)
+    assert out.up_axis == "Z" and np.array_equal(out.skeleton.rest_rotations, tz.skeleton.rest_rotations)
+    back = to_up_axis(out, "Y")
+    assert np.all(rot.angle_between(back.rotations, ref.rotations) < 1e-6)
+    np.testing.assert_allclose(back.translations, ref.translations, atol=1e-6)

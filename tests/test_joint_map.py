@@ -1,6 +1,7 @@
 """Joint matching: exact, loose and mapped names; sub-clips that keep the world pose."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,7 +11,7 @@ from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
 from usdemo.errors import InputError
 from usdemo.joint_map import (JointMap, load_joint_map, loose_key, match_joints, match_pair,
-                              match_target, subset_clip)
+                              match_target, subset_clip, to_up_axis)
 from usdemo.samples import neutral_walk, tired_walk
 
 
@@ -200,3 +201,29 @@ def test_subset_clip_with_scales_and_a_dropped_root():
     np.testing.assert_allclose(sp, wp[:, keep], atol=1e-9)
     assert np.all(rot.angle_between(sq, wq[:, keep]) < 1e-7)
     np.testing.assert_array_equal(sub.scales, scales[:, keep])
+
+
+def test_to_up_axis_turns_the_world_and_nothing_below_the_roots():
+    walk = neutral_walk()
+    z = to_up_axis(walk, "Z")
+    assert z.up_axis == "Z" and to_up_axis(walk, "Y") is walk
+    turn = np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])           # +Y -> +Z, +Z -> -Y
+    np.testing.assert_allclose(z.world()[0], rot.rotate(turn, walk.world()[0]), atol=1e-9)
+    np.testing.assert_allclose(z.skeleton.rest_world()[0], rot.rotate(turn, walk.skeleton.rest_world()[0]),
+                               atol=1e-9)
+    assert np.array_equal(z.rotations[:, 1:], walk.rotations[:, 1:])
+    assert np.array_equal(z.translations[:, 1:], walk.translations[:, 1:])
+    back = to_up_axis(z, "Y")
+    np.testing.assert_allclose(back.rotations, walk.rotations, atol=1e-12)
+    np.testing.assert_allclose(back.translations, walk.translations, atol=1e-9)
+
+    def bind_of(skel):  # world matrices of the rest pose, USD row-vector convention
+        pos, q = skel.rest_world()
+        m = np.tile(np.eye(4), (len(pos), 1, 1))
+        m[:, :3, :3] = rot.to_matrix(q).transpose(0, 2, 1)
+        m[:, 3, :3] = pos
+        return m
+
+    bound = walk.replace(skeleton=dataclasses.replace(walk.skeleton, bind_transforms=bind_of(walk.skeleton)))
+    zb = to_up_axis(bound, "Z").skeleton
+    np.testing.assert_allclose(zb.bind_transforms, bind_of(zb), atol=1e-9)

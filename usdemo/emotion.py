@@ -12,7 +12,9 @@ to many clips. It holds:
   sources: list of {"role": "neutral"|"emotional", "path", "sha256"};
   fallbacks: list of {"joint", "quantity", "reason"}: where a value could not be measured
     and a fallback was used;
-  extra: anything else JSON-able the estimator wants to keep.
+  extra: anything else JSON-able the estimator wants to keep; ``extra["up_axis"]`` ("Y" or "Z")
+    is set by :func:`usdemo.emotion_transfer.extract`: the up axis of the neutral clip, the world
+    the component was measured in (``apply`` poses a target of the other axis in it).
 """
 from __future__ import annotations
 

@@ -6,12 +6,15 @@ the component's provenance (params, sources). The estimator plugin only ever see
 joints it can use directly:
 
 - ``estimate(neutral, emotional, params)`` gets the two clips restricted to their common
-  joints, in the neutral's order and with the neutral's names;
-- ``apply(component, target, intensity, params)`` gets the full target and a component
-  re-keyed to the target's joint names (only the joints that matched); target joints the
-  component lacks must keep their motion.
+  joints, in the neutral's order and with the neutral's names, and both in the neutral's up axis;
+- ``apply(component, target, intensity, params)`` gets the full target (in the component's up
+  axis) and a component re-keyed to the target's joint names (only the joints that matched);
+  target joints the component lacks must keep their motion.
 
-Joint names in a component are the neutral clip's. Intensity 0 returns the target itself
+Joint names in a component are the neutral clip's, and so is its up axis (``extra["up_axis"]``):
+a root's rotation is a world orientation, so the emotional clip is brought into the neutral's up
+axis before estimating, and a target of the other axis is turned into it for ``apply`` and the
+result turned back (:func:`usdemo.joint_map.to_up_axis`). Intensity 0 returns the target itself
 (exactly, whatever the estimator would do); joints without a component are reported in one
 :class:`~usdemo.errors.UsdemoWarning`.
 """
@@ -33,7 +36,7 @@ from .clip import Clip
 from .emotion import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
 from .estimator_params import check_intensity
-from .joint_map import JointMap, as_joint_map, match_pair, match_target
+from .joint_map import JointMap, as_joint_map, match_pair, match_target, to_up_axis
 from .plugins import get_host
 from .records import EstimatorSpec
 
@@ -184,7 +187,9 @@ def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
     jm = as_joint_map(joint_map)
     _check_length(neutral, "neutral")
     _check_length(emotional, "emotional")
-    n_sub, e_sub, match = match_pair(neutral, emotional, jm)
+    # a Y-up and a Z-up take of one action: compare them in one world (the roots' rotations
+    # would otherwise differ by the 90 deg between the axes, and that would become the emotion)
+    n_sub, e_sub, match = match_pair(neutral, to_up_axis(emotional, neutral.up_axis), jm)
     missing = [(role, names) for role, names in (("neutral", match.unmatched_src),
                                                 ("emotional", match.unmatched_dst)) if names]
     if missing:
@@ -196,7 +201,8 @@ def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
                           "expected an EmotionComponent")
     if component.estimator != spec.name:
         raise PluginError(f"estimator {spec.name!r} returned a component labelled {component.estimator!r}")
-    changes: dict[str, Any] = {"params": {**merged, **component.params}}
+    changes: dict[str, Any] = {"params": {**merged, **component.params},
+                               "extra": {**component.extra, "up_axis": neutral.up_axis}}
     if not component.sources:
         changes["sources"] = [_source_entry(neutral, "neutral"), _source_entry(emotional, "emotional")]
     return dataclasses.replace(component, **changes)
@@ -267,12 +273,26 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         return target
     keyed = _rekey(component, match.src, [match.dst_names[d] for d in match.dst])
     keyed = dataclasses.replace(keyed, params=merged)
-    out = spec.apply(keyed, target, intensity, merged)
+    posed = _in_component_world(component, target)
+    out = spec.apply(keyed, posed, intensity, merged)
     if not isinstance(out, Clip):
         raise PluginError(f"estimator {spec.name!r} returned {type(out).__name__} from apply(), expected a Clip")
     if out.joints != target.joints:
         raise PluginError(f"estimator {spec.name!r} returned a clip with other joints than the target's")
+    if posed is not target:
+        out = to_up_axis(out, target.up_axis).replace(skeleton=target.skeleton)
     return out
+
+
+def _in_component_world(component: EmotionComponent, target: Clip) -> Clip:
+    """The target in the up axis the component was measured in (``extra["up_axis"]``, written by
+    :func:`extract`; a component without it is applied to the target as it is)."""
+    up = component.extra.get("up_axis")
+    if up is None:
+        return target
+    if up not in ("Y", "Z"):
+        raise UsdemoError(f"the component records up axis {up!r}; expected Y or Z")
+    return to_up_axis(target, up)
 
 
 def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFAULT_ESTIMATOR,

@@ -1,4 +1,5 @@
-"""Joint matching between clips of different files and skeletons.
+"""Joint matching between clips of different files and skeletons (and :func:`to_up_axis`, which
+brings a clip into another's up axis).
 
 The neutral (B), emotional (E) and target (T) clips may name their joints differently. A
 match pairs joints of a *source* name list with joints of a *destination* list, in four
@@ -37,7 +38,7 @@ import json
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -287,6 +288,43 @@ def subset_clip(clip: Clip, indices: Sequence[int], names: Sequence[str] | None 
     if any(a != b for a, b in zip(names, (sk.joints[i] for i in indices))):
         meta["renamed_joints"] = {n: sk.joints[i] for n, i in zip(names, indices) if n != sk.joints[i]}
     return clip.replace(skeleton=skel, translations=t, rotations=q, scales=s, metadata=meta)
+
+
+#: the rotation (x, y, z, w) that re-expresses a Y-up world as Z-up (+90 deg about X: +Y -> +Z,
+#: +Z -> -Y) and back; the same change as usdemo.usd.overlay makes for an asset of the other axis
+_UP_CHANGE = {("Y", "Z"): np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)]),
+              ("Z", "Y"): np.array([-np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])}
+
+
+def to_up_axis(clip: Clip, up_axis: str) -> Clip:
+    """``clip`` with up axis ``up_axis`` ("Y" or "Z"): the same motion in a world turned by 90 deg
+    about X (Y-up -> Z-up: +Y becomes +Z, +Z becomes -Y), or the clip itself if it already is.
+
+    Only what is expressed in the world changes: each root's rotation and translation (every
+    frame and the rest pose) and the world-space bind transforms. Joint-local values below the
+    roots are untouched, so the features of every non-root joint are exactly the same.
+    """
+    up = str(up_axis).upper()
+    change = _UP_CHANGE.get((clip.up_axis, up))
+    if change is None:
+        if up not in ("Y", "Z"):
+            raise UsdemoError(f"up axis must be Y or Z, got {up_axis!r}")
+        return clip
+    sk = clip.skeleton
+    roots = np.flatnonzero(sk.parents < 0)
+    t, q = np.array(clip.translations), np.array(clip.rotations)
+    q[:, roots] = rot.compose(change, q[:, roots])
+    t[:, roots] = rot.rotate(change, t[:, roots])
+    rest_t, rest_q = np.array(sk.rest_translations), np.array(sk.rest_rotations)
+    rest_q[roots] = rot.compose(change, rest_q[roots])
+    rest_t[roots] = rot.rotate(change, rest_t[roots])
+    bind = None
+    if sk.bind_transforms is not None:  # world matrices, row vectors: p' = p M, then turned
+        turn = np.eye(4)
+        turn[:3, :3] = rot.to_matrix(change).T
+        bind = sk.bind_transforms @ turn
+    skel = replace(sk, rest_translations=rest_t, rest_rotations=rest_q, bind_transforms=bind)
+    return clip.replace(skeleton=skel, translations=t, rotations=rot.make_continuous(q, axis=0), up_axis=up)
 
 
 def _describe(names: Sequence[str], limit: int = 12) -> str:
