@@ -348,4 +348,3 @@ def test_any_skeleton_not_only_bipeds():
     x_t = np.degrees(2 * np.arctan2(t.rotations[..., 0], t.rotations[..., 3]))
     np.testing.assert_allclose(x.mean(axis=0) - x_t.mean(axis=0), 10.0, atol=0.3)
     np.testing.assert_allclose(x.std(axis=0) / x_t.std(axis=0), 1.5, rtol=0.02)
-
