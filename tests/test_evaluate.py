@@ -234,6 +234,23 @@ def test_unknown_estimator_fails_before_running(tmp_path, synth, capsys):
     assert not (tmp_path / "rep" / "report.md").exists()
 
 
+def test_bad_estimator_params_in_a_case_fail_before_running(tmp_path, synth, capsys):
+    # (they were "refused" rows and exit 0 after the whole run)
+    f = _case_file(tmp_path / "c.toml", synth, n=2, extra='params = { "variance-bbox" = { bogus = 1 } }\n')
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(tmp_path / "rep")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"usdemo: error: {f}:3: case 'synthetic-0': params.variance-bbox: ") and "'bogus'" in err
+    assert not (tmp_path / "rep" / "report.md").exists()
+
+
+def test_a_case_array_of_non_tables_is_an_input_error(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('data_root = "."\ncase = [1, 2]\n', encoding="utf-8")
+    with pytest.raises(InputError, match="case entry 1 is 1, not a table") as err:  # was a TypeError
+        case_mod.load_cases(f)
+    assert err.value.path == str(f)
+
+
 def test_markdown_median_notes_missing_values():
     rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
     assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"

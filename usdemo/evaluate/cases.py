@@ -120,6 +120,9 @@ def load_cases(path: str | os.PathLike, *, check_files: bool = True) -> list[Cas
     seen: dict[str, int] = {}
     for k, entry in enumerate(raw):
         line = lines[k] if k < len(lines) else None
+        if not isinstance(entry, dict):
+            raise InputError(f"case entry {k + 1} is {entry!r}, not a table; write each case as a [[case]] "
+                             "table", path=p, line=line)
         out.append(_case(p, line, {**defaults, **entry}, root, seen, check_files))
     return out
 

@@ -294,6 +294,7 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
         from ..plugins import get_host
         for n in names:
             get_host().by_name("estimator", n)  # unknown names fail before any work
+    _check_params(cases, names)
     cache = _Cache(read)
     out = []
     for i, case in enumerate(cases):
@@ -307,6 +308,23 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
             raise
     return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
                seconds=time.perf_counter() - start, estimator_info=_estimator_info(names))
+
+
+def _check_params(cases: Sequence[Case], names: Sequence[str]) -> None:
+    """Unknown parameter names and bad values in the cases' ``params`` fail before any work.
+
+    (Inside the run they would only show as "refused" rows.) Params of an estimator that is not
+    run are not checked: its plugin may not be installed here.
+    """
+    from ..emotion_transfer import resolve_params
+    from ..plugins import get_host
+    for case in cases:
+        for n in names:
+            if n in case.params:
+                try:
+                    resolve_params(get_host().by_name("estimator", n), case.params[n])
+                except UsdemoError as exc:
+                    raise UsdemoError(f"{case.source}: case {case.name!r}: params.{n}: {exc.message}") from None
 
 
 def _estimator_info(names: Sequence[str]) -> dict[str, str]:
