@@ -94,7 +94,12 @@ def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
 
 def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
               release: int = RELEASE, max_shift: float | None = None) -> np.ndarray:
-    """(F, J, 4) rotations with each leg re-aimed so planted ankles stay put (module docstring)."""
+    """(F, J, 4) rotations with each leg re-aimed so planted ankles stay put (module docstring).
+
+    translations (F, J, 3) clip units and rotations (F, J, 4): O's pose after the root correction,
+    on ``clip``'s skeleton; release: frames over which the hold fades after lift-off; max_shift:
+    metres, the longest correction of an ankle (None: uncapped).
+    """
     par = clip.skeleton.parents
     up = common.up_vector(clip)
     ui = common.up_index(clip)
