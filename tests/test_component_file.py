@@ -158,6 +158,15 @@ def test_value_of_wrong_size_is_refused(tmp_path):
         load_component(path)
 
 
+def test_malformed_shape_is_refused(tmp_path):
+    path = save_component(_component(), tmp_path / "c.emotion.usda")
+    layer = Sdf.Layer.FindOrOpen(os.fspath(path))
+    layer.GetAttributeAtPath("/EmotionComponent.values:axes").customData = {"shape": "4,2,3"}
+    layer.Save()
+    with pytest.raises(InputError, match=r"'axes' has customData shape '4,2,3'; expected a list of integers"):
+        load_component(path)  # was a bare ValueError from int(',')
+
+
 def test_is_component_file(tmp_path):
     path = save_component(_component(), tmp_path / "plain_name.usda")
     assert is_component_file(path)

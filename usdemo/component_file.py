@@ -259,7 +259,11 @@ def load_component(path: str | os.PathLike) -> EmotionComponent:
         if a.default is None:
             raise InputError(f"component value {key!r} has no data", path=p)
         flat = np.array(a.default, dtype=np.float64)
-        shape = tuple(int(s) for s in custom["shape"]) if "shape" in custom else (flat.size,)
+        try:
+            shape = tuple(int(s) for s in custom["shape"]) if "shape" in custom else (flat.size,)
+        except (TypeError, ValueError):
+            raise InputError(f"component value {key!r} has customData shape {custom['shape']!r}; expected "
+                             "a list of integers (int64[])", path=p) from None
         if int(np.prod(shape)) != flat.size or not shape or shape[0] != n:
             raise InputError(f"component value {key!r} holds {flat.size} numbers with shape {shape}; "
                              f"expected a first axis of {n} joints", path=p)
