@@ -5,6 +5,8 @@ from __future__ import annotations
 import io
 import json
 import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -376,3 +378,11 @@ def test_stale_temporaries_of_a_killed_run_are_removed(tree):
     res = _run(job)
     assert [i for i, s in _status(res).items() if s == "done"] == ["tired/run_a_x1.0.usda"]
     assert not leftover.exists() and unrelated.read_text() == "mine"
+
+
+def test_help_imports_no_batch_module():
+    # the CLI took EXECUTORS from batch.executors, which imports tasks, plan and jobfile (~25 ms)
+    code = ("import sys; from usdemo.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in sys.modules if m.startswith('usdemo.batch.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -14,7 +14,10 @@ The file format and the behaviour are documented in ``docs/batch.md``.
 """
 from __future__ import annotations
 
-__all__ = ["load_job", "build_plan", "run_batch"]
+__all__ = ["EXECUTORS", "load_job", "build_plan", "run_batch"]
+
+#: the ``--executor`` choices (:mod:`.executors`); here so that ``usdemo --help`` imports no batch module
+EXECUTORS = ("local", "dask")
 
 
 def __getattr__(name: str):

@@ -25,9 +25,8 @@ from collections.abc import Iterable
 from typing import Any
 
 from ..errors import UsdemoError
+from . import EXECUTORS
 from .tasks import ItemResult, Task, init_worker, run_task, warm_up
-
-EXECUTORS = ("local", "dask")
 
 
 class WorkerStopped(Exception):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..batch.executors import EXECUTORS
+from ..batch import EXECUTORS
 
 
 def _positive(text: str) -> int:
