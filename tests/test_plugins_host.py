@@ -184,6 +184,10 @@ def test_records_validate_themselves():
         WriterSpec("NPZ", (".npz",), _write)
     with pytest.raises(PluginError, match="must start with a dot"):
         ReaderSpec("npz", ("npz",), _read)
+    # a bare string was split into characters ("extension '.' must start with a dot")
+    with pytest.raises(PluginError, match=r"extensions must be a tuple of strings, e.g. \('.npz',\)"):
+        ReaderSpec("npz", ".npz", _read)
+    assert WriterSpec("npz", [".NPZ"], _write).extensions == (".npz",)
     with pytest.raises(PluginError, match="must be callable"):
         EstimatorSpec("x", "d", None, _est)
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import os
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -209,6 +208,3 @@ def reset_host(host: PluginHost | None = None) -> PluginHost | None:
     old, _HOST = _HOST, host
     return old
 
-
-def iter_records(kind: str) -> Iterable[Any]:
-    return (r.record for r in get_host().records[kind])

@@ -41,7 +41,10 @@ def _check_name(kind: str, name: str) -> None:
         raise PluginError(f"{kind} name {name!r} must be lower-case letters, digits, '.', '_' or '-'")
 
 
-def _check_extensions(kind: str, name: str, extensions: tuple[str, ...]) -> tuple[str, ...]:
+def _check_extensions(kind: str, name: str, extensions: Any) -> tuple[str, ...]:
+    if isinstance(extensions, str):  # tuple(".bvh") would be (".", "b", "v", "h")
+        raise PluginError(f"{kind} {name!r}: extensions must be a tuple of strings, e.g. ({extensions!r},), "
+                          f"not the string {extensions!r}")
     exts = tuple(str(e).lower() for e in extensions)
     for e in exts:
         if not e.startswith(".") or len(e) < 2:
@@ -60,7 +63,7 @@ class ReaderSpec:
 
     def __post_init__(self) -> None:
         _check_name("reader", self.name)
-        object.__setattr__(self, "extensions", _check_extensions("reader", self.name, tuple(self.extensions)))
+        object.__setattr__(self, "extensions", _check_extensions("reader", self.name, self.extensions))
         if not callable(self.read):
             raise PluginError(f"reader {self.name!r}: read must be callable")
 
@@ -79,7 +82,7 @@ class WriterSpec:
 
     def __post_init__(self) -> None:
         _check_name("writer", self.name)
-        object.__setattr__(self, "extensions", _check_extensions("writer", self.name, tuple(self.extensions)))
+        object.__setattr__(self, "extensions", _check_extensions("writer", self.name, self.extensions))
         if not callable(self.write):
             raise PluginError(f"writer {self.name!r}: write must be callable")
 
