@@ -25,27 +25,27 @@ QUIRKS = "bvh-quirks"
 
 # file -> (frames, joints including End Sites, End Sites, fps)
 EXPECTED = {
-    "20tab__test_freebvh.bvh": (69, 70, 15, 1 / 0.0333333),
-    "20tab__test_mocapbank.bvh": (455, 24, 5, 1 / 0.033333),
-    "assimp__01_01.bvh": (2752, 38, 7, 1 / 0.0083333),
-    "assimp__01_03.bvh": (4511, 38, 7, 1 / 0.0083333),
+    "20tab__test_freebvh.bvh": (69, 70, 15, 30.0),
+    "20tab__test_mocapbank.bvh": (455, 24, 5, 30.0),
+    "assimp__01_01.bvh": (2752, 38, 7, 120.0),
+    "assimp__01_03.bvh": (4511, 38, 7, 120.0),
     "assimp__Boxing_Toes.bvh": (3070, 26, 5, 100.0),
-    "bandai__dataset-1_dash_normal_001.bvh": (20, 27, 5, 1 / 0.0333333),
-    "bvhanim__test_mocapbank.bvh": (455, 24, 5, 1 / 0.033333),
-    "bvhanim__test_simple.bvh": (2, 3, 1, 1 / 0.033333333),
-    "bvhio__example.bvh": (2, 23, 5, 1 / 0.033333),
-    "bvhtoolbox__walk01.bvh": (101, 24, 5, 1 / 0.0416667),
-    "deepmotionediting__xia_rest.bvh": (1, 38, 7, 1 / 0.041667),
-    "fairmotion__pfnn_hierarchy.bvh": (60, 38, 7, 1 / 0.0333333),
-    "fairmotion__sinusoidal.bvh": (120, 4, 0, 1 / 0.016666666666666666),
-    "pybvh__bvh_example.bvh": (75, 29, 5, 1 / 0.033333),
-    "pybvh__bvh_test2.bvh": (61, 28, 5, 1 / 0.008333),
-    "pybvh__bvh_test3.bvh": (100, 73, 13, 1 / 0.008333),
-    "pybvh__cmu_12_01_walk.bvh": (524, 38, 7, 1 / 0.0083333),
+    "bandai__dataset-1_dash_normal_001.bvh": (20, 27, 5, 30.0),
+    "bvhanim__test_mocapbank.bvh": (455, 24, 5, 30.0),
+    "bvhanim__test_simple.bvh": (2, 3, 1, 30.0),
+    "bvhio__example.bvh": (2, 23, 5, 30.0),
+    "bvhtoolbox__walk01.bvh": (101, 24, 5, 24.0),
+    "deepmotionediting__xia_rest.bvh": (1, 38, 7, 24.0),
+    "fairmotion__pfnn_hierarchy.bvh": (60, 38, 7, 30.0),
+    "fairmotion__sinusoidal.bvh": (120, 4, 0, 60.0),
+    "pybvh__bvh_example.bvh": (75, 29, 5, 30.0),
+    "pybvh__bvh_test2.bvh": (61, 28, 5, 120.0),
+    "pybvh__bvh_test3.bvh": (100, 73, 13, 120.0),
+    "pybvh__cmu_12_01_walk.bvh": (524, 38, 7, 120.0),
     "pybvh__full_precision_frame_time.bvh": (3, 3, 1, 1 / 0.0417083750417),
     "pybvh__rotation_first_root.bvh": (4, 6, 2, 25.0),
-    "pybvh__standard_skeleton.bvh": (1, 29, 5, 1 / 0.008333),
-    "pymo__AV_8Walk_Meredith_HVHA_Rep1.bvh": (1064, 30, 7, 1 / 0.008333),
+    "pybvh__standard_skeleton.bvh": (1, 29, 5, 120.0),
+    "pymo__AV_8Walk_Meredith_HVHA_Rep1.bvh": (1064, 30, 7, 120.0),
 }
 
 
@@ -85,7 +85,7 @@ def test_quirk_file_reads_with_expected_shape_and_fk(data_file, name):
     assert clip.n_frames == frames
     assert clip.n_joints == joints
     assert len(clip.metadata["bvh_end_sites"]) == end_sites
-    assert clip.fps == pytest.approx(fps, rel=1e-12)
+    assert clip.fps == fps  # the clean rate the written Frame Time rounds, exactly
     assert clip.translations.shape == (frames, joints, 3)
     assert clip.rotations.shape == (frames, joints, 4)
     assert clip.meters_per_unit == 0.01 and clip.up_axis == "Y"
@@ -457,3 +457,11 @@ def test_braces_on_the_name_line_spaced_names_and_keyword_case(tmp_path):
     assert clip.metadata["bvh_channels"][1] == ["zrotation", "xrotation", "yrotation"]
     pos, _ = clip.world()
     np.testing.assert_allclose(pos[0], [[1, 2, 3], [2, 2, 3], [3, 2, 3]], atol=1e-12)
+
+
+@pytest.mark.parametrize("text, fps", [("0.0333333", 30.0), (".0083333", 120.0), ("0.041667", 24.0),
+                                       ("3.33333e-2", 30.0), ("0.0417083", 24000 / 1001),
+                                       ("0.0417083750417", 1 / 0.0417083750417), ("0.0123456", 1 / 0.0123456)])
+def test_frame_rate_is_the_clean_rate_the_written_frame_time_rounds(text, fps):
+    from usdemo.bvh.motion import frame_rate_from_text
+    assert frame_rate_from_text(text) == fps

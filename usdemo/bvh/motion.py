@@ -40,6 +40,38 @@ class MotionHeader:
     frames_line: int
     frame_time: float
     first_row_line: int
+    frame_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.frame_rate:
+            object.__setattr__(self, "frame_rate", 1.0 / self.frame_time)
+
+
+#: Rates a capture is really recorded at: whole frames per second and the NTSC 1000/1001 ones.
+_CLEAN_RATES = np.array(sorted({float(n) for n in range(1, 1001)}
+                               | {n * 1000.0 / 1001.0 for n in (24, 30, 48, 60, 120, 240)}))
+
+
+def frame_rate_from_text(text: str) -> float:
+    """Frames per second from a ``Frame Time:`` value as written.
+
+    Writers print the frame time rounded (``0.0333333`` for 1/30 s), so ``1 / value`` is off by
+    that rounding (30.00003 fps), which every USD viewer would then show. The written digits say
+    how far the true value can be: half a unit of the last digit. When a clean rate (a whole
+    number, or an NTSC n*1000/1001) has its frame time within that distance, that rate is the
+    one the file means and is returned; otherwise ``1 / value`` exactly (0.0417083750417 stays
+    23.97600...).
+    """
+    value = float(text)
+    mantissa, _, exponent = text.lower().partition("e")
+    decimals = len(mantissa.partition(".")[2]) - (int(exponent) if exponent else 0)
+    half_unit = 0.5 * 10.0 ** (-decimals)
+    times = 1.0 / _CLEAN_RATES
+    close = np.abs(times - value) <= half_unit * (1 + 1e-9)
+    if not np.any(close):
+        return 1.0 / value
+    best = np.argmin(np.where(close, np.abs(times - value), np.inf))
+    return float(_CLEAN_RATES[best])
 
 
 def _header_line(ts: TokenStream, label: str, pattern: str) -> tuple[str, Token]:
@@ -69,7 +101,7 @@ def parse_motion_header(ts: TokenStream) -> MotionHeader:
     value, tok = _header_line(ts, "Frame Time:", r"Frame\s*Time")
     if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0):
         raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found {value!r}", tok)
-    return MotionHeader(frames, frames_line, float(value), ts.line + 1)
+    return MotionHeader(frames, frames_line, float(value), ts.line + 1, frame_rate_from_text(value))
 
 
 def read_rows(f: IO[str], n_channels: int, header: MotionHeader, path: str | Path) -> np.ndarray:

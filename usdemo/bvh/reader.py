@@ -9,7 +9,9 @@ Options (the standard read options of :mod:`usdemo.records`):
 The up axis is always ``"Y"``: BVH has no up-axis field and Y-up is its convention. A file
 whose skeleton was built Z-up (e.g. pybvh's bvh_example.bvh) is still reported Y-up: the
 file gives no way to know, and guessing from the pose would make the reader's answer depend
-on the motion. fps is ``1 / Frame Time`` at full precision (0.0417083750417 s -> 23.976 fps).
+on the motion. fps is the clean rate the written ``Frame Time`` rounds (0.0333333 s -> 30 fps,
+0.0083333 -> 120), else ``1 / Frame Time`` at full precision (0.0417083750417 s -> 23.976 fps);
+see :func:`usdemo.bvh.motion.frame_rate_from_text`.
 
 The text is decoded as UTF-8 (an optional BOM skipped); a NUL byte stops the read as a binary
 file. ``clip.source.sha256`` is computed in a thread beside the parse (it costs about a tenth of
@@ -169,6 +171,6 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
              f"follow; reading all {n}")
     keep, translations, rotations = joint_motion(hierarchy, rows, drop)
     del rows  # the clip is 2-3x the size of the rows: do not hold both
-    return make_clip(hierarchy, keep, translations, rotations, 1.0 / header.frame_time,
+    return make_clip(hierarchy, keep, translations, rotations, header.frame_rate,
                      meters_per_unit=meters_per_unit,
                      source=ClipSource(path=str(path), format="bvh", sha256=hasher.result()))
