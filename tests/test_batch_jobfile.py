@@ -102,7 +102,11 @@ def test_toml_syntax_error_has_line_and_column(tree):
 
 def test_wrong_types_and_values(tree):
     _reject(tree, _job(**{"intensities = [0.5, 1.0]": 'intensities = ["high"]'}),
-            "intensities must be a number or a non-empty list of numbers")
+            "intensities must be a number or a non-empty list of numbers, got 'high' in the list")
+    # the messages name the offending value (they said "got an array" / "one value twice")
+    _reject(tree, _job(**{"intensities = [0.5, 1.0]": 'intensities = [0.5, 1, "x"]'}), "got 'x' in the list")
+    _reject(tree, _job(**{"intensities = [0.5, 1.0]": 'intensities = [0.5, 1, 0.5]'}), "lists 0.5 twice")
+    _reject(tree, _job(**{"intensities = [0.5, 1.0]": 'intensities = [0.5, inf]'}), "finite numbers, got inf")
     _reject(tree, _job(**{'[defaults]': '[defaults]\nunits = "furlong"'}), "units must be one of cm, m, mm, inch")
     _reject(tree, _job(**{'components = "*"': 'components = ["tierd"]'}),
             "unknown component 'tierd'; did you mean 'tired'")

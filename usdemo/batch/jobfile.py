@@ -45,6 +45,7 @@ reported at its nearest enclosing key or table.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 import sys
 from collections.abc import Mapping
@@ -57,10 +58,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from ..bvh import UNITS as BVH_UNITS
 from ..errors import InputError
 
 FORMAT_VERSION = 1
-UNITS = ("cm", "m", "mm", "inch")
+UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
 OPTION_KEYS = ("estimator", "params", "units", "drop_end_sites", "skeleton", "reader", "writer",
                "joint_map", "over")
 TOP_KEYS = ("version", "defaults", "output", "components", "apply")
@@ -503,16 +505,19 @@ def parse_job_text(text: str, path: Path) -> Job:
         ints = t.get("intensities", [1.0])
         if isinstance(ints, (int, float)) and not isinstance(ints, bool):
             ints = [ints]
-        if (not isinstance(ints, list) or not ints
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in ints)):
-            raise ck.fail(f"intensities must be a number or a non-empty list of numbers, got {_show(ints)}",
+        bad = [x for x in ints if isinstance(x, bool) or not isinstance(x, (int, float))] \
+            if isinstance(ints, list) else [ints]
+        if not isinstance(ints, list) or not ints or bad:
+            got = f"{_show(bad[0])} in the list" if isinstance(ints, list) and bad else _show(ints)
+            raise ck.fail(f"intensities must be a number or a non-empty list of numbers, got {got}",
                           key + ("intensities",))
         ints = [float(x) for x in ints]
         for x in ints:
-            if x != x or x in (float("inf"), float("-inf")):
-                raise ck.fail("intensities must be finite numbers", key + ("intensities",))
-        if len(set(ints)) != len(ints):
-            raise ck.fail("intensities lists one value twice", key + ("intensities",))
+            if not math.isfinite(x):
+                raise ck.fail(f"intensities must be finite numbers, got {x}", key + ("intensities",))
+        twice = [x for x in dict.fromkeys(ints) if ints.count(x) > 1]
+        if twice:
+            raise ck.fail(f"intensities lists {twice[0]:g} twice", key + ("intensities",))
         opts = ck.options(t, key)
         applies.append(ApplySpec(
             index=i, components=tuple(dict.fromkeys(names)), targets=targets, intensities=tuple(ints),
