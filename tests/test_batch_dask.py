@@ -79,3 +79,12 @@ def test_synthetic_tree_local_and_dask_scheduler_byte_identical(tmp_path):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       silence_logs=40) as cluster:
         _local_then_dask(tmp_path, job, 1 + 6, scheduler=cluster.scheduler_address)
+
+
+@pytest.mark.parametrize("address", ["nonsense", "foo://host:1"])
+def test_a_malformed_scheduler_address_is_a_usage_error(address):
+    # Dask's ValueError came out as a traceback
+    from usdemo.batch.executors import make_executor
+    from usdemo.errors import UsdemoError
+    with pytest.raises(UsdemoError, match=f"--scheduler '{address}' is not a Dask scheduler address"):
+        make_executor("dask", 1, address)

@@ -232,6 +232,11 @@ class Dask:
                 self.client = Client(self.cluster)
         except OSError as exc:
             raise UsdemoError(f"cannot reach the Dask scheduler {scheduler or '(local cluster)'}: {exc}") from None
+        except ValueError as exc:  # Dask's address parsing: no port, unknown scheme
+            if not scheduler:
+                raise
+            raise UsdemoError(f"--scheduler {scheduler!r} is not a Dask scheduler address (expected "
+                              f"tcp://HOST:PORT): {exc}") from None
         info = self.client.scheduler_info()
         self.workers = len(info.get("workers", {})) or workers
         self._futures: list[Any] = []
