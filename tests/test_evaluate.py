@@ -251,6 +251,17 @@ def test_a_case_array_of_non_tables_is_an_input_error(tmp_path):
     assert err.value.path == str(f)
 
 
+def test_case_file_read_errors_say_what_and_where(tmp_path):
+    # one TOML reader with the job file (it said "cannot read the case file: [Errno 21] ...")
+    with pytest.raises(InputError, match="is a directory, expected a TOML case file"):
+        case_mod.load_cases(tmp_path)
+    f = tmp_path / "latin1.toml"
+    f.write_bytes(b'data_root = "."\n# caf\xe9\n')
+    with pytest.raises(InputError, match="case file is not UTF-8 text") as err:
+        case_mod.load_cases(f)
+    assert err.value.line == 2
+
+
 def test_markdown_median_notes_missing_values():
     rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
     assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"

@@ -415,10 +415,10 @@ def _show(v: Any) -> str:
 _SYNTAX_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
 
 
-def parse_job_text(text: str, path: Path) -> Job:
-    """Validate ``text`` (the job file at ``path``) into a Job; InputError with line on any problem."""
+def parse_toml(text: str, path: Path) -> dict[str, Any]:
+    """``tomllib.loads(text)``; a syntax error is an InputError at its line and column in ``path``."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = _SYNTAX_AT.search(msg)
@@ -427,6 +427,34 @@ def parse_job_text(text: str, path: Path) -> Job:
             line, col = int(m.group(1)), int(m.group(2))
             msg = msg[:m.start()]
         raise InputError(f"not valid TOML: {msg}", path=path, line=line, column=col) from None
+
+
+def read_toml(path: str | Path, what: str) -> tuple[str, dict[str, Any]]:
+    """The text and the parsed table of the TOML file at ``path`` (the job file, an evaluation
+    case file). Errors are InputErrors naming the file and, for a syntax error or a byte that is
+    not UTF-8, the line; ``what`` ("job file") names the kind of file in them."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"no such {what}", path=p) from None
+    except IsADirectoryError:
+        raise InputError(f"is a directory, expected a TOML {what}", path=p) from None
+    except OSError as exc:
+        raise InputError(f"cannot read {what}: {exc.strerror}", path=p) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise InputError(f"{what} is not UTF-8 text", path=p, line=line) from None
+    return text, parse_toml(text, p)
+
+
+def parse_job_text(text: str, path: Path, data: dict[str, Any] | None = None) -> Job:
+    """Validate ``text`` (the job file at ``path``; ``data`` its table if already parsed) into a
+    Job; InputError with line on any problem."""
+    if data is None:
+        data = parse_toml(text, path)
     loc = KeyLocator(text)
     ck = _Checker(path, loc)
     ck.keys(data, TOP_KEYS, (), "the job file")
@@ -534,17 +562,5 @@ def parse_job_text(text: str, path: Path) -> Job:
 def load_job(path: str | Path) -> Job:
     """Read and validate the job file at ``path`` (syntax and schema; inputs are checked by the plan)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError("no such job file", path=p) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, expected a TOML job file", path=p) from None
-    except OSError as exc:
-        raise InputError(f"cannot read job file: {exc.strerror}", path=p) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise InputError("job file is not UTF-8 text", path=p, line=line) from None
-    return parse_job_text(text, p)
+    text, data = read_toml(p, "job file")
+    return parse_job_text(text, p, data)

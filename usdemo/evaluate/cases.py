@@ -37,17 +37,16 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..batch.jobfile import read_toml
 from ..errors import InputError
 
 ROLES = ("B", "E", "T", "G")
 _KNOWN = {"name", "style", "group", "note", "intensity", "params", *ROLES}
-_TOML_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
 @dataclass(frozen=True)
@@ -91,19 +90,7 @@ def data_root(path: Path, doc: Mapping[str, Any]) -> Path:
 def load_cases(path: str | os.PathLike, *, check_files: bool = True) -> list[Case]:
     """Parse a case file; paths resolved; every file checked to exist unless ``check_files`` is false."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such case file", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the case file: {exc}", path=p) from exc
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = _TOML_POS.search(str(exc))
-        msg = _TOML_POS.sub("", str(exc)).strip()
-        raise InputError(f"not valid TOML: {msg}", path=p, line=int(m.group(1)) if m else None,
-                         column=int(m.group(2)) if m else None) from None
+    text, doc = read_toml(p, "case file")
     lines = _case_lines(text)
     raw = doc.get("case")
     if not isinstance(raw, list) or not raw:
