@@ -263,6 +263,12 @@ def test_metrics_use_only_shared_joints():
     fewer = c.with_joints([n for n in c.joints if n not in ("LowerArm_L", "LowerArm_R")])
     assert distance.style_distance(c, fewer).d < 1e-9
     assert alignment.align(c, fewer).position_error < 1e-9
+    # no shared name: a UsdemoError (usdemo evaluate reports it), not a ValueError (a crash)
+    import dataclasses
+    from usdemo.errors import UsdemoError
+    other = c.replace(skeleton=dataclasses.replace(c.skeleton, joints=tuple(f"x_{n}" for n in c.joints)))
+    with pytest.raises(UsdemoError, match="share no joint names"):
+        distance.style_distance(c, other)
 
 
 def _z_up(clip: Clip) -> Clip:

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..clip import Clip
+from ..errors import UsdemoError
 from .style import StyleStats, _angle_nan, style_stats
 
 SIGMA_FLOOR = 0.1            # rad/s: slower joints count as still
@@ -74,8 +75,9 @@ def _nanmean(x: np.ndarray) -> float:
 def stats_distance(x: StyleStats, g: StyleStats) -> StyleDistance:
     """d between two clips' style statistics, over the joints both have."""
     names = [n for n in x.joints if n in set(g.joints)]
-    if not names:
-        raise ValueError("the two clips share no joint names")
+    if not names:  # a user's input (a case's G from another skeleton), not a bug: a UsdemoError
+        raise UsdemoError(f"the clips share no joint names ({', '.join(x.joints[:4])}, ... against "
+                          f"{', '.join(g.joints[:4])}, ...)")
     x, g = x.select(names), g.select(names)
     sx, sg = x.sigma_second, g.sigma_second
     moving = (np.nan_to_num(sx) >= SIGMA_FLOOR) | (np.nan_to_num(sg) >= SIGMA_FLOOR)
