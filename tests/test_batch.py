@@ -152,6 +152,19 @@ def test_one_failing_item_is_reported_and_does_not_stop_the_others(tree, capsys)
     assert {i["status"] for i in data["items"] if "run_broken" in i["id"]} == {"failed"}
 
 
+@pytest.mark.parametrize("report", ["job.toml", "data/walk_tired.usda", "out/tired/run_a_x1.0.usda",
+                                    "data/walk_tired.usda/r.json", "data"])
+def test_a_report_path_that_is_a_file_of_the_job_is_refused_before_any_work(tree, capsys, report):
+    # --report job.toml replaced the job file (force=True) once every item had run
+    job = write_job(tree)
+    inputs = tree_bytes(tree / "data") | {"job.toml": job.read_bytes()}
+    assert main(["batch", str(job), "--workers", "1", "--report", str(tree / report)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"usdemo: error: --report {tree / report}") and len(err.strip().splitlines()) == 1
+    assert not (tree / "out/tired").exists()
+    assert tree_bytes(tree / "data") | {"job.toml": job.read_bytes()} == inputs
+
+
 def test_failed_extraction_fails_only_its_applications(tree):
     (tree / "data/walk_tired.usda").write_text("#usda 1.0\ndef Xform \"NoSkeleton\" {}\n")
     res = _run(write_job(tree), workers=2)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..atomic import check_output_path
 from ..errors import OutputError
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
@@ -278,6 +279,8 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
 def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     plan = build_plan(job)
     manifests = Manifests(plan.items)
+    if opts.report:
+        _check_report_path(Path(opts.report), plan, manifests)
     outcomes: dict[str, Outcome] = {}
     to_run: list[Item] = []
     for it in plan.items:
@@ -333,6 +336,23 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
             if ex is not None:
                 ex.close(kill=interrupted)
     return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
+
+
+def _check_report_path(path: Path, plan: Plan, manifests: Manifests) -> None:
+    """Refuse, before any work, a ``--report`` path that the end of the run could not or must not
+    write: the job file, an input, an output or a manifest of the job, or a path below a file."""
+    taken = [plan.job.path, *(i.path for it in plan.items for i in it.inputs),
+             *(it.output for it in plan.items), *(m.path for m in manifests.by_dir.values())]
+    if path.is_dir():
+        raise OutputError(f"--report {path} is a directory; expected a file path")
+    try:
+        check_output_path(path, inputs=taken, force=True)
+    except OutputError:
+        raise OutputError(f"--report {path} is a file of the job (its job file, an input, an output or a "
+                          "manifest); choose another path") from None
+    parent = next((p for p in path.absolute().parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise OutputError(f"--report {path}: {parent} is a file, not a directory")
 
 
 def _finish(plan: Plan, opts: BatchOptions, outcomes: list[Outcome], t0: float, executor: str,
