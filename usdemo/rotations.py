@@ -59,10 +59,12 @@ def compose_unit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)), dtype=np.result_type(a, b))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by  # written in place: no np.stack copy
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
 
 
 def inverse(q: np.ndarray) -> np.ndarray:
@@ -134,12 +136,24 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
 
     Takes the short way (q1 is sign-aligned to q0); t outside [0, 1] extrapolates along the same
     great circle. Inputs are normalised first; the result is in q0's hemisphere (continuous with
-    the inputs). Plain numpy (about 9x faster than composing scipy Rotations at 20,000 frames x
-    60 joints); nearly equal pairs (sin of the angle below 1e-6) fall back to normalised linear
-    interpolation.
+    the inputs). Plain numpy (about 7x faster than composing scipy Rotations at 20,000 frames x
+    60 joints).
     """
     q0 = normalize(q0)
-    q1 = normalize(q1)
+    out = slerp_unit(q0, normalize(q1), t)
+    # extrapolating past half a turn leaves q0's hemisphere: flip back (the same rotation)
+    return np.where(np.einsum("...i,...i->...", out, q0)[..., None] < 0, -out, out)
+
+
+def slerp_unit(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``slerp`` for unit quaternions and fractions in [0, 1] (no normalisation of the inputs, no
+    hemisphere check: for t in [0, 1] the result is in q0's hemisphere anyway).
+
+    The hot path of resampling. Nearly equal pairs (sin of the angle below 1e-6) fall back to
+    normalised linear interpolation.
+    """
+    q0 = np.asarray(q0, dtype=np.float64)
+    q1 = np.asarray(q1, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     dot = np.einsum("...i,...i->...", q0, q1)
     q1 = np.where(dot[..., None] < 0, -q1, q1)
@@ -149,9 +163,7 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     safe = np.where(small, 1.0, sin)
     w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
     w1 = np.where(small, t, np.sin(t * omega) / safe)
-    out = normalize(w0[..., None] * q0 + w1[..., None] * q1)
-    # extrapolating past half a turn leaves q0's hemisphere: flip back (the same rotation)
-    return np.where(np.einsum("...i,...i->...", out, q0)[..., None] < 0, -out, out)
+    return normalize(w0[..., None] * q0 + w1[..., None] * q1)
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ n_E / n_B when both clips share a frame rate. With intensity s the ratio becomes
 speed at which it covers the target's root path, change by that factor.
 
 Resampling samples the same fractional frame positions as :meth:`Clip.resample`, slerping
-rotations (:func:`usdemo.rotations.slerp`) and interpolating translations and scales linearly.
+rotations (:func:`usdemo.rotations.slerp_unit`: a Clip's are unit) and interpolating translations and scales linearly.
 Unlike :meth:`Clip.resample` it works on bare arrays, joints 16 at a time, and copies back bit for
 bit what is constant in the target (every non-root bone of a BVH: bone lengths stay exactly the
 target's; End Sites and static roots are not slerped).
@@ -54,7 +54,7 @@ def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.nd
     for start in range(0, len(turning), chunk):
         part = turning[start:start + chunk]
         qp = rotations[:, part]
-        q[:, part] = rot.make_continuous(rot.slerp(qp[i0], qp[i1], np.broadcast_to(w, (len(src), len(part)))),
+        q[:, part] = rot.make_continuous(rot.slerp_unit(qp[i0], qp[i1], np.broadcast_to(w, (len(src), len(part)))),
                                          axis=0)
     sc = None
     if scales is not None:
