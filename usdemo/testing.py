@@ -17,13 +17,15 @@
 
 Example, a pytest test of a writer plugin::
 
+    import usdemo
     from usdemo import testing
+    from usdemo.cli import main
     import my_plugin
 
     def test_writes(tmp_path):
-        clip = testing.swinging_chain()
+        usdemo.write_clip(testing.swinging_chain(), tmp_path / "in.usda")
         with testing.registered_plugin(my_plugin, name="my-plugin"):
-            assert usdemo.cli.main(["convert", "in.usda", "-o", str(tmp_path / "out.npz")]) == 0
+            assert main(["convert", str(tmp_path / "in.usda"), "-o", str(tmp_path / "out.npz")]) == 0
 """
 from __future__ import annotations
 
