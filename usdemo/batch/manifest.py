@@ -155,7 +155,12 @@ class Manifests:
 
 
 def stale_temporaries_of(items: Iterable[Item]) -> list[Path]:
-    """:func:`stale_temporaries` of many items, listing each output directory once."""
+    """Temporary files :func:`usdemo.atomic.atomic_output` left beside the items' outputs when a
+    process was killed mid-write, listing each output directory once.
+
+    They are named ``.<stem>.<random><suffix>`` beside the output; only the coordinator of the
+    batch that owns the output removes them, before it remakes the output.
+    """
     by_dir: dict[str, set[str]] = {}
     for it in items:
         by_dir.setdefault(os.path.dirname(it.output), set()).add(os.path.basename(it.output))
@@ -163,10 +168,7 @@ def stale_temporaries_of(items: Iterable[Item]) -> list[Path]:
     for d, names in by_dir.items():
         if not os.path.isdir(d):
             continue
-        wanted = {}
-        for n in names:
-            out = Path(n)
-            wanted.setdefault((f".{out.stem}.", out.suffix), None)
+        wanted = {(f".{Path(n).stem}.", Path(n).suffix) for n in names}
         for entry in os.listdir(d):
             if not entry.startswith("."):
                 continue
@@ -181,15 +183,6 @@ def _is_temporary(name: str, prefix: str, suffix: str) -> bool:
     return (name.startswith(prefix) and name.endswith(suffix)
             and len(name) == len(prefix) + 8 + len(suffix)
             and set(name[len(prefix):len(prefix) + 8]) <= _TEMP_CHARS)  # mkstemp's 8 random characters
-
-
-def stale_temporaries(item: Item) -> list[Path]:
-    """Temporary files :func:`usdemo.atomic.atomic_output` leaves when a process is killed mid-write.
-
-    They are named ``.<stem>.<random><suffix>`` beside the output; only the coordinator of the
-    batch that owns the output removes them, before it remakes the output.
-    """
-    return _temporaries(Path(item.output))
 
 
 _TEMP_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
