@@ -109,6 +109,9 @@ def test_non_periodic_input_is_refused_saying_so():
         estimator.estimate(walk, testing.swinging_chain(n_frames=25, period=1.0), {})
     with pytest.raises(InputError, match="cannot hold 1.5 cycles"):                # 0.3 cycles
         estimator.estimate(walk, testing.swinging_chain(n_frames=10, period=1.0), {})
+    # shorter than 1.5 x min_period: the message said "1.5 cycles of 0.25-0.0333 s"
+    with pytest.raises(InputError, match=r"1.5 cycles of even the shortest period searched \(min_period 0.25 s\)"):
+        estimator.estimate(walk, testing.swinging_chain(n_frames=4, period=1.0), {})
 
 
 # -- the component -------------------------------------------------------------------------

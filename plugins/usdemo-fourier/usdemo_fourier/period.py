@@ -133,6 +133,8 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
         span = (f"{min_period:g}-{hi / fps:.3g} s (a cycle must repeat 1.5 times within the clip's "
                 f"{clip.duration:.3g} s)")
     if hi < lo + 1:
+        if by_length < lo + 1:  # too short for even the shortest cycle searched
+            span = f"even the shortest period searched (min_period {min_period:g} s)"
         raise InputError(
             f"clip is not periodic enough for the fourier estimator: its {clip.n_frames} frames "
             f"({clip.duration:.3g} s) cannot hold 1.5 cycles of {span} and are not one loop (the "
