@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -291,3 +293,14 @@ def test_metrics_do_not_depend_on_the_up_axis():
     assert timing.gait_period(z) == pytest.approx(timing.gait_period(y))
     assert plausibility.foot_skating(z) == pytest.approx(plausibility.foot_skating(y))
     assert alignment.align(y, z).position_error < 1e-9
+
+
+def test_local_maxima_is_find_peaks_without_scipy_signal():
+    from scipy.signal import find_peaks
+    rng = np.random.default_rng(7)
+    for n in range(0, 30):
+        for x in (rng.normal(size=n), rng.integers(0, 3, n).astype(float)):  # plateaus in the second
+            np.testing.assert_array_equal(timing.local_maxima(x), find_peaks(x)[0])
+    code = "import sys, usdemo.metrics; print('scipy.signal' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"  # ~0.4 s of imports for one function

@@ -24,7 +24,6 @@ F / fps. Otherwise the period is NaN.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from ..clip import Clip
 from . import common
@@ -51,6 +50,21 @@ def autocorrelation(x: np.ndarray) -> np.ndarray:
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
 
 
+def local_maxima(x: np.ndarray) -> np.ndarray:
+    """Indices of the local maxima of x (N,): samples higher than both neighbours, a flat top
+    counted once at its middle (rounded down), the two ends never.
+
+    What ``scipy.signal.find_peaks(x)`` without options returns, without importing
+    scipy.signal (~0.4 s, for this one function).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    d = np.diff(x)
+    change = np.flatnonzero(d)               # steps that go up or down (plateaus skipped)
+    up = d[change] > 0
+    k = np.flatnonzero(up[:-1] & ~up[1:])    # an up step followed by a down step
+    return (change[k] + 1 + change[k + 1]) // 2
+
+
 def gait_period(clip: Clip, *, min_period: float = 0.3, min_corr: float = 0.5) -> float:
     """Gait cycle period in seconds (NaN when no cycle is found); see the module docstring."""
     x = common.heading_frame_positions(clip)
@@ -61,7 +75,7 @@ def gait_period(clip: Clip, *, min_period: float = 0.3, min_corr: float = 0.5) -
         lo = max(1, int(np.ceil(min_period * clip.fps)))
         hi = int(np.floor(2 * f / 3))
         if hi > lo + 1:
-            peaks, _ = find_peaks(rho[:hi + 1])
+            peaks = local_maxima(rho[:hi + 1])
             peaks = peaks[(peaks >= lo) & (rho[peaks] >= min_corr)]
             if len(peaks):
                 # multiples of the period correlate as well as the period itself: take the first
