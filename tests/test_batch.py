@@ -165,6 +165,16 @@ def test_a_report_path_that_is_a_file_of_the_job_is_refused_before_any_work(tree
     assert tree_bytes(tree / "data") | {"job.toml": job.read_bytes()} == inputs
 
 
+def test_an_output_dir_below_a_file_is_an_error_before_any_work(tree, capsys):
+    # the first manifest write raised NotADirectoryError (a traceback)
+    job = write_job(tree)
+    job.write_text(job.read_text().replace('dir = "out"', 'dir = "data/run_c.bvh/out"'))
+    assert main(["batch", str(job), "--workers", "1"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("usdemo: error: cannot write the batch manifest ") and "Not a directory" in err
+    assert len(err.strip().splitlines()) == 1
+
+
 def test_failed_extraction_fails_only_its_applications(tree):
     (tree / "data/walk_tired.usda").write_text("#usda 1.0\ndef Xform \"NoSkeleton\" {}\n")
     res = _run(write_job(tree), workers=2)

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..atomic import atomic_output, sha256_file
+from ..errors import OutputError
 from .plan import Item
 
 MANIFEST_NAME = ".usdemo-manifest.json"
@@ -120,10 +121,13 @@ class Manifest:
         if not self.dirty:
             return
         data = {"format_version": FORMAT_VERSION, "outputs": dict(sorted(self.entries.items()))}
-        with atomic_output(self.path, force=True) as tmp:
-            # compact: with an indent, json falls back to its pure-Python encoder, which made
-            # manifest writes the coordinator's main cost (pretty-print with python -m json.tool)
-            tmp.write_text(json.dumps(data, sort_keys=True, separators=(",", ":")) + "\n", encoding="utf-8")
+        try:
+            with atomic_output(self.path, force=True) as tmp:
+                # compact: with an indent, json falls back to its pure-Python encoder, which made
+                # manifest writes the coordinator's main cost (pretty-print with python -m json.tool)
+                tmp.write_text(json.dumps(data, sort_keys=True, separators=(",", ":")) + "\n", encoding="utf-8")
+        except OSError as exc:  # the first write is before any work: an output dir below a file, read-only
+            raise OutputError(f"cannot write the batch manifest {self.path}: {exc.strerror or exc}") from None
         self.dirty = False
 
 
