@@ -262,6 +262,13 @@ def test_case_file_read_errors_say_what_and_where(tmp_path):
     assert err.value.line == 2
 
 
+def test_a_report_dir_below_a_file_is_refused_before_running(tmp_path, synth, capsys):
+    # it ran every case, then failed to write with a NotADirectoryError traceback
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(f / "rep")]) == 1
+    assert capsys.readouterr().err.startswith(f"usdemo: error: output {f / 'rep'}: {f} exists and is not a directory")
+
+
 def test_markdown_median_notes_missing_values():
     rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
     assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"

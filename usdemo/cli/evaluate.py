@@ -51,8 +51,9 @@ def run(args: argparse.Namespace) -> int:
     from ..evaluate import report, runner
 
     out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise UsdemoError(f"output {out} exists and is not a directory")
+    above = next((p for p in (out, *out.absolute().parents) if p.exists()), None)
+    if above is not None and not above.is_dir():  # refuse now, not after the (long) run
+        raise UsdemoError(f"output {out}: {above} exists and is not a directory")
     for name in report.REPORT_FILES:  # refuse before the (long) run
         check_output_path(out / name, force=args.force)
     if not args.no_plots and (out / "plots").exists() and not args.force:
