@@ -323,6 +323,28 @@ def test_over_a_bvh_target_is_rejected_before_work(tree):
     assert not (tree / "out").exists()
 
 
+def test_an_output_over_its_own_over_asset_is_rejected_before_work(tree):
+    # the over asset was not among the item's inputs: with --force the layer replaced the
+    # asset it sublayers (and then sublayered itself)
+    job = write_job(tree, """\
+        [output]
+        dir = "."
+        [components.tired]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_tired.usda"
+        [[apply]]
+        components = ["tired"]
+        targets = "data/run_c.bvh"
+        over = "data/run_a.usda"
+        output = "data/run_a.usda"
+        """)
+    before = (tree / "data/run_a.usda").read_bytes()
+    from usdemo.errors import InputError
+    with pytest.raises(InputError, match="would overwrite the input data/run_a.usda"):
+        _run(job, force=True)
+    assert (tree / "data/run_a.usda").read_bytes() == before
+
+
 def test_an_in_process_plugin_reaches_the_pool_workers(tree):
     import batch_support
     from usdemo.testing import registered_plugin

@@ -282,6 +282,7 @@ class _Planner:
             target = self.input_at(tpath)
             reader = self.reader_id(target.path, opts.reader, key + ("targets",), f'"{pattern}"')
             over_path = over_sha = None
+            over_i: Input | None = None
             if opts.over:
                 if opts.over is True:
                     over_p = tpath
@@ -313,7 +314,8 @@ class _Planner:
                           "writer": _plugin_id(self.host, "writer", w), "joint_map": jm_sha,
                           "over": [_rel(Path(over_path), self.root.resolve()), over_sha] if over_path else None,
                           "output": _rel(out, self.out_root)}
-                    inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else [])
+                    inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else []) + \
+                        ([over_i] if over_i is not None and over_i.path != target.path else [])
                     if not isinstance(c, ExtractItem):
                         inputs.append(c)
                     items.append(ApplyItem(
