@@ -39,3 +39,12 @@ def test_closed_pipe_is_quiet():
     proc = subprocess.run(["bash", "-c", cmd + "; exit ${PIPESTATUS[0]}"], capture_output=True, text=True)
     assert "Traceback" not in proc.stderr
     assert proc.returncode in (0, 141)  # 0 when the output fit in the pipe before head closed it
+
+
+def test_building_the_plugin_host_stays_light():
+    """Every command builds the host; heavy modules load only when an estimator or file needs them."""
+    code = ("import sys; from usdemo.plugins import get_host; get_host(); "
+            "heavy = [m for m in ('pxr', 'matplotlib', 'scipy.ndimage', 'scipy.linalg', 'scipy.optimize', "
+            "'scipy.signal', 'scipy.spatial.distance', 'dask') if m in sys.modules]; print(heavy)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "[]"

@@ -35,7 +35,6 @@ rotation-vector space, an approximation for deviations well below pi) is pulled 
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 from .. import rotations as rot
 from ..clip import Clip
@@ -132,6 +131,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
     """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset."""
+    from scipy.ndimage import uniform_filter1d  # imported on use: it costs start-up time of every command
     low = uniform_filter1d(quat.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
     corr = rot.compose_unit(offset, rot.inverse(quat.exp(low)))
     return rot.normalize(rot.compose_unit(corr, o))

@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.distance import cdist
 
 from .. import rotations as rot
 from ..clip import Clip
@@ -38,6 +37,7 @@ def cost_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     One scipy ``cdist`` per joint (a loop over joints, vectorised over both frame axes): about
     50 times faster than one (Fa, Fb, K, 3) difference tensor for 400-frame clips.
     """
+    from scipy.spatial.distance import cdist  # imported on use: it costs start-up time of every command
     out = np.zeros((a.shape[0], b.shape[0]))
     for k in range(a.shape[1]):
         out += cdist(a[:, k], b[:, k])

@@ -22,7 +22,6 @@ position is the integral of v_root,O from T's first frame; its height is T's.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_banded
 
 from ..clip import Clip
 from ..kinematics import forward_kinematics
@@ -59,6 +58,7 @@ def smooth_correction(w: np.ndarray, corr_k: np.ndarray, smoothing: float) -> np
     frames instead of in one (a step in the root's velocity is a spike of jerk). None when no
     foot is ever in contact.
     """
+    from scipy.linalg import solve_banded  # imported on use: it costs start-up time of every command
     total = w.sum(axis=1)
     if not np.any(total > 0):
         return None

@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from usdemo.clip import Clip
 from usdemo.errors import InputError
@@ -175,6 +174,8 @@ def refine(x: np.ndarray, period: float, harmonics: int = REFINE_HARMONICS) -> f
     t = np.arange(f, dtype=np.float64)
     t_c = (t - t.mean()) / max(1.0, f)     # a well-scaled trend column
     k = np.arange(1, harmonics + 1)
+    from scipy import optimize  # imported on use: it costs start-up time of every command
+
     total = float(np.sum(x * x))
 
     def residual(p: float) -> float:
