@@ -209,3 +209,15 @@ def test_duplicate_or_non_finite_values_are_refused(tmp_path):
     path2.write_text(text)
     with pytest.raises(InputError, match="invalid component: component value 'alpha' holds non-finite"):
         load_component(path2)
+
+
+def test_fallback_records_are_listed_in_order(tmp_path):
+    from usdemo.component_file import load_component, save_component
+    from usdemo.emotion import EmotionComponent
+    import numpy as np
+    fallbacks = [{"joint": f"j{i}", "quantity": "alpha", "reason": "static"} for i in range(12)]
+    comp = EmotionComponent("tiny", "1", ("a",), {"alpha": np.ones(1)}, fallbacks=fallbacks)
+    path = save_component(comp, tmp_path / "c.emotion.usda")
+    text = path.read_text()
+    assert text.index('"00"') < text.index('"01"') < text.index('"09"') < text.index('"10"') < text.index('"11"')
+    assert [f["joint"] for f in load_component(path).fallbacks] == [f"j{i}" for i in range(12)]

@@ -117,6 +117,12 @@ def _attr_name(key: str) -> str:
 
 
 # -- writing ----------------------------------------------------------------------------------
+def _indexed(records: Any, what: str) -> dict[str, Any]:
+    """A list of records as a USD dictionary keyed by zero-padded indices, so usdcat lists them in order."""
+    width = len(str(max(len(records) - 1, 0)))
+    return {str(i).zfill(width): _to_usd(dict(r), f"{what}[{i}]") for i, r in enumerate(records)}
+
+
 def component_layer(component: EmotionComponent, provenance: Mapping[str, Any] | None = None):
     """An anonymous ``Sdf.Layer`` holding ``component`` (see the module docstring)."""
     from pxr import Sdf, Vt
@@ -128,9 +134,8 @@ def component_layer(component: EmotionComponent, provenance: Mapping[str, Any] |
         "estimatorVersion": str(component.estimator_version),
         "frameRatio": float(component.frame_ratio),
         "params": _to_usd(dict(component.params), "params"),
-        "sources": {str(i): _to_usd(dict(r), f"sources[{i}]") for i, r in enumerate(component.sources)},
-        "fallbacks": {str(i): _to_usd(dict(r), f"fallbacks[{i}]")
-                      for i, r in enumerate(component.fallbacks)},
+        "sources": _indexed(component.sources, "sources"),
+        "fallbacks": _indexed(component.fallbacks, "fallbacks"),
     }
     if component.extra:
         try:
