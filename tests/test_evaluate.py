@@ -139,21 +139,22 @@ def test_runner_rows_baselines_and_estimator(tmp_path, synth):
     assert est["lean_dir_O"] == 1.0 and 0.0 <= est["sigma_dir_O"] <= 1.0
 
 
-def _failing_plugin():
+def _raising_plugin(name: str, exc: Exception):
+    """A plugin whose estimator ``name`` raises ``exc`` on every estimate."""
     def estimate(neutral, emotional, params):
-        raise ValueError("this estimator always fails")
+        raise exc
 
     class Plugin:
         @usdemo.hookimpl
         def usdemo_estimators(self):
-            return [EstimatorSpec(name="broken", description="fails", estimate=estimate,
+            return [EstimatorSpec(name=name, description="raises", estimate=estimate,
                                   apply=lambda c, t, i, p: t)]
     return Plugin()
 
 
 def test_a_failing_estimator_is_a_row_not_a_crash(tmp_path, synth, capsys):
     f = _case_file(tmp_path / "c.toml", synth, n=1)
-    with registered_plugin(_failing_plugin(), "broken-plugin"):
+    with registered_plugin(_raising_plugin("broken", ValueError("this estimator always fails")), "broken-plugin"):
         code = main(["evaluate", str(f), "--estimator", "broken", "-o", str(tmp_path / "rep"), "--no-plots"])
     assert code == 1
     err = capsys.readouterr().err
@@ -162,21 +163,9 @@ def test_a_failing_estimator_is_a_row_not_a_crash(tmp_path, synth, capsys):
     assert "error: synthetic-0 / broken: crashed: ValueError: this estimator always fails" in md
 
 
-def _refusing_plugin():
-    def estimate(neutral, emotional, params):
-        raise UsdemoError("clip is not periodic")
-
-    class Plugin:
-        @usdemo.hookimpl
-        def usdemo_estimators(self):
-            return [EstimatorSpec(name="picky", description="refuses", estimate=estimate,
-                                  apply=lambda c, t, i, p: t)]
-    return Plugin()
-
-
 def test_a_refusing_estimator_is_reported_but_not_an_error(tmp_path, synth, capsys):
     f = _case_file(tmp_path / "c.toml", synth, n=1)
-    with registered_plugin(_refusing_plugin(), "picky-plugin"):
+    with registered_plugin(_raising_plugin("picky", UsdemoError("clip is not periodic")), "picky-plugin"):
         code = main(["evaluate", str(f), "--estimator", "picky", "-o", str(tmp_path / "rep"), "--no-plots"])
     assert code == 0
     assert "refused 1 (case, estimator) runs" in capsys.readouterr().err

@@ -4,8 +4,9 @@ Gait period from autocorrelation. The signal x_t (F-1, D) is the frame-to-frame 
 the root-relative joint positions in the heading frame
 (:func:`usdemo.metrics.common.heading_frame_positions`), each channel with its mean removed.
 Velocities, not positions: real takes start and stop (Bandai dataset-2 walks accelerate from
-standstill), and the slow trend of the positions would swamp the cycle. The normalised autocorrelation at lag k (overlap-normalised, so a lag is not
-penalised for its shorter overlap) is
+standstill), and the slow trend of the positions would swamp the cycle. The normalised
+autocorrelation at lag k (overlap-normalised, so a lag is not penalised for its shorter
+overlap) is
 
     rho(k) = sum_t <x_t, x_t+k> / sqrt( sum_t |x_t|^2 * sum_t |x_t+k|^2 )   t = 0 .. F-1-k
 
