@@ -85,6 +85,8 @@ def test_case_paths_are_relative_to_usdemo_data(tmp_path, synth, monkeypatch):
     ('[[case]]\nname = "x"\nB = "walk.usda"\nE = 3\nT = "run.usda"\nG = "run.usda"\n', 1, "E must be a path"),
     ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
      'params = { k = 1 }\n', 1, "table of tables"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     'intensity = inf\n', 1, "intensity must be a finite number, got inf"),  # was a 'refused' row per estimator
 ])
 def test_case_file_errors_name_the_line(tmp_path, synth, text, line, message):
     f = tmp_path / "bad.toml"

@@ -35,6 +35,7 @@ give one.
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Mapping
@@ -147,8 +148,8 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
     if not isinstance(takes, list) or not takes:
         raise bad(f"case {name!r}: G must be a path or a non-empty list of paths")
     intensity = entry.get("intensity", 1.0)
-    if isinstance(intensity, bool) or not isinstance(intensity, (int, float)):
-        raise bad(f"case {name!r}: intensity must be a number, got {intensity!r}")
+    if isinstance(intensity, bool) or not isinstance(intensity, (int, float)) or not math.isfinite(intensity):
+        raise bad(f"case {name!r}: intensity must be a finite number, got {intensity!r}")
     params = entry.get("params", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise bad(f"case {name!r}: params must be a table of tables, one per estimator name "
