@@ -260,6 +260,14 @@ def test_a_report_dir_below_a_file_is_refused_before_running(tmp_path, synth, ca
     assert capsys.readouterr().err.startswith(f"usdemo: error: output {f / 'rep'}: {f} exists and is not a directory")
 
 
+def test_plot_file_names_never_collide():
+    # "walk/run" and "walk run" were both gap_closed_walk_run.png: the second plot then failed
+    # with "exists" after the whole run, and report.md was never written
+    assert report._stems(["walk/run", "walk run", "Walk_Run"]) == \
+        {"walk/run": "walk_run", "walk run": "walk_run-2", "Walk_Run": "Walk_Run-3"}
+    assert report._group_stems(["by style", "a"]) == {"by style": "gap_closed_by_style-2", "a": "gap_closed_a"}
+
+
 def test_markdown_median_notes_missing_values():
     rows = [{"gap_closed": 0.5}, {"gap_closed": float("nan")}, {"gap_closed": 0.1}]
     assert report._med_cell(rows, "gap_closed") == "0.30 (n=2/3)"

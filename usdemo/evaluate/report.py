@@ -222,9 +222,10 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
             w(f"- reading: {msg}\n")
     if plots:
         w("\n## Plots\n\n")
+        stems = _group_stems(groups)
         for g in groups:
-            w(f"![gap closed, {g}](plots/{_slug('gap_closed_' + g)}.png)\n\n")
-        w("![gap closed by style](plots/gap_closed_by_style.png)\n\n")
+            w(f"![gap closed, {g}](plots/{stems[g]}.png)\n\n")
+        w(f"![gap closed by style](plots/{BY_STYLE}.png)\n\n")
         w("Per-joint sigma of T, O and G for each case: `plots/sigma/<case>.png`.\n")
     w(f"\nTotal time: {run.seconds:.1f} s.\n")
     return out.getvalue()
@@ -257,6 +258,29 @@ def sigma_csv(run: Run) -> str:
 
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "all"
+
+
+def _stems(names: Iterable[str], prefix: str = "", taken: Iterable[str] = ()) -> dict[str, str]:
+    """A distinct file stem per name: the slug of ``prefix + name``, with ``-2``, ``-3``, ...
+    where two slugs (or one and a ``taken`` stem) would be one file, case-insensitively
+    ("walk/run" and "walk run" are both "walk_run")."""
+    used = {t.lower() for t in taken}
+    out = {}
+    for n in names:
+        base = stem = _slug(prefix + n)
+        k = 2
+        while stem.lower() in used:
+            stem, k = f"{base}-{k}", k + 1
+        used.add(stem.lower())
+        out[n] = stem
+    return out
+
+
+BY_STYLE = "gap_closed_by_style"
+
+
+def _group_stems(groups: Iterable[str]) -> dict[str, str]:
+    return _stems(groups, "gap_closed_", taken=(BY_STYLE,))
 
 
 def _write_text(path: Path, text: str, force: bool) -> None:
@@ -292,7 +316,8 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
     rows = run.rows
     methods = [m for m in run.methods if m != "identity"]  # identity is 0 by definition: the axis line
     colours = plt.get_cmap("tab10")
-    for g in _groups(rows, "group"):
+    group_stems = _group_stems(_groups(rows, "group"))
+    for g, stem in group_stems.items():
         cases = _groups([r for r in rows if r["group"] == g], "case")
         fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(cases) * len(methods) / 2 + 2), 4.0))
         width = 0.8 / max(1, len(methods))
@@ -311,7 +336,7 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
         ax.set_title(f"{g}: 1 - d(O,G)/d(T,G) per case", fontsize=10)
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
-        written.append(_save(fig, plt, out / f"{_slug('gap_closed_' + g)}.png", force))
+        written.append(_save(fig, plt, out / f"{stem}.png", force))
     styles = _groups(rows, "style")
     fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(styles) * len(methods) / 2 + 2), 4.0))
     width = 0.8 / max(1, len(methods))
@@ -326,9 +351,10 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
     ax.set_title("median share of the gap closed per style (all groups)", fontsize=10)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    written.append(_save(fig, plt, out / "gap_closed_by_style.png", force))
+    written.append(_save(fig, plt, out / f"{BY_STYLE}.png", force))
+    case_stems = _stems(res.case.name for res in run.results)
     for res in run.results:
-        written.append(sigma_plot(res, plt, out / "sigma" / f"{_slug(res.case.name)}.png", force))
+        written.append(sigma_plot(res, plt, out / "sigma" / f"{case_stems[res.case.name]}.png", force))
     return written
 
 
