@@ -325,3 +325,19 @@ def test_over_refuses_another_writer(tmp_path, clip_file, capsys):
     code, _, err = run(capsys, "convert", clip_file, "-o", tmp_path / "o.npz", "--over", "--writer", "npz")
     assert code == 1 and "--over writes a USD override layer" in err
     assert not (tmp_path / "o.npz").exists()
+
+
+def test_over_is_refused_before_reading_when_the_writer_or_asset_is_not_usd(tmp_path, capsys, monkeypatch):
+    """--over with an output whose extension picks a non-USD writer, or over a non-USD asset."""
+    reads = []
+    host = PluginHost(autoload=False, extra_plugins={"npz": types.SimpleNamespace(
+        usdemo_readers=usdemo.hookimpl(lambda: [ReaderSpec("npz", (".npz",), lambda p, o: reads.append(p))]),
+        usdemo_writers=usdemo.hookimpl(lambda: [WriterSpec("npz", (".npz",), write_npz)]))})
+    reset_host(host)
+    src = tmp_path / "in.npz"
+    save_npz(src)
+    assert main(["convert", str(src), "-o", str(tmp_path / "out.npz"), "--over"]) == 1
+    assert "the output's writer is 'npz'" in capsys.readouterr().err
+    assert main(["convert", str(src), "-o", str(tmp_path / "out.usda"), "--over"]) == 1
+    assert "--over overrides a USD asset" in capsys.readouterr().err
+    assert reads == [] and sorted(p.name for p in tmp_path.iterdir()) == ["in.npz"]

@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     check_clip_output_name(args.output, "")
-    out = common.check_output(args, inputs=[args.component, args.target])
+    out = common.check_output(args, inputs=[args.component, args.target], over_asset=args.target)
     intensity = intensity_of(args)
     params = params_of(args)
     jm = joint_map_of(args)

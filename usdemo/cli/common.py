@@ -62,7 +62,8 @@ def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: 
     g = p.add_argument_group("writing")
     if output:
         g.add_argument("-o", "--output", required=True, metavar="OUT",
-                       help="output file; its extension picks the writer (.usda, .usdc, .usd)")
+                       help="output file; its extension picks the writer (see 'usdemo plugins': .usda, .usdc, .usd, "
+                            "and .bvh with the usdemo-bvh-writer plugin)")
     g.add_argument("--writer", metavar="NAME",
                    help="writer to use instead of the one for the output's extension")
     g.add_argument("--force", action="store_true", help="replace the output if it exists")
@@ -92,20 +93,30 @@ def read_input(args: argparse.Namespace, path: str | os.PathLike, **extra: Any) 
 
 
 def check_output(args: argparse.Namespace, output: str | os.PathLike | None = None, *,
-                 inputs: Iterable[str | os.PathLike] = ()) -> Path:
+                 inputs: Iterable[str | os.PathLike] = (),
+                 over_asset: str | os.PathLike | None = None) -> Path:
     """Refuse the output early (equal to an input; exists without --force; no writer for it;
-    --over with a non-USD writer), before any input is read. Returns the output path."""
+    --over with a non-USD writer or a non-USD ``over_asset``), before any input is read.
+    Returns the output path."""
     out = Path(output if output is not None else args.output)
-    _check_over(args)
     from ..plugins import get_host
-    get_host().by_extension("writer", out, getattr(args, "writer", None))
+    spec = get_host().by_extension("writer", out, getattr(args, "writer", None))
+    _check_over(args, spec.name, over_asset)
     return check_output_path(out, inputs=inputs, force=getattr(args, "force", False))
 
 
-def _check_over(args: argparse.Namespace) -> None:
-    writer = getattr(args, "writer", None)
-    if getattr(args, "over", False) and writer and writer != "usdskel":
-        raise UsdemoError(f"--over writes a USD override layer; it cannot be used with --writer {writer}")
+def _check_over(args: argparse.Namespace, writer: str, asset: str | os.PathLike | None) -> None:
+    """--over needs the USD writer (chosen by name or by the output's extension) and a USD asset."""
+    if not getattr(args, "over", False):
+        return
+    if writer != "usdskel":
+        raise UsdemoError(f"--over writes a USD override layer (.usda, .usdc, .usd); the output's writer "
+                          f"is {writer!r}")
+    if asset is not None:
+        from ..builtin.usdskel_reader import EXTENSIONS as ASSET_EXTENSIONS
+        if Path(asset).suffix.lower() not in ASSET_EXTENSIONS:
+            raise UsdemoError(f"--over overrides a USD asset ({', '.join(ASSET_EXTENSIONS)}); {asset} is not "
+                              "one", path=asset)
 
 
 def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
@@ -141,7 +152,8 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
         asset = over_asset if over_asset is not None else (inputs[0][0] if inputs else None)
         if asset is None:
             raise UsdemoError("--over needs a USD asset to override")
-        _check_over(args)
+        from ..plugins import get_host
+        _check_over(args, get_host().by_extension("writer", out, getattr(args, "writer", None)).name, asset)
         opts["over"] = os.fspath(asset)
         if getattr(args, "skeleton", None):
             opts["skeleton"] = args.skeleton  # which of the asset's Skeletons the layer animates

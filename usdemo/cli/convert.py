@@ -20,7 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = common.check_output(args, inputs=[args.input])
+    out = common.check_output(args, inputs=[args.input], over_asset=args.input)
     clip = common.read_input(args, args.input)
     common.write_output(args, clip, out, inputs=[(args.input, "source")])
     print(f"wrote {out}: {clip.n_frames} frames x {clip.n_joints} joints at {clip.fps:g} fps")

@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional, args.target]
     check_clip_output_name(args.output, " (the component goes to --component-out)")
-    out = common.check_output(args, inputs=inputs)
+    out = common.check_output(args, inputs=inputs, over_asset=args.target)
     comp_out = None
     if args.component_out:
         comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force)
