@@ -221,6 +221,48 @@ def test_asset_without_animation_gets_a_new_bound_skelanimation(tmp_path):
     assert main(["check", str(out)]) == 0
 
 
+SPARSE_ANIM = """    def Skeleton "Skel" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        rel skel:animationSource = </Char/Skel/Anim>
+        def SkelAnimation "Anim"
+        {
+            uniform token[] joints = ["Hips/Spine"]
+            float3[] translations = [(0, 0.5, 0)]
+            quatf[] rotations.timeSamples = { 0: [(1, 0, 0, 0)], 9: [(0.7071068, 0.7071068, 0, 0)] }
+            half3[] scales = [(1, 1, 1)]
+        }
+"""
+
+
+def test_an_animation_of_some_joints_gets_defaults_for_its_longer_joint_list(tmp_path):
+    """The asset animates one joint with one-value defaults; the layer lists three joints, so
+    a default of one value under them was an invalid stage (usdemo check: 'translations has
+    1 values for 3 joints at the default value')."""
+    asset = tmp_path / "char.usda"
+    asset.write_text(ASSET_NO_ANIM.replace('    def Skeleton "Skel"\n    {\n', SPARSE_ANIM))
+    assert main(["check", str(asset)]) == 0
+    from usdemo.clip import Clip, Skeleton
+    sk = Skeleton(joints=("Hips", "Spine", "Head"), parents=np.array([-1, 0, 1]),
+                  rest_translations=[[0, 1, 0], [0, 0.5, 0], [0, 0.5, 0]],
+                  rest_rotations=np.tile(rot.IDENTITY, (3, 1)))
+    angles = np.zeros((10, 3, 3))
+    angles[:, 2, 2] = np.linspace(0, 40, 10)
+    t = np.tile(sk.rest_translations, (10, 1, 1))
+    t[:, 0, 0] = np.linspace(0, 0.9, 10)
+    clip = Clip(skeleton=sk, translations=t, rotations=rot.from_euler("XYZ", angles), fps=30.0,
+                meters_per_unit=1.0)
+    out = usdemo.write_clip(clip, tmp_path / "over.usda", over=asset)
+    stage, query = composed(out, "/Char/Skel")
+    anim = UsdSkel.Animation(stage.GetPrimAtPath("/Char/Skel/Anim"))
+    assert len(anim.GetJointsAttr().Get()) == 3
+    for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
+        assert len(attr.Get(Usd.TimeCode.Default())) == 3
+    frames = np.array([0, 4, 9])
+    assert_world_is(query, frames.astype(float), clip, frames)
+    assert not failed(validate_file(out))
+    assert main(["check", str(out)]) == 0
+
+
 def test_a_clip_sharing_no_joint_is_refused_and_nothing_written(tmp_path, cesium):
     clip = usdemo.read_clip(cesium)
     from usdemo.clip import Skeleton

@@ -23,7 +23,9 @@ same name (the asset's names are what the reader gives: short names or the origi
 usdemo writer kept). Asset joints the clip does not have keep what the asset plays there (its
 animation sampled at the new frame times, or the rest pose); clip joints the asset lacks are
 reported through ``warn`` and ignored. The animation's ``joints`` are kept; joints the clip
-animates that the asset's SkelAnimation does not list are appended to them.
+animates that the asset's SkelAnimation does not list are appended to them, and then the
+layer also authors each attribute's default at the new length (the first frame's values), so
+the asset's defaults for its shorter list do not show through at the default time.
 
 A SkelAnimation several skeletons play (one bound on a common ancestor) changes for all of
 them: the override is on the animation prim. Skeletons inside instances cannot be overridden
@@ -184,6 +186,14 @@ def _free_child_name(stage: Usd.Stage, parent: Sdf.Path, base: str) -> str:
 
 def _author(layer: Sdf.Layer, prim: Sdf.PrimSpec, times: np.ndarray, t: np.ndarray,
             q: np.ndarray, s: np.ndarray, joints: list[str] | None) -> None:
+    """Author translations (F, J, 3), rotations (F, J, 4, w-first) and scales (F, J, 3) on
+    ``prim`` as one time sample per frame at ``times`` (F,), J in the order of ``joints``.
+
+    ``joints`` is None when the animation keeps its joint list; otherwise ``joints`` is
+    authored, and so is a default of each attribute at J values (the first frame): the
+    asset's defaults were sized for its own joint list and would otherwise stay under the
+    new one (an invalid animation at the default time).
+    """
     vt = Sdf.ValueTypeNames
     if joints is not None:
         ja = Sdf.AttributeSpec(prim, "joints", vt.TokenArray, Sdf.VariabilityUniform)
@@ -194,6 +204,8 @@ def _author(layer: Sdf.Layer, prim: Sdf.PrimSpec, times: np.ndarray, t: np.ndarr
     for name, type_name, data, make in specs:
         attr = Sdf.AttributeSpec(prim, name, type_name)
         data = np.ascontiguousarray(data)
+        if joints is not None:
+            attr.default = make.FromNumpy(data[0])
         for f, time in enumerate(times):
             layer.SetTimeSample(attr.path, float(time), make.FromNumpy(data[f]))
 
