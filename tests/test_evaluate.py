@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,7 @@ import pytest
 import usdemo
 from usdemo import api, samples
 from usdemo.cli import main
-from usdemo.errors import InputError, UsdemoError
+from usdemo.errors import InputError, UsdemoError, UsdemoWarning
 from usdemo.evaluate import cases as case_mod
 from usdemo.evaluate import report, runner
 from usdemo.records import EstimatorSpec
@@ -232,6 +233,19 @@ def test_bad_estimator_params_in_a_case_fail_before_running(tmp_path, synth, cap
     err = capsys.readouterr().err
     assert err.startswith(f"usdemo: error: {f}:3: case 'synthetic-0': params.variance-bbox: ") and "'bogus'" in err
     assert not (tmp_path / "rep" / "report.md").exists()
+
+
+def test_params_of_an_unknown_estimator_name_are_warned_about_once(tmp_path, synth, capsys):
+    # (a typo was silently ignored)
+    f = _case_file(tmp_path / "c.toml", synth, n=2, extra='params = { "variance_bbox" = { max_ratio = 2.0 } }\n')
+    with warnings.catch_warnings():  # main() prints warnings itself: let them through
+        warnings.simplefilter("always", UsdemoWarning)
+        assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(tmp_path / "rep"),
+                     "--no-plots", "--no-dtw"]) == 0
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.startswith("usdemo: warning:")]
+    assert len(lines) == 1  # one per name, not per case
+    assert lines[0].startswith(f"usdemo: warning: {f}:3: case 'synthetic-0': params for 'variance_bbox', "
+                               "which is no registered estimator (known: ")
 
 
 def test_a_case_array_of_non_tables_is_an_input_error(tmp_path):

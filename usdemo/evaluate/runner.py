@@ -43,7 +43,7 @@ import numpy as np
 
 from .. import api
 from ..clip import Clip
-from ..errors import UsdemoError
+from ..errors import UsdemoError, UsdemoWarning
 from ..metrics import alignment, distance, plausibility, style, timing
 from .cases import Case
 
@@ -314,17 +314,26 @@ def _check_params(cases: Sequence[Case], names: Sequence[str]) -> None:
     """Unknown parameter names and bad values in the cases' ``params`` fail before any work.
 
     (Inside the run they would only show as "refused" rows.) Params of an estimator that is not
-    run are not checked: its plugin may not be installed here.
+    run are not checked; params of a name that is no registered estimator (a typo, or a plugin
+    not installed here) are ignored with one UsdemoWarning per name.
     """
     from ..emotion_transfer import resolve_params
     from ..plugins import get_host
+    known = get_host().names("estimator")
+    unknown: dict[str, str] = {}
     for case in cases:
+        for n in case.params:
+            if n not in known:
+                unknown.setdefault(n, f"{case.source}: case {case.name!r}")
         for n in names:
             if n in case.params:
                 try:
                     resolve_params(get_host().by_name("estimator", n), case.params[n])
                 except UsdemoError as exc:
                     raise UsdemoError(f"{case.source}: case {case.name!r}: params.{n}: {exc.message}") from None
+    for n, where in unknown.items():
+        warnings.warn(UsdemoWarning(f"{where}: params for {n!r}, which is no registered estimator (known: "
+                                    f"{', '.join(known)}), are ignored"), stacklevel=2)
 
 
 def _estimator_info(names: Sequence[str]) -> dict[str, str]:
