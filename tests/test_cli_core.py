@@ -48,3 +48,29 @@ def test_building_the_plugin_host_stays_light():
             "'scipy.signal', 'scipy.spatial.distance', 'dask') if m in sys.modules]; print(heavy)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+def test_sigterm_leaves_no_temporary_file_and_exits_143(tmp_path):
+    """A farm's job killer sends SIGTERM: the half-written output must go, as on Ctrl-C."""
+    import signal
+    code = ("import sys, time, usdemo.cli.convert as c\n"
+            "def slow(args):\n"
+            "    from usdemo.atomic import atomic_output\n"
+            "    with atomic_output(args.output) as tmp:\n"
+            "        tmp.write_text('half')\n"
+            "        print('writing', flush=True)\n"
+            "        time.sleep(30)\n"
+            "    return 0\n"
+            "c.run = slow\n"
+            "from usdemo.cli import main\n"
+            "sys.exit(main(['convert', sys.argv[1], '-o', sys.argv[2]]))\n")
+    src = tmp_path / "in.bvh"
+    src.write_text("x")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(src), str(tmp_path / "out.usda")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.bvh"]

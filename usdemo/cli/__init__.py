@@ -2,7 +2,9 @@
 
 Each command module defines ``add_parser(subparsers)`` (which sets ``func`` to its ``run``) and
 ``run(args) -> int``. Exit codes: 0 success; 1 an error in input, options or output (printed as
-``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted; 141 output pipe closed.
+``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted
+(Ctrl-C); 143 terminated (SIGTERM, handled as Ctrl-C: no temporary file is left); 141 output pipe
+closed.
 Commands that check (``usdemo check``) return 1 when the check fails.
 """
 from __future__ import annotations
@@ -10,7 +12,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Sequence
@@ -40,6 +44,36 @@ def _warn_to_stderr(message, category, filename, lineno, file=None, line=None): 
     print(f"usdemo: warning: {message}", file=sys.stderr)
 
 
+class _Termination:
+    """SIGTERM (a farm's job killer, ``timeout``) is handled as Ctrl-C is: whatever the current
+    SIGINT handler does (raise KeyboardInterrupt, so temporary files are removed; or the batch
+    runner's orderly stop), and the exit code becomes 143 instead of 130."""
+
+    def __init__(self) -> None:
+        self.received = False
+        self._old = None
+
+    def _handler(self, signum, frame):  # noqa: ANN001
+        self.received = True
+        handler = signal.getsignal(signal.SIGINT)
+        if callable(handler):
+            handler(signal.SIGINT, frame)
+        else:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Termination":
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGTERM, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:  # noqa: ANN002
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
+
+    def exit_code(self, rc: int) -> int:
+        return 143 if self.received and rc == 130 else rc
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -47,6 +81,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.argv = argv
     old_show = warnings.showwarning
     warnings.showwarning = _warn_to_stderr
+    try:
+        with _Termination() as term:
+            return term.exit_code(_run(args))
+    finally:
+        warnings.showwarning = old_show
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command, with errors turned into one line and an exit code."""
     try:
         return int(args.func(args) or 0)
     except UsdemoError as exc:
@@ -62,5 +105,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
-    finally:
-        warnings.showwarning = old_show
