@@ -139,6 +139,24 @@ def test_not_a_component(tmp_path, text, message):
     assert not is_component_file(path)
 
 
+def test_a_truncated_file_gives_the_parsers_line_and_column_without_cpp_names(tmp_path):
+    """It gave the line of USD's C++ header that raised (textParserHelpers.h:48) and the text
+    parser's namespaces (pxrInternal_..._pegtl::)."""
+    from usdemo.usd.stage_util import layer_info
+
+    text = save_component(_component(), tmp_path / "c.emotion.usda").read_text()
+    cut = text.index("walk normal.bvh")  # inside a quoted string
+    path = tmp_path / "trunc.emotion.usda"
+    path.write_text(text[:cut])
+    line = text[:cut].count("\n") + 1
+    for read in (load_component, layer_info):
+        with pytest.raises(InputError, match="not a readable USD layer") as exc:
+            read(path)
+        assert exc.value.path == os.fspath(path)
+        assert exc.value.line == line and exc.value.column is not None
+        assert "pxrInternal" not in exc.value.message and ".h " not in exc.value.message
+
+
 def test_missing_and_wrong_kind_of_file(tmp_path):
     with pytest.raises(InputError, match="no such component file"):
         load_component(tmp_path / "none.emotion.usda")

@@ -194,13 +194,16 @@ def export_component(component: EmotionComponent, path: str | os.PathLike,
                      provenance: Mapping[str, Any] | None = None) -> None:
     """Write ``component`` straight to ``path`` (no checks, not atomic: for a temporary file
     from :func:`usdemo.atomic.atomic_output`, e.g. to commit a component with another output)."""
-    if not component_layer(component, provenance).Export(os.fspath(path)):
-        raise OutputError("USD could not write the component layer", path=path)
+    from .usd.stage_util import export_layer
+
+    export_layer(component_layer(component, provenance), path, "the component layer")
 
 
 # -- reading ----------------------------------------------------------------------------------
 def _open_layer(p: Path):
     from pxr import Sdf, Tf
+
+    from .usd.stage_util import tf_error_text
 
     if not p.exists():
         raise InputError("no such component file", path=p)
@@ -211,10 +214,8 @@ def _open_layer(p: Path):
     try:
         layer = Sdf.Layer.OpenAsAnonymous(os.fspath(p))
     except Tf.ErrorException as exc:
-        msg = " ".join(str(exc).split())
-        m = re.search(r"line (\d+)", msg)
-        raise InputError(f"not a readable USD layer: {msg}", path=p,
-                         line=int(m.group(1)) if m else None) from None
+        msg, line, col = tf_error_text(exc)
+        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
     if layer is None:
         raise InputError("not a readable USD layer", path=p)
     return layer

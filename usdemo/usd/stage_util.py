@@ -104,7 +104,9 @@ def matrix_array(m: np.ndarray) -> Vt.Matrix4dArray:
 
 
 _TF_ERROR = re.compile(r"Error in '[^']*'(?: at line \d+ in file [^:]*)? : '(.*?)'\s*$", re.S | re.M)
-_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+_\d+__pxrReserved__::")
+#: USD's versioned C++ namespaces: ``pxrInternal_v0_26_11__pxrReserved__::`` and the text
+#: parser's ``pxrInternal_v0_26_11__pxrReserved___pegtl::``
+_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+_\d+__pxrReserved__\w*?::")
 _LOCATION = re.compile(r"^(?P<path>.*?):(?P<line>\d+):(?P<col>\d+):\s*(?P<msg>.*)$", re.S)
 
 
