@@ -46,3 +46,15 @@ def test_sha256(tmp_path):
     p = tmp_path / "f"
     p.write_bytes(b"abc")
     assert sha256_file(p) == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+
+
+def test_a_writer_error_names_the_output_not_the_temporary_file(tmp_path):
+    from usdemo.errors import UsdemoError
+    out = tmp_path / "shot.usda"
+    with pytest.raises(UsdemoError) as info:
+        with atomic_output(out) as tmp:
+            (tmp.parent / (tmp.stem + ".Xq3z")).write_text("a writer's own temporary file")
+            raise UsdemoError(f"cannot write the layer {tmp}: disk full", path=tmp)
+    assert info.value.path == str(out)
+    assert str(tmp) not in str(info.value) and str(out) in str(info.value)
+    assert list(tmp_path.iterdir()) == []

@@ -5,13 +5,14 @@ Nothing half-written is ever left at the output path, and an input is never over
 from __future__ import annotations
 
 import contextlib
+import glob
 import hashlib
 import os
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from .errors import OutputError
+from .errors import OutputError, UsdemoError
 
 
 def _default_file_mode() -> int:
@@ -64,10 +65,22 @@ def atomic_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike
     try:
         yield tmp
         os.replace(tmp, out)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+    except BaseException as exc:
+        # the temporary file, and any a writer made beside it from its name (USD saves through a
+        # temporary file of its own, left behind when it is interrupted)
+        for leftover in (tmp, *out.parent.glob(glob.escape(tmp.stem) + ".*")):
+            with contextlib.suppress(OSError):
+                leftover.unlink()
+        if isinstance(exc, UsdemoError):
+            _name_the_output(exc, tmp, out)
         raise
+
+
+def _name_the_output(exc: UsdemoError, tmp: Path, out: Path) -> None:
+    """A writer's error names the file it was given; the user knows only the output's name."""
+    if exc.path is not None and os.path.abspath(exc.path) == os.path.abspath(tmp):
+        exc.path = os.fspath(out)
+    exc.message = exc.message.replace(os.fspath(tmp), os.fspath(out)).replace(tmp.name, out.name)
 
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
