@@ -325,15 +325,16 @@ def test_refuses_pair_without_common_joints(tmp_path, files, tiny, capsys):
 
 
 def test_refuses_component_of_another_estimator(tmp_path, files, tiny, capsys):
+    """Each refusal names the component file (they did not)."""
     comp = _component_file(tmp_path)
     _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda", "--estimator", "variance-bbox"],
-             tmp_path, capsys, "the component was made by estimator 'tiny', not 'variance-bbox'")
+             tmp_path, capsys, f"{comp}: the component was made by estimator 'tiny', not 'variance-bbox'")
     comp = _component_file(tmp_path, estimator="gone")
     _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
-             "made by estimator 'gone', which is not available")
+             f"{comp}: the component was made by estimator 'gone', which is not available")
     comp = _component_file(tmp_path, estimator_version="2.0")
     _refused(["apply", comp, files["run"], "-o", tmp_path / "o.usda"], tmp_path, capsys,
-             "made by tiny version 2.0, but version 1.3 is installed")
+             f"{comp}: the component was made by tiny version 2.0, but version 1.3 is installed")
 
 
 def test_refuses_newer_format_and_non_components(tmp_path, files, tiny, capsys):

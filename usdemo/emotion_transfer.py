@@ -222,26 +222,33 @@ def _rekey(component: EmotionComponent, src: tuple[int, ...], names: list[str]) 
                                fallbacks=fallbacks)
 
 
-def _component_estimator(component: EmotionComponent, estimator: str | None) -> EstimatorSpec:
-    """The installed estimator that made ``component``; errors as :func:`apply` documents."""
+def _component_estimator(component: EmotionComponent, estimator: str | None,
+                         path: str | os.PathLike | None = None) -> EstimatorSpec:
+    """The installed estimator that made ``component``; errors as :func:`apply` documents,
+    naming ``path`` (the file the component was loaded from) when given."""
     if estimator is not None and estimator != component.estimator:
         raise UsdemoError(f"the component was made by estimator {component.estimator!r}, not {estimator!r}; "
-                          "apply uses the component's own estimator (drop --estimator)")
+                          "apply uses the component's own estimator (drop --estimator)", path=path)
     try:
         spec = _estimator(component.estimator)
     except PluginError as exc:
         raise PluginError(f"the component was made by estimator {component.estimator!r}, which is not "
-                          f"available: {exc.message}") from None
+                          f"available: {exc.message}", path=path) from None
     if _major(component.estimator_version) != _major(spec.version):
         raise UsdemoError(f"the component was made by {spec.name} version {component.estimator_version}, "
-                          f"but version {spec.version} is installed; extract it again")
+                          f"but version {spec.version} is installed; extract it again", path=path)
     return spec
 
 
 def effective_params(component: EmotionComponent, params: Mapping[str, Any] | None = None, *,
-                     estimator: str | None = None) -> dict[str, Any]:
-    """The params :func:`apply` would use: defaults, then the component's, then ``params``."""
-    return resolve_params(_component_estimator(component, estimator), params, base=component.params)
+                     estimator: str | None = None, path: str | os.PathLike | None = None
+                     ) -> dict[str, Any]:
+    """The params :func:`apply` would use: defaults, then the component's, then ``params``.
+
+    Refuses the component as :func:`apply` does (another estimator, one not installed, another
+    major version); ``path``, the file the component was loaded from, is named in those errors.
+    """
+    return resolve_params(_component_estimator(component, estimator, path), params, base=component.params)
 
 
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,

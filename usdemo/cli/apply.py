@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     params = params_of(args)
     jm = joint_map_of(args)
     component = api.load_component(args.component)
-    merged = effective_params(component, params, estimator=args.estimator)
+    merged = effective_params(component, params, estimator=args.estimator, path=args.component)
     target = read_clip_input(args, args.target, "target")
     result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
                        estimator=args.estimator)
