@@ -304,3 +304,20 @@ def test_local_maxima_is_find_peaks_without_scipy_signal():
     code = "import sys, usdemo.metrics; print('scipy.signal' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"  # ~0.4 s of imports for one function
+
+
+def test_world_positions_follow_the_usd_skeleton_placement():
+    """A USD Skeleton under a transform (glTF rigs stood up by -90 deg about X) is measured as the stage shows it."""
+    import numpy as np
+    from usdemo import Clip, Skeleton
+    from usdemo.metrics.common import world_m
+    skel = Skeleton(("root", "tip"), [-1, 0], [[0, 0, 0], [0, 0, 1.0]], [[0, 0, 0, 1.0]] * 2)
+    t = np.broadcast_to(skel.rest_translations, (3, 2, 3))
+    q = np.tile([0, 0, 0, 1.0], (3, 2, 1))
+    plain = Clip(skel, t, q, fps=24, meters_per_unit=1.0)
+    # row-vector matrix: rotate -90 deg about X (z -> y), scale 2, move up by 5
+    m = np.array([[2, 0, 0, 0], [0, 0, -2, 0], [0, 2, 0, 0], [0, 5, 0, 1.0]])
+    placed = plain.replace(metadata={"usd_skeleton_to_world": m.tolist()})
+    np.testing.assert_allclose(world_m(plain)[0][0, 1], [0, 0, 1])
+    np.testing.assert_allclose(world_m(placed)[0][0, 1], [0, 7, 0], atol=1e-12)
+    np.testing.assert_allclose(world_m(placed)[0][0, 0], [0, 5, 0], atol=1e-12)
