@@ -9,7 +9,7 @@ import pytest
 
 from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
-from usdemo.errors import InputError
+from usdemo.errors import InputError, UsdemoWarning
 from usdemo.joint_map import (JointMap, load_joint_map, loose_key, match_joints, match_pair,
                               match_target, subset_clip, to_up_axis)
 from usdemo.samples import neutral_walk, tired_walk
@@ -55,7 +55,20 @@ def test_map_errors():
     with pytest.raises(InputError, match="sends both"):
         match_joints(["A", "B"], ["X"], {"A": "X", "B": "X"})
     # keys that are not joints of the source are ignored: one map serves several skeletons
-    assert match_joints(["Hips"], ["Hips"], {"Tail": "Hips"}).pairs == [("Hips", "Hips")]
+    with pytest.warns(UsdemoWarning, match="entry for 'Tail' is ignored: the source has no such joint$"):
+        assert match_joints(["Hips"], ["Hips"], {"Tail": "Hips"}).pairs == [("Hips", "Hips")]
+
+
+def test_map_entries_for_joints_the_neutral_lacks_are_named_in_one_warning(tmp_path):
+    """They were skipped silently: a misspelt key looked like a map that did nothing."""
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps({"emotional": {"Hipz": "Hips", "Tail": "Tail"}}))
+    n = neutral_walk()
+    with pytest.warns(UsdemoWarning) as record:
+        match_pair(n, n, load_joint_map(path))
+    assert [str(w.message) for w in record] == [
+        f"{path}: the joint map's entries for 'Hipz', 'Tail' are ignored: the neutral clip has no "
+        "such joints"]
 
 
 def test_load_joint_map_forms(tmp_path):

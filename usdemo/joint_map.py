@@ -28,15 +28,18 @@ or an object per role, for when the emotional clip is named differently too::
 
     {"emotional": {"Hips": "hip"}, "target": {"Hips": "mixamorig:Hips"}}
 
-Keys are always the neutral (component) names. An entry whose key is not a joint of the
-source is ignored (one map can serve several skeletons); an entry whose key is a joint but
-whose value is not a joint of the destination is an error, as is a value used twice.
+Keys are always the neutral (component) names. Entries whose key is not a joint of the
+source are ignored, with one :class:`~usdemo.errors.UsdemoWarning` naming them (one map can
+serve several skeletons, so it is not an error, but a misspelt key should not go unnoticed);
+an entry whose key is a joint but whose value is not a joint of the destination is an error,
+as is a value used twice.
 """
 from __future__ import annotations
 
 import json
 import os
 import re
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -45,7 +48,7 @@ import numpy as np
 
 from . import rotations as rot
 from .clip import Clip, Skeleton
-from .errors import InputError, UsdemoError
+from .errors import InputError, UsdemoError, UsdemoWarning
 
 ROLES = ("emotional", "target")
 _NAMESPACE = re.compile(r"^.*[:|/]")
@@ -171,19 +174,31 @@ class Match:
 
 
 def match_joints(src: Sequence[str], dst: Sequence[str], mapping: Mapping[str, str] | None = None, *,
-                 map_path: str | None = None, dst_role: str = "target") -> Match:
+                 map_path: str | None = None, dst_role: str = "target",
+                 src_role: str = "source") -> Match:
     """Match joint names ``src`` to ``dst`` (see the module docstring for the passes).
 
     ``mapping``: explicit source -> destination names. Raises InputError (naming ``map_path``)
-    when a mapped joint is missing from ``dst`` or two source joints map to one destination.
+    when a mapped joint is missing from ``dst`` or two source joints map to one destination;
+    entries whose key is not in ``src`` are skipped with one UsdemoWarning naming them (and
+    ``map_path``) and saying the ``src_role`` has no such joints.
     """
     src = tuple(src)
     dst = tuple(dst)
     dst_index = {n: i for i, n in enumerate(dst)}
     pairs: dict[int, tuple[int, str]] = {}
     taken: dict[int, int] = {}
-    for s_name, d_name in (mapping or {}).items():
-        if s_name not in src:
+    mapping = mapping or {}
+    src_set = set(src)
+    skipped = [k for k in mapping if k not in src_set]
+    if skipped:
+        where = f"{map_path}: " if map_path else ""
+        what = ("entry for {} is ignored: the {} has no such joint" if len(skipped) == 1 else
+                "entries for {} are ignored: the {} has no such joints")
+        warnings.warn(where + "the joint map's " + what.format(_describe([repr(k) for k in skipped], 6), src_role),
+                      UsdemoWarning, stacklevel=3)
+    for s_name, d_name in mapping.items():
+        if s_name not in src_set:
             continue
         if d_name not in dst_index:
             raise InputError(f"the joint map sends {s_name!r} to {d_name!r}, but the {dst_role} clip "
@@ -340,7 +355,8 @@ def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None
     """
     mapping = joint_map.for_role("emotional") if joint_map else None
     m = match_joints(neutral.joints, emotional.joints, mapping,
-                     map_path=joint_map.path if joint_map else None, dst_role="emotional")
+                     map_path=joint_map.path if joint_map else None, dst_role="emotional",
+                     src_role="neutral clip")
     if not m.src:
         raise InputError(
             "the neutral and emotional clips have no joint in common (neutral: "
@@ -390,7 +406,8 @@ def match_target(component_joints: Sequence[str], target: Clip, joint_map: Joint
     """Match a component's joints (neutral names) to a target clip's; InputError if none match."""
     mapping = joint_map.for_role("target") if joint_map else None
     m = match_joints(component_joints, target.joints, mapping,
-                     map_path=joint_map.path if joint_map else None, dst_role="target")
+                     map_path=joint_map.path if joint_map else None, dst_role="target",
+                     src_role="emotion component")
     if not m.src:
         raise InputError(
             "the emotion component and the target clip have no joint in common (component: "
