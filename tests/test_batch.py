@@ -431,3 +431,24 @@ def test_help_imports_no_batch_module():
             "print(sorted(m for m in sys.modules if m.startswith('usdemo.batch.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_over_with_a_non_usd_output_is_rejected_before_work(tree):
+    from usdemo.plugins import get_host
+    if "bvh" not in get_host().names("writer"):
+        pytest.skip("the usdemo-bvh-writer plugin is not installed (README's set-up command installs it)")
+    job = write_job(tree, """\
+        [defaults]
+        over = true
+        [components.tired]
+        neutral = "data/walk_neutral.usda"
+        emotional = "data/walk_tired.usda"
+        [[apply]]
+        components = ["tired"]
+        targets = "data/run_*.usda"
+        output = "{target}.bvh"
+        """)
+    from usdemo.errors import InputError
+    with pytest.raises(InputError, match="override layer .* not by 'bvh'"):
+        _run(job)
+    assert not (tree / "out").exists()

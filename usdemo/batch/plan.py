@@ -307,6 +307,9 @@ class _Planner:
                         w = self.host.by_extension("writer", out, writer_name)
                     except UsdemoError as exc:
                         raise self.job.error(f"output {rel!r}: {exc.message}", spec.output_key) from None
+                    if over_path and w.name != "usdskel":
+                        raise self.job.error(f"output {rel!r}: an override layer (over) is written by the USD "
+                                             f"writer (.usda, .usdc, .usd), not by {w.name!r}", spec.output_key)
                     fp = {"kind": "apply", "usdemo": __version__, "component": [name, comp_keys[name]],
                           "target": [target.rel, target.sha256], "reader": reader,
                           "read_options": read_options(opts),
