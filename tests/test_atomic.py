@@ -58,3 +58,10 @@ def test_a_writer_error_names_the_output_not_the_temporary_file(tmp_path):
     assert info.value.path == str(out)
     assert str(tmp) not in str(info.value) and str(out) in str(info.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_below_a_file_is_refused(tmp_path):
+    (tmp_path / "notes.toml").write_text("x")
+    with pytest.raises(OutputError, match="notes.toml is a file, not a directory"):
+        with atomic_output(tmp_path / "notes.toml" / "sub" / "p.png"):
+            pass

@@ -35,7 +35,8 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
                       force: bool = False) -> Path:
-    """Refuse an output that equals an input, or that exists when ``force`` is false."""
+    """Refuse an output that equals an input, is a directory, lies below a file, or exists when
+    ``force`` is false."""
     out = Path(path)
     for inp in inputs:
         if _same_file(out, Path(inp)):
@@ -44,6 +45,11 @@ def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.Path
         raise OutputError(f"output {out} is a directory; expected a file path")
     if out.exists() and not force:
         raise OutputError(f"output {out} exists; pass --force to replace it")
+    for parent in out.parents:  # the nearest existing ancestor must be a directory
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"output {out}: {parent} is a file, not a directory")
+            break
     return out
 
 
