@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+import pytest
 from pxr import Sdf
 
 from usdemo import api
@@ -70,3 +71,21 @@ def test_demo_refuses_bad_intensity_before_writing(tmp_path, capsys):
     assert main(["demo", "-o", str(out), "--intensity", "nan"]) == 1
     assert "intensity must be a finite number" in capsys.readouterr().err
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_demo_into_a_file_or_below_one_is_one_line_error(tmp_path, capsys):
+    """It was 'cannot write: [Errno 17] File exists' (or Errno 20) from the first sample write."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    for out, message in ((afile, f"output {afile} exists and is not a directory"),
+                         (afile / "sub", f"output {afile / 'sub'}: {afile} exists and is not a directory")):
+        assert main(["demo", "-o", str(out)]) == 1
+        assert capsys.readouterr().err == f"usdemo: error: {message}\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"] and afile.read_text() == "x"
+
+
+def test_demo_force_help_says_it_replaces_any_file_of_those_names(capsys):
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "replace files of those five names in DIR, whoever wrote them" in help_text

@@ -13,6 +13,7 @@ from .. import api, samples
 from ..atomic import check_output_path, sha256_file
 from ..clip import ClipSource
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
+from ..errors import OutputError
 from ..provenance import make_provenance
 from .extract import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
@@ -30,7 +31,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "the 'tired' emotion component from the walks and add it to the run. Writes "
                     f"{', '.join(SAMPLE_FILES.values())}, {COMPONENT_FILE} and {RESULT_FILE} to DIR.")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write into")
-    p.add_argument("--force", action="store_true", help="replace files the demo wrote before")
+    p.add_argument("--force", action="store_true",
+                   help="replace files of those five names in DIR, whoever wrote them")
     add_intensity_option(p)
     add_estimator_options(p, joint_map=False)
     p.set_defaults(func=run)
@@ -38,6 +40,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     out_dir = Path(args.output)
+    above = next((p for p in (out_dir, *out_dir.absolute().parents) if p.exists()), None)
+    if above is not None and not above.is_dir():  # mkdir would fail after the checks below
+        where = "" if above is out_dir else f": {above}"
+        raise OutputError(f"output {out_dir}{where} exists and is not a directory")
     paths = {name: out_dir / f for name, f in SAMPLE_FILES.items()}
     comp_path = out_dir / COMPONENT_FILE
     result_path = out_dir / RESULT_FILE
