@@ -107,8 +107,11 @@ def test_refuses_output_equal_to_input(tmp_path):
 
 
 def test_refuses_non_usd_suffix(tmp_path):
-    with pytest.raises(OutputError, match=r"\.emotion\.usda"):
+    # the message lists what is accepted (any .usda, not only .emotion.usda, which it demanded)
+    with pytest.raises(OutputError, match=r"is a \.usda, \.usdc or \.usd layer \(NAME\.emotion\.usda by "
+                                          r"convention\), not '\.json'") as exc:
         save_component(_component(), tmp_path / "c.json")
+    assert exc.value.path == os.fspath(tmp_path / "c.json")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -173,6 +173,17 @@ def component_layer(component: EmotionComponent, provenance: Mapping[str, Any] |
     return layer
 
 
+def check_component_name(path: str | os.PathLike) -> Path:
+    """``path`` as a Path; OutputError unless it ends in one of :data:`USD_SUFFIXES` (any
+    name is accepted: ``NAME.emotion.usda`` is only the convention)."""
+    out = Path(path)
+    if out.suffix.lower() not in USD_SUFFIXES:
+        raise OutputError(f"a component file is a {', '.join(USD_SUFFIXES[:-1])} or {USD_SUFFIXES[-1]} "
+                          f"layer (NAME.emotion.usda by convention), not {out.suffix or 'no extension'!r}",
+                          path=out)
+    return out
+
+
 def save_component(component: EmotionComponent, path: str | os.PathLike, force: bool = False,
                    inputs: Iterable[str | os.PathLike] = (),
                    provenance: Mapping[str, Any] | None = None) -> Path:
@@ -181,10 +192,7 @@ def save_component(component: EmotionComponent, path: str | os.PathLike, force: 
     Refuses to overwrite one of ``inputs``, or an existing file unless ``force``.
     ``provenance`` (the usdemo version and command) goes to customLayerData ``usdemo``.
     """
-    out = Path(path)
-    if out.suffix.lower() not in USD_SUFFIXES:
-        raise OutputError(f"a component file must end in .emotion.usda (or .usdc/.usd), got {out.name!r}",
-                          path=out)
+    out = check_component_name(path)
     with atomic_output(out, inputs=inputs, force=force) as tmp:
         export_component(component, tmp, provenance)
     return out

@@ -15,7 +15,7 @@ from typing import Any
 from .. import api
 from ..atomic import check_output_path
 from ..clip import Clip
-from ..component_file import USD_SUFFIXES, is_component_file
+from ..component_file import USD_SUFFIXES, check_component_name, is_component_file
 from ..emotion import EmotionComponent
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, check_params, parse_params
 from ..errors import InputError, OutputError
@@ -66,10 +66,7 @@ def intensity_of(args: argparse.Namespace) -> float:
 def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
                            force: bool = False) -> Path:
     """Refuse a component output early: not a USD suffix, equal to an input, or exists without --force."""
-    out = Path(path)
-    if out.suffix.lower() not in USD_SUFFIXES:
-        raise OutputError(f"a component file must end in {COMPONENT_SUFFIX} (or .usdc/.usd), got {out.name!r}")
-    return check_output_path(out, inputs=inputs, force=force)
+    return check_output_path(check_component_name(path), inputs=inputs, force=force)
 
 
 def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
