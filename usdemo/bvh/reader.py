@@ -27,6 +27,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from ..units import METERS_PER_UNIT
 from ..atomic import sha256_file
 from ..clip import Clip, ClipSource
 from ..errors import InputError, UsdemoError, UsdemoWarning
@@ -36,7 +37,7 @@ from .motion import last_row_line, parse_motion_header, read_rows
 from .tokens import TokenStream
 
 #: metres per file unit for the ``units`` option
-UNITS = {"cm": 0.01, "m": 1.0, "mm": 0.001, "inch": 0.0254}
+UNITS = METERS_PER_UNIT
 
 
 class BvhWarning(UsdemoWarning):

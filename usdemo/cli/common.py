@@ -31,8 +31,9 @@ from ..atomic import check_output_path
 from ..clip import Clip
 from ..errors import UsdemoError
 from ..provenance import make_provenance, source_entry
+from ..units import METERS_PER_UNIT
 
-UNITS = ("cm", "m", "mm", "inch")
+UNITS = tuple(METERS_PER_UNIT)
 
 
 def warn(message: str) -> None:
