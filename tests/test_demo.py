@@ -77,10 +77,11 @@ def test_demo_into_a_file_or_below_one_is_one_line_error(tmp_path, capsys):
     """It was 'cannot write: [Errno 17] File exists' (or Errno 20) from the first sample write."""
     afile = tmp_path / "afile"
     afile.write_text("x")
-    for out, message in ((afile, f"output {afile} exists and is not a directory"),
-                         (afile / "sub", f"output {afile / 'sub'}: {afile} exists and is not a directory")):
+    for out in (afile, afile / "sub"):
         assert main(["demo", "-o", str(out)]) == 1
-        assert capsys.readouterr().err == f"usdemo: error: {message}\n"
+        err = capsys.readouterr().err
+        assert err.startswith(f"usdemo: error: output {out / 'neutral_walk.usda'}: ") and \
+            err.endswith(f"{afile} is a file, not a directory\n") and len(err.splitlines()) == 1, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"] and afile.read_text() == "x"
 
 

@@ -13,7 +13,6 @@ from .. import api, samples
 from ..atomic import check_output_path, sha256_file
 from ..clip import ClipSource
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
-from ..errors import OutputError
 from ..provenance import make_provenance
 from .extract import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
@@ -40,14 +39,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     out_dir = Path(args.output)
-    above = next((p for p in (out_dir, *out_dir.absolute().parents) if p.exists()), None)
-    if above is not None and not above.is_dir():  # mkdir would fail after the checks below
-        where = "" if above is out_dir else f": {above}"
-        raise OutputError(f"output {out_dir}{where} exists and is not a directory")
     paths = {name: out_dir / f for name, f in SAMPLE_FILES.items()}
     comp_path = out_dir / COMPONENT_FILE
     result_path = out_dir / RESULT_FILE
-    # refuse before writing anything
+    # refuse before writing anything (check_output_path: also a DIR that is a file or below one)
     for p in (*paths.values(), result_path):
         check_output_path(p, force=args.force)
     check_component_output(comp_path, force=args.force)
