@@ -209,9 +209,7 @@ def export_component(component: EmotionComponent, path: str | os.PathLike,
 
 # -- reading ----------------------------------------------------------------------------------
 def _open_layer(p: Path):
-    from pxr import Sdf, Tf
-
-    from .usd.stage_util import tf_error_text
+    from .usd.stage_util import read_layer
 
     if not p.exists():
         raise InputError("no such component file", path=p)
@@ -219,14 +217,7 @@ def _open_layer(p: Path):
         raise InputError("is a directory, expected a component file (.emotion.usda)", path=p)
     if p.suffix.lower() not in USD_SUFFIXES:
         raise InputError("is not an emotion component: expected a .emotion.usda file", path=p)
-    try:
-        layer = Sdf.Layer.OpenAsAnonymous(os.fspath(p))
-    except Tf.ErrorException as exc:
-        msg, line, col = tf_error_text(exc)
-        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
-    if layer is None:
-        raise InputError("not a readable USD layer", path=p)
-    return layer
+    return read_layer(p)
 
 
 def load_component(path: str | os.PathLike) -> EmotionComponent:

@@ -7,15 +7,14 @@
   :func:`from_usd_dict` turns it back into a list (padded or unpadded keys).
 - matrices: USD's are row-vector (``p' = p M``): the rotation block is scipy's matrix
   transposed and the translation is the last row.
-- USD errors a user can read (:func:`tf_error_text`: message, line, column) and a layer's
-  metadata without composing a stage (:func:`layer_info`).
+- USD errors a user can read (:func:`tf_error_text`: message, line, column), one layer read
+  without composing a stage (:func:`read_layer`) and its metadata (:func:`layer_info`).
 """
 from __future__ import annotations
 
 import os
 import re
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -136,17 +135,24 @@ _LAYER_KEYS = ("defaultPrim", "upAxis", "metersPerUnit", "timeCodesPerSecond", "
                "startTimeCode", "endTimeCode")
 
 
+def read_layer(path: str | os.PathLike) -> Sdf.Layer:
+    """The layer in the file ``path``, read afresh as an anonymous layer (not composed, not
+    shared with Sdf's registry of open layers); InputError naming ``path``, with the text
+    parser's line and column, when USD cannot read it."""
+    try:
+        layer = Sdf.Layer.OpenAsAnonymous(os.fspath(path))
+    except Tf.ErrorException as exc:
+        msg, line, col = tf_error_text(exc)
+        raise InputError(f"not a readable USD layer: {msg}", path=path, line=line, column=col) from None
+    if layer is None:
+        raise InputError("not a readable USD layer", path=path)
+    return layer
+
+
 def layer_info(path: str | os.PathLike) -> dict[str, Any]:
     """Root-layer metadata of a USD file: each of :data:`_LAYER_KEYS` (None where not authored)
     and ``usdemo`` (the provenance in customLayerData, if any)."""
-    p = Path(path)
-    try:
-        layer = Sdf.Layer.FindOrOpen(os.fspath(p))
-    except Tf.ErrorException as exc:
-        msg, line, col = tf_error_text(exc)
-        raise InputError(f"not a readable USD layer: {msg}", path=p, line=line, column=col) from None
-    if layer is None:
-        raise InputError("not a readable USD layer", path=p)
+    layer = read_layer(path)
     root = layer.pseudoRoot
     out: dict[str, Any] = {}
     for key in _LAYER_KEYS:
