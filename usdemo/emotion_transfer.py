@@ -36,7 +36,7 @@ from .clip import Clip
 from .emotion import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
 from .estimator_params import check_intensity
-from .joint_map import JointMap, as_joint_map, match_pair, match_target, to_up_axis
+from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target, to_up_axis
 from .plugins import get_host
 from .records import EstimatorSpec
 
@@ -161,12 +161,6 @@ def _source_entry(clip: Clip, role: str) -> dict[str, str]:
     return entry
 
 
-def _list(names: Iterable[str], limit: int = 20) -> str:
-    names = list(names)
-    shown = ", ".join(names[:limit])
-    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
-
-
 def _major(version: str) -> str:
     m = re.match(r"\s*(\d+)", str(version))
     return m.group(1) if m else str(version).strip()
@@ -194,7 +188,7 @@ def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
                                                 ("emotional", match.unmatched_dst)) if names]
     if missing:
         warnings.warn("joints with no counterpart get no emotion component: " + "; ".join(
-            f"{role}: {_list(names)}" for role, names in missing), UsdemoWarning, stacklevel=2)
+            f"{role}: {describe_names(names, 20)}" for role, names in missing), UsdemoWarning, stacklevel=2)
     component = spec.estimate(n_sub, e_sub, merged)
     if not isinstance(component, EmotionComponent):
         raise PluginError(f"estimator {spec.name!r} returned {type(component).__name__} from estimate(), "
@@ -271,9 +265,9 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     match = match_target(component.joints, target, jm)
     notes = []
     if match.unmatched_dst:
-        notes.append(f"target joints with no emotion component keep their motion: {_list(match.unmatched_dst)}")
+        notes.append(f"target joints with no emotion component keep their motion: {describe_names(match.unmatched_dst, 20)}")
     if match.unmatched_src:
-        notes.append(f"component joints not in the target are unused: {_list(match.unmatched_src)}")
+        notes.append(f"component joints not in the target are unused: {describe_names(match.unmatched_src, 20)}")
     if notes:
         warnings.warn("; ".join(notes), UsdemoWarning, stacklevel=2)
     if intensity == 0.0:

@@ -40,7 +40,7 @@ import json
 import os
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -195,7 +195,7 @@ def match_joints(src: Sequence[str], dst: Sequence[str], mapping: Mapping[str, s
         where = f"{map_path}: " if map_path else ""
         what = ("entry for {} is ignored: the {} has no such joint" if len(skipped) == 1 else
                 "entries for {} are ignored: the {} has no such joints")
-        warnings.warn(where + "the joint map's " + what.format(_describe([repr(k) for k in skipped], 6), src_role),
+        warnings.warn(where + "the joint map's " + what.format(describe_names([repr(k) for k in skipped], 6), src_role),
                       UsdemoWarning, stacklevel=3)
     for s_name, d_name in mapping.items():
         if s_name not in src_set:
@@ -342,7 +342,9 @@ def to_up_axis(clip: Clip, up_axis: str) -> Clip:
     return clip.replace(skeleton=skel, translations=t, rotations=rot.make_continuous(q, axis=0), up_axis=up)
 
 
-def _describe(names: Sequence[str], limit: int = 12) -> str:
+def describe_names(names: Iterable[str], limit: int = 12) -> str:
+    """The first ``limit`` names comma-separated, then ``", ... (N in all)"`` if there are more."""
+    names = list(names)
     shown = ", ".join(names[:limit])
     return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
@@ -360,7 +362,7 @@ def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None
     if not m.src:
         raise InputError(
             "the neutral and emotional clips have no joint in common (neutral: "
-            f"{_describe(neutral.joints, 6)}; emotional: {_describe(emotional.joints, 6)}); "
+            f"{describe_names(neutral.joints, 6)}; emotional: {describe_names(emotional.joints, 6)}); "
             "give a joint map with --joint-map", path=emotional.source.path)
     # each matched joint's nearest matched ancestor, as a pair index (-1: none), in N and in E
     n_par = reduced_skeleton_parents(neutral.skeleton.parents, list(m.src))
@@ -411,6 +413,6 @@ def match_target(component_joints: Sequence[str], target: Clip, joint_map: Joint
     if not m.src:
         raise InputError(
             "the emotion component and the target clip have no joint in common (component: "
-            f"{_describe(list(component_joints), 6)}; target: {_describe(target.joints, 6)}); "
+            f"{describe_names(component_joints, 6)}; target: {describe_names(target.joints, 6)}); "
             "give a joint map with --joint-map", path=target.source.path)
     return m
