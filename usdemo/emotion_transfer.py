@@ -265,7 +265,8 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     match = match_target(component.joints, target, jm)
     notes = []
     if match.unmatched_dst:
-        notes.append(f"target joints with no emotion component keep their motion: {describe_names(match.unmatched_dst, 20)}")
+        notes.append("target joints with no emotion component keep their motion: "
+                     + describe_names(match.unmatched_dst, 20))
     if match.unmatched_src:
         notes.append(f"component joints not in the target are unused: {describe_names(match.unmatched_src, 20)}")
     if notes:
