@@ -144,15 +144,15 @@ def _current_values(binding: SkelBinding, anim_paths: list[str], times: np.ndarr
     """What the asset plays now for the animation's joints ``anim_paths`` at ``times``:
     (F, A, 3), (F, A, 4), (F, A, 3). The rest pose where the asset's animation is unreadable."""
     f, a = len(times), len(anim_paths)
+    if binding.animated and a:
+        t, q, s, _ = sample_animation(binding.animation, times)
+        return t.astype(np.float64), q, s.astype(np.float64)  # copies: the caller writes into them
     rest_t, rest_q, rest_s = rest
     idx = np.array([skel_index.get(p, -1) for p in anim_paths], dtype=np.int64)
     # animation joints that are not skeleton joints keep identity values (they do nothing here)
     base_t = np.where(idx[:, None] >= 0, rest_t[np.maximum(idx, 0)], 0.0) if a else np.zeros((0, 3))
     base_q = np.where(idx[:, None] >= 0, rest_q[np.maximum(idx, 0)], rot.IDENTITY) if a else np.zeros((0, 4))
     base_s = np.where(idx[:, None] >= 0, rest_s[np.maximum(idx, 0)], 1.0) if a else np.zeros((0, 3))
-    if binding.animated and a:
-        t, q, s, _ = sample_animation(binding.animation, times)
-        return t.astype(np.float64), q, s.astype(np.float64)  # copies: the caller writes into them
     return (np.broadcast_to(base_t, (f, a, 3)).copy(), np.broadcast_to(base_q, (f, a, 4)).copy(),
             np.broadcast_to(base_s, (f, a, 3)).copy())
 
