@@ -589,3 +589,15 @@ def test_clips_of_either_up_axis_give_the_same_motion(estimator):
     back = to_up_axis(out, "Y")
     assert np.all(rot.angle_between(back.rotations, ref.rotations) < 1e-6)
     np.testing.assert_allclose(back.translations, ref.translations, atol=1e-6)
+
+
+def test_an_out_of_range_param_is_refused_before_any_input_is_read(tmp_path, capsys):
+    """The estimator's own range check (EstimatorSpec.check_params) runs before reading:
+    the inputs here do not even exist, and the error is about the parameter."""
+    missing = [str(tmp_path / f"{n}.bvh") for n in ("walk", "tired", "run")]
+    rc = main(["transfer", "--neutral", missing[0], "--emotional", missing[1], missing[2],
+               "-o", str(tmp_path / "out.usda"), "--param", "box_trim=0.9"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert err.strip() == "usdemo: error: variance-bbox parameter box_trim=0.9: expected a number in [0, 0.5)"
+    assert list(tmp_path.iterdir()) == []

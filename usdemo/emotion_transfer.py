@@ -117,7 +117,8 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
     """``spec.default_params`` updated by ``base`` (a component's) then ``params``, validated.
 
     An unknown key is an error listing the known ones; values are coerced to the default's
-    type (an int or a numeric string where a float is expected is fine, a word is not).
+    type (an int or a numeric string where a float is expected is fine, a word is not); then
+    the estimator's own ``check_params`` (ranges, choices) runs, if it has one.
     """
     defaults = dict(spec.default_params)
     out = dict(defaults)
@@ -127,6 +128,8 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
                 known = ", ".join(sorted(defaults)) or "none"
                 raise UsdemoError(f"estimator {spec.name!r} has no parameter {key!r} (known: {known})")
             out[key] = _coerce(key, value, defaults[key], spec.name)
+    if spec.check_params is not None:
+        out = dict(spec.check_params(out))
     return out
 
 

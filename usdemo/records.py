@@ -98,6 +98,9 @@ class EstimatorSpec:
         the target with the component added; intensity 0 must return the target unchanged,
         1 the estimator's full effect.
     default_params: the parameter names the estimator accepts, with their defaults.
+    check_params: optional ``check_params(merged) -> merged``: the estimator's own checks
+        (ranges, choices), raising UsdemoError; the host calls it before any input is read,
+        so a bad ``--param`` fails at once rather than after reading the clips.
     version: recorded in every component; ``apply`` refuses components of another estimator.
     """
 
@@ -107,9 +110,12 @@ class EstimatorSpec:
     apply: Callable[["EmotionComponent", "Clip", float, Mapping[str, Any]], "Clip"]
     version: str = "1"
     default_params: Mapping[str, Any] = field(default_factory=dict)
+    check_params: Callable[[Mapping[str, Any]], Mapping[str, Any]] | None = None
 
     def __post_init__(self) -> None:
         _check_name("estimator", self.name)
         if not callable(self.estimate) or not callable(self.apply):
             raise PluginError(f"estimator {self.name!r}: estimate and apply must be callable")
+        if self.check_params is not None and not callable(self.check_params):
+            raise PluginError(f"estimator {self.name!r}: check_params must be callable")
         object.__setattr__(self, "default_params", dict(self.default_params))

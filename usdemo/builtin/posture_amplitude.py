@@ -187,4 +187,5 @@ def usdemo_estimators():
         name=NAME,
         description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
                     "the gait-period ratio, planted feet kept planted",
-        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS)]
+        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
+        check_params=resolve_params)]

@@ -132,4 +132,5 @@ def usdemo_estimators():
         name=NAME,
         description="Higashi et al.: per-joint rotation-amount RMS ratio and rotation-axis "
                     "latitude/longitude box ratios, rebuilt frame by frame, retimed by n_E/n_B",
-        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS)]
+        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
+        check_params=resolve_params)]
