@@ -54,12 +54,13 @@ def test_gait_is_plausible(make):
     assert soles.min() > -1e-6
     if gait["flight"] == 0:
         np.testing.assert_allclose(soles, 0.0, atol=1e-6)
-    # the stance foot (the one whose thigh swings back) stays planted
-    phi = 2 * np.pi * gait["cadence"] * np.arange(clip.n_frames) / clip.fps
-    stance = np.where(np.cos(phi) < 0, j["LeftFoot"], j["RightFoot"])
-    same = stance[1:] == stance[:-1]
-    frames = np.arange(clip.n_frames - 1)[same]
-    slip = pos[frames + 1, stance[frames], 2] - pos[frames, stance[frames], 2]
+    # the root never steps backwards, and the stance foot (the one moving back relative to the
+    # hips while the other swings forward) stays planted
+    assert np.all(np.diff(hips[:, 2]) > 0)
+    back = rel[1:, [j["LeftFoot"], j["RightFoot"]], 2] - rel[:-1, [j["LeftFoot"], j["RightFoot"]], 2]
+    stance = np.where(back[:, 0] <= back[:, 1], j["LeftFoot"], j["RightFoot"])
+    frames = np.arange(clip.n_frames - 1)
+    slip = pos[frames + 1, stance, 2] - pos[frames, stance, 2]
     assert np.abs(slip).max() < 1e-6
     # rotations are continuous over frames
     assert np.all(np.sum(clip.rotations[1:] * clip.rotations[:-1], axis=-1) >= 0)

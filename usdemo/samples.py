@@ -15,9 +15,12 @@ cycle = two steps; the left thigh is forward at ``phi = pi/2``):
   the legs (left arm with right leg), elbows bent ``elbow`` degrees;
 - the pelvis yaws and rolls a little, the chest counter-rotates, the spine leans forward
   ``lean`` degrees (split over three joints), the head pitches ``head_drop`` degrees down;
-- the root moves forward at ``speed`` cm/s, or by default by what the stance foot (the one whose
-  thigh swings back) moves back, so the foot stays planted; it sways over the stance foot, and its height puts the lowest sole on the
-  ground (y = 0) every frame, plus ``flight`` cm of lift between steps when running.
+- the root moves forward at ``speed`` cm/s, or by default by what the stance foot (the one moving
+  back relative to the hips while the other swings forward) moves back, so that foot stays planted
+  and the root never steps backwards; it sways over the stance foot, and its height puts the
+  lowest sole on the ground (y = 0) every frame, plus ``flight`` cm of lift between steps when
+  running. Known limit: near landing the reaching swing foot can be the lowest one for a few
+  frames, so it grazes the ground while it still moves (a contact metric reads that as sliding).
 """
 from __future__ import annotations
 
@@ -187,8 +190,12 @@ def gait_clip(gait: Gait, name: str = "walk") -> Clip:
     trans[:, 0, 1] = 0.0
     trans[:, 0, 2] = 0.0
     pos, _ = forward_kinematics(skel.parents, trans, q)          # relative to the root's ground point
-    # a foot is in stance while its thigh swings back (the left one for cos(phi) < 0)
-    stance = np.where(np.cos(phi) < 0.0, idx["LeftFoot"], idx["RightFoot"])
+    # the stance foot is the one moving back relative to the body (the other swings forward); the
+    # switch then falls where the landing foot has finished reaching forward, so the root never
+    # steps backwards
+    back = {side: pos[1:, idx[f"{side}Foot"], 2] - pos[:-1, idx[f"{side}Foot"], 2] for side in ("Left", "Right")}
+    stance = np.where(back["Left"] <= back["Right"], idx["LeftFoot"], idx["RightFoot"])
+    stance = np.append(stance, stance[-1])
     frames = np.arange(n)
     if gait.speed is None:
         # advance the root by what the stance foot moves back, so it stays planted
