@@ -260,7 +260,6 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
     ctrl_c = _CtrlC()
     with ctrl_c.installed():
         early = None
-        failed = True
         try:
             if opts.executor == "local" and (opts.workers or default_workers()) > 1 and not opts.dry_run:
                 # start the pool now: the workers' imports (pxr, plugins) overlap the planning
@@ -268,12 +267,12 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
                 early = make_executor(opts.executor, opts.workers)
                 ctrl_c.stop_now = early.terminate
                 early.warm()
-            result = _run_job(job, opts, t0, early, ctrl_c)
-            failed = False
-            return result
+            return _run_job(job, opts, t0, early, ctrl_c)
         finally:
             if early is not None:
-                early.close(kill=failed)   # a no-op when _run_job used and closed it
+                # a no-op when _run_job used and closed it; otherwise (nothing to run, or a failure)
+                # its workers are idle or still importing: stop them rather than wait for that
+                early.close(kill=True)
 
 
 def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
