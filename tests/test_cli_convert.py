@@ -339,5 +339,5 @@ def test_over_is_refused_before_reading_when_the_writer_or_asset_is_not_usd(tmp_
     assert main(["convert", str(src), "-o", str(tmp_path / "out.npz"), "--over"]) == 1
     assert "the output's writer is 'npz'" in capsys.readouterr().err
     assert main(["convert", str(src), "-o", str(tmp_path / "out.usda"), "--over"]) == 1
-    assert "--over overrides a USD asset" in capsys.readouterr().err
+    assert "in.npz: --over sits over a USD asset" in capsys.readouterr().err
     assert reads == [] and sorted(p.name for p in tmp_path.iterdir()) == ["in.npz"]

@@ -116,8 +116,8 @@ def _check_over(args: argparse.Namespace, writer: str, asset: str | os.PathLike 
     if asset is not None:
         from ..builtin.usdskel_reader import EXTENSIONS as ASSET_EXTENSIONS
         if Path(asset).suffix.lower() not in ASSET_EXTENSIONS:
-            raise UsdemoError(f"--over overrides a USD asset ({', '.join(ASSET_EXTENSIONS)}); {asset} is not "
-                              "one", path=asset)
+            raise UsdemoError(f"--over sits over a USD asset ({', '.join(ASSET_EXTENSIONS)}); this input is "
+                              "not one", path=asset)
 
 
 def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
