@@ -286,8 +286,8 @@ def test_cli_bad_job_is_one_error_line(tree, capsys):
     assert "--scheduler needs --executor dask" in capsys.readouterr().err
 
 
-def test_over_layers_sit_over_each_usd_target(tree):
-    job = write_job(tree, """\
+#: every run_*.usda target gets an override layer over itself
+OVER_USD_TARGETS = """\
         [defaults]
         over = true
         [components.tired]
@@ -296,7 +296,11 @@ def test_over_layers_sit_over_each_usd_target(tree):
         [[apply]]
         components = ["tired"]
         targets = "data/run_*.usda"
-        """)
+"""
+
+
+def test_over_layers_sit_over_each_usd_target(tree):
+    job = write_job(tree, OVER_USD_TARGETS)
     res = _run(job, workers=2)
     assert res.exit_code == 0, [o.error for o in res.outcomes]
     text = (tree / "out/tired/run_a_x1.0.usda").read_text()
@@ -437,17 +441,7 @@ def test_over_with_a_non_usd_output_is_rejected_before_work(tree):
     from usdemo.plugins import get_host
     if "bvh" not in get_host().names("writer"):
         pytest.skip("the usdemo-bvh-writer plugin is not installed (README's set-up command installs it)")
-    job = write_job(tree, """\
-        [defaults]
-        over = true
-        [components.tired]
-        neutral = "data/walk_neutral.usda"
-        emotional = "data/walk_tired.usda"
-        [[apply]]
-        components = ["tired"]
-        targets = "data/run_*.usda"
-        output = "{target}.bvh"
-        """)
+    job = write_job(tree, OVER_USD_TARGETS + '        output = "{target}.bvh"\n')
     from usdemo.errors import InputError
     with pytest.raises(InputError, match="override layer .* not by 'bvh'"):
         _run(job)

@@ -3,7 +3,6 @@ trips on real files, the default channel layout, kept and added channels, End Si
 axis, several roots, options, bulk formatting, and every writing command choosing it by ``.bvh``."""
 from __future__ import annotations
 
-import importlib.metadata
 import io
 from contextlib import nullcontext
 import re
@@ -34,13 +33,8 @@ def _writer_installed(monkeypatch):
     """The plugin through its entry point: the installed one, else the project folder as one."""
     monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
-    try:
-        importlib.metadata.distribution("usdemo-bvh-writer")
-    except importlib.metadata.PackageNotFoundError:
-        with testing.entry_point_distribution(PROJECT):
-            yield
-        return
-    yield
+    with testing.plugin_distribution(PROJECT):
+        yield
 
 
 def _quat_close(a, b, atol):

@@ -3,7 +3,6 @@ values on synthetic chains, apply at intensity 0/0.5/1, non-periodic input, join
 the component file, and the CLI (extract/apply/transfer --estimator fourier) on real data."""
 from __future__ import annotations
 
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +24,8 @@ def _fourier_installed(monkeypatch):
     """The plugin through its entry point: the installed one, else the project folder as one."""
     monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
-    try:
-        importlib.metadata.distribution("usdemo-fourier")
-    except importlib.metadata.PackageNotFoundError:
-        with testing.entry_point_distribution(PROJECT):
-            yield
-        return
-    yield
+    with testing.plugin_distribution(PROJECT):
+        yield
 
 
 def _modules():

@@ -197,6 +197,25 @@ def _read_pyproject(project: Path) -> dict[str, Any]:
 
 
 @contextlib.contextmanager
+def plugin_distribution(project: str | os.PathLike) -> Iterator[None]:
+    """The plugin project at ``project`` as an installed distribution for the ``with`` block.
+
+    The installed one when ``pip install`` put it there (its name is read from the project's
+    pyproject.toml), else the project folder made to look installed
+    (:func:`entry_point_distribution`). For a plugin's own tests, so they run the same in a
+    developer's checkout and after the README's set-up command.
+    """
+    name = _read_pyproject(Path(project).resolve())["project"]["name"]
+    try:
+        importlib.metadata.distribution(name)
+    except importlib.metadata.PackageNotFoundError:
+        with entry_point_distribution(project):
+            yield
+        return
+    yield
+
+
+@contextlib.contextmanager
 def entry_point_distribution(project: str | os.PathLike) -> Iterator[importlib.metadata.Distribution]:
     """Make the plugin project at ``project`` an installed distribution for the ``with`` block.
 
