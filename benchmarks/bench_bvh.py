@@ -9,7 +9,12 @@ printed with 6 decimals: about 35 MB for 20,000 x 60) and prints one table, best
 - reading the clip (``usdemo.api.read_clip``),
 - reading + forward kinematics of every frame (``clip.world()``),
 - ``usdemo convert`` to .usdc in-process, when that command exists,
-- peak traced memory of one read (tracemalloc), against the float64 size of the motion block.
+- peak traced memory of one read (tracemalloc), against the float64 size of the motion block,
+  and the growth of the peak resident set over one read in a fresh process (this counts what
+  tracemalloc cannot see: polars' own buffers and the file's pages it maps).
+
+The rows are parsed by polars when the ``fast`` extra is installed (the table says which, and
+prints the numpy-only read beside it); ``USDEMO_BVH_PARSER=numpy`` forces numpy throughout.
 
 Targets: read <= 1.2x loadtxt; read + FK <= 2x; peak memory < 4x the motion's float64 size;
 convert <= 3x (the writer's).
@@ -21,6 +26,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,6 +35,10 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+
+from usdemo.bvh import fast_rows
+
+PARSER = "polars" if fast_rows.available() else "np.loadtxt"
 
 
 def generate_bvh(path: Path, frames: int, joints: int, seed: int = 1) -> int:
@@ -84,6 +95,7 @@ def _breakdown_steps(path: Path) -> dict:
     """The reader's stages on their own: parsing, channel conversion, Clip construction."""
     from usdemo.bvh.convert import joint_motion, make_clip
     from usdemo.bvh.hierarchy import parse_hierarchy
+    from usdemo.bvh.fast_rows import polars_rows
     from usdemo.bvh.motion import parse_motion_header, read_rows
     from usdemo.bvh.tokens import TokenStream
 
@@ -91,16 +103,52 @@ def _breakdown_steps(path: Path) -> dict:
         with open(path, encoding="utf-8", newline=None) as f:
             ts = TokenStream(f, str(path))
             h = parse_hierarchy(ts)
-            return h, read_rows(f, h.n_channels, parse_motion_header(ts), path)
+            header = parse_motion_header(ts)
+            rows = polars_rows(path, header.first_row_line, h.n_channels)
+            return h, rows if rows is not None else read_rows(f, h.n_channels, header, path)
 
     h, rows = parse()
     keep, t, q = joint_motion(h, rows)
     return {
-        "  of which: hierarchy + rows (np.loadtxt)": parse,
+        f"  of which: hierarchy + rows ({PARSER})": parse,
         "  of which: channels -> arrays": lambda: joint_motion(h, rows),
         "  of which: Clip construction + checks": lambda: make_clip(h, keep, t, q, 30.0,
                                                                    meters_per_unit=0.01),
     }
+
+
+_RSS_SCRIPT = """
+import sys
+import numpy as np
+from usdemo.api import read_clip
+import usdemo.bvh.fast_rows
+
+def rss(field):
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) * 1024 for line in f if line.startswith(field))
+
+if sys.argv[2] == "read_clip":  # the first read's lazy imports are not the read's memory
+    read_clip(sys.argv[4])
+base = rss("VmRSS:")
+result = read_clip(sys.argv[1]) if sys.argv[2] == "read_clip" else np.loadtxt(sys.argv[1], skiprows=int(sys.argv[3]))
+print(rss("VmHWM:") - base)
+"""
+
+
+def peak_rss_bytes(path: Path, what: str, skip: int, parser: str | None = None) -> int | None:
+    """Growth of the peak resident set over one read in a fresh process (everything: numpy,
+    polars' own buffers and threads, the file's mapped pages), or None off Linux."""
+    if not Path("/proc/self/status").exists():
+        return None
+    env = dict(os.environ)
+    if parser:
+        env["USDEMO_BVH_PARSER"] = parser
+    small = path.with_name("rss-warm-up.bvh")
+    if not small.exists():
+        generate_bvh(small, 10, 5)
+    out = subprocess.run([sys.executable, "-c", _RSS_SCRIPT, str(path), what, str(skip), str(small)],
+                         capture_output=True, text=True, check=True, env=env)
+    return int(out.stdout.strip())
 
 
 def peak_bytes(fn) -> int:
@@ -144,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
             "np.loadtxt of the MOTION block": lambda: np.loadtxt(path, skiprows=skip),
             "  (np.fromstring(rows, sep=' '))": lambda: np.fromstring(block, sep=" "),
             "  (np.array(rows.split(), float))": lambda: np.array(block.split(), dtype=float),
-            "read_clip": lambda: read_clip(path),
+            f"read_clip (rows by {PARSER})": lambda: read_clip(path),
             **_breakdown_steps(path),
             "read_clip + clip.world()": lambda: read_clip(path).world(),
         }
@@ -160,8 +208,15 @@ def main(argv: list[str] | None = None) -> int:
         timings = best_interleaved(steps, args.repeats)
         t_load = timings["np.loadtxt of the MOTION block"]
         rows = list(timings.items())
+        if fast_rows.available():
+            os.environ[fast_rows.PARSER_VARIABLE] = "numpy"
+            numpy_read = best_interleaved({"read": lambda: read_clip(path)}, args.repeats)["read"]
+            del os.environ[fast_rows.PARSER_VARIABLE]
+            rows.insert(1, ("  (read_clip, rows by np.loadtxt)", numpy_read))
         peak = peak_bytes(lambda: read_clip(path))
         peak_load = peak_bytes(lambda: np.loadtxt(path, skiprows=skip))
+        rss = peak_rss_bytes(path, "read_clip", skip)
+        rss_load = peak_rss_bytes(path, "loadtxt", skip)
 
     print(f"BVH: {args.frames} frames x {args.joints} joints ({clip.n_joints} with End Sites), "
           f"{baseline.shape[1]} channels, {size_mb:.1f} MB; best of {args.repeats}")
@@ -171,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'peak traced memory, read_clip':40s} {peak / 1e6:7.1f}M {peak / motion_bytes:9.2f}x motion float64 "
           f"({motion_bytes / 1e6:.1f} MB)")
     print(f"{'peak traced memory, np.loadtxt':40s} {peak_load / 1e6:7.1f}M {peak_load / motion_bytes:9.2f}x")
+    if rss is not None:
+        print(f"{'peak RSS growth, read_clip (fresh proc)':40s} {rss / 1e6:7.1f}M {rss / motion_bytes:9.2f}x")
+        print(f"{'peak RSS growth, np.loadtxt (fresh proc)':40s} {rss_load / 1e6:7.1f}M {rss_load / motion_bytes:9.2f}x")
     clip_bytes = clip.translations.nbytes + clip.rotations.nbytes
     print(f"{'the clip arrays themselves':40s} {clip_bytes / 1e6:7.1f}M {clip_bytes / motion_bytes:9.2f}x")
     return 0

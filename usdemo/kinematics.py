@@ -1,8 +1,10 @@
-"""Forward kinematics: a loop over joints (parents first), vectorised over frames."""
+"""Forward kinematics: a loop over joints (parents first), vectorised over frames (and run in
+threads over spans of frames for long clips, see :mod:`usdemo.frame_spans`)."""
 from __future__ import annotations
 
 import numpy as np
 
+from . import frame_spans
 from . import rotations as rot
 
 
@@ -20,17 +22,28 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     """
     # Work joint-major: each joint's column over all frames is then one contiguous array, and
     # the per-joint products run at memory speed instead of gathering a stride per frame.
-    tj = np.ascontiguousarray(np.moveaxis(np.asarray(translations, dtype=np.float64), 1, 0))
-    qj = np.ascontiguousarray(np.moveaxis(np.asarray(rotations, dtype=np.float64), 1, 0))
-    sj = None if scales is None else np.ascontiguousarray(np.moveaxis(np.asarray(scales, float), 1, 0))
-    pos = np.empty_like(tj)
-    wq = np.empty_like(qj)
-    for k, p in enumerate(int(p) for p in parents):
-        if p < 0:
-            pos[k] = tj[k]
-            wq[k] = qj[k]
-            continue
-        offset = tj[k] if sj is None else tj[k] * sj[p]
-        pos[k] = pos[p] + rot.rotate(wq[p], offset)
-        wq[k] = rot.compose_unit(wq[p], qj[k])
+    # Frames are independent: long clips run as spans of frames in threads.
+    translations = np.asarray(translations, dtype=np.float64)
+    rotations = np.asarray(rotations, dtype=np.float64)
+    scales = None if scales is None else np.asarray(scales, dtype=np.float64)
+    n_frames, n_joints = translations.shape[:2]
+    pos = np.empty((n_joints, n_frames, 3))
+    wq = np.empty((n_joints, n_frames, 4))
+    order = [int(p) for p in parents]
+
+    def span(a: int, b: int) -> None:
+        tj = np.ascontiguousarray(np.moveaxis(translations[a:b], 1, 0))
+        qj = np.ascontiguousarray(np.moveaxis(rotations[a:b], 1, 0))
+        sj = None if scales is None else np.ascontiguousarray(np.moveaxis(scales[a:b], 1, 0))
+        ps, ws = pos[:, a:b], wq[:, a:b]
+        for k, p in enumerate(order):
+            if p < 0:
+                ps[k] = tj[k]
+                ws[k] = qj[k]
+                continue
+            offset = tj[k] if sj is None else tj[k] * sj[p]
+            ps[k] = ps[p] + rot.rotate(ws[p], offset)
+            ws[k] = rot.compose_unit(ws[p], qj[k])
+
+    frame_spans.run(span, frame_spans.spans(n_frames))
     return np.moveaxis(pos, 0, 1), np.moveaxis(wq, 0, 1)

@@ -125,7 +125,7 @@ def make_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
     if q.shape[0] < 2:
         return np.moveaxis(q.copy(), 0, axis)
-    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    dots = np.einsum("...i,...i->...", q[1:], q[:-1])  # no (F-1, ..., 4) product temporary
     step = np.where(dots < 0, -1.0, 1.0)
     sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
     return np.moveaxis(q * sign[..., None], 0, axis)
@@ -186,9 +186,19 @@ def mean_rotation(q: np.ndarray, axis: int = 0) -> np.ndarray:
 
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
-    """3x3 rotation matrices (..., 3, 3), column-vector convention."""
-    flat, shape = _flat(q)
-    return _scipy_rotation().from_quat(flat).as_matrix().reshape(shape + (3, 3))
+    """3x3 rotation matrices (..., 3, 3), column-vector convention; q is normalised first.
+
+    The standard closed form in numpy (what scipy's ``as_matrix`` computes): writing a layer
+    needs it for the rest pose, and importing scipy.spatial for that costs 0.17 s of every
+    ``usdemo convert``.
+    """
+    x, y, z, w = np.moveaxis(normalize(q), -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    m = np.stack([1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+                  2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+                  2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)], axis=-1)
+    return m.reshape(m.shape[:-1] + (3, 3))
 
 
 def from_matrix(m: np.ndarray) -> np.ndarray:

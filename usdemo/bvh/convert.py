@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import frame_spans
 from .. import rotations as rot
 from ..clip import Clip, ClipSource, Skeleton
 from .euler import euler_to_quat
@@ -25,13 +26,22 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is a run of consecutive integers, else unchanged."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *,
-                 block: int = 512) -> tuple[list[int], np.ndarray, np.ndarray]:
+                 block: int = 256) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(kept joint indices, translations (F, J, 3), rotations (F, J, 4)) from rows (F, C).
 
     Works through blocks of ``block`` frames, all joints at once per block (joints that share
     an Euler order are converted together), so every array touched is a cache-sized block
-    rather than a strided column of the whole clip; rotations stay continuous across blocks.
+    rather than a strided column of the whole clip. Long clips are cut into spans of frames
+    converted in threads at once (:mod:`usdemo.frame_spans`); rotations are made continuous
+    within each span and then across the seams between spans.
     The arrays returned are new and read-only, ready to be a Clip's.
     """
     keep = [i for i, j in enumerate(h.joints) if not (drop_end_sites and j.end_site)]
@@ -59,25 +69,36 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
             still.append(k)
     translations = np.empty((n_frames, n_joints, 3))
     rotations = np.empty((n_frames, n_joints, 4))
-    last: dict[str, np.ndarray] = {}
-    for f0 in range(0, n_frames, block):
-        f1 = min(n_frames, f0 + block)
-        rb = rows[f0:f1]
-        tb = translations[f0:f1]
-        tb[...] = offsets
-        if pos_joint:  # position channels replace their axis of the OFFSET
-            tb[:, pos_joint, pos_axis] = rb[:, pos_col]
-        if still:
-            rotations[f0:f1, still] = rot.IDENTITY
-        for order, (joints, columns) in groups.items():
-            q = euler_to_quat(order, rb[:, columns].reshape(-1, len(order)))
-            q = q.reshape(f1 - f0, len(joints), 4)
-            if order in last:  # continue the sign from the previous block's last frame
-                q = rot.make_continuous(np.concatenate([last[order][None], q]), axis=0)[1:]
-            else:
-                q = rot.make_continuous(q, axis=0)
-            last[order] = q[-1]
-            rotations[f0:f1, joints] = q
+    # a group whose channels are one run of columns is read as a view, not gathered
+    group_columns = {order: _as_slice(np.ravel(columns)) for order, (_, columns) in groups.items()}
+
+    def convert_span(start: int, stop: int) -> None:
+        last: dict[str, np.ndarray] = {}
+        for f0 in range(start, stop, block):
+            f1 = min(stop, f0 + block)
+            rb = rows[f0:f1]
+            tb = translations[f0:f1]
+            tb[...] = offsets
+            if pos_joint:  # position channels replace their axis of the OFFSET
+                tb[:, pos_joint, pos_axis] = rb[:, pos_col]
+            if still:
+                rotations[f0:f1, still] = rot.IDENTITY
+            for order, (joints, columns) in groups.items():
+                q = euler_to_quat(order, rb[:, group_columns[order]].reshape(-1, len(order)))
+                q = q.reshape(f1 - f0, len(joints), 4)
+                if order in last:  # continue the sign from the previous block's last frame
+                    q = rot.make_continuous(np.concatenate([last[order][None], q]), axis=0)[1:]
+                else:
+                    q = rot.make_continuous(q, axis=0)
+                last[order] = q[-1]
+                rotations[f0:f1, joints] = q
+
+    spans = frame_spans.spans(n_frames)
+    frame_spans.run(convert_span, spans)
+    for a, _ in spans[1:]:  # each span began with its own sign: continue the previous one
+        flip = np.einsum("jk,jk->j", rotations[a - 1], rotations[a]) < 0
+        if flip.any():
+            rotations[a:, flip] *= -1.0
     return keep, _frozen(translations), _frozen(rotations)
 
 

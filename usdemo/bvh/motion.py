@@ -9,8 +9,9 @@ file lines; so on any failure the file is scanned again, line by line, by :func:
 which names the first bad line and column. That slow scan runs only for broken files.
 
 Measured on numpy 2.4 (benchmarks/bench_bvh.py, 20,000 x 183 numbers): ``np.loadtxt`` is the
-fastest bulk parser at hand; ``np.fromstring(rows, sep=" ")`` takes ~1.3x as long and
-``np.array(rows.split(), float)`` ~1.9x.
+fastest numpy parser; ``np.fromstring(rows, sep=" ")`` takes ~1.3x as long and
+``np.array(rows.split(), float)`` ~1.9x, and neither releases the GIL. With the ``fast`` extra
+the reader first tries polars (:mod:`usdemo.bvh.fast_rows`, ~0.4x), and comes here otherwise.
 """
 from __future__ import annotations
 

@@ -14,7 +14,9 @@ on the motion. fps is the clean rate the written ``Frame Time`` rounds (0.033333
 see :func:`usdemo.bvh.motion.frame_rate_from_text`.
 
 The text is decoded as UTF-8 (an optional BOM skipped); a NUL byte stops the read as a binary
-file. ``clip.source.sha256`` is computed in a thread beside the parse (it costs about a tenth of
+file. The rows are parsed by polars when the ``fast`` extra is installed and the layout allows
+(:mod:`usdemo.bvh.fast_rows`), else by numpy (:mod:`usdemo.bvh.motion`); both give the same
+bits, and every error is numpy's path's. ``clip.source.sha256`` is computed in a thread beside the parse (it costs about a tenth of
 the parse and needs no Python). The input is opened read-only and never modified.
 """
 from __future__ import annotations
@@ -27,11 +29,14 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..units import METERS_PER_UNIT
 from ..atomic import sha256_file
 from ..clip import Clip, ClipSource
 from ..errors import InputError, UsdemoError, UsdemoWarning
 from .convert import joint_motion, make_clip
+from .fast_rows import polars_rows
 from .hierarchy import parse_hierarchy
 from .motion import last_row_line, parse_motion_header, read_rows
 from .tokens import TokenStream
@@ -148,7 +153,9 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
                 raise InputError("the hierarchy declares no CHANNELS: there is no motion to read; "
                                  "expected at least one channel", path=path,
                                  line=hierarchy.joints[0].line)
-            rows = read_rows(text, n_channels, header, path)
+            rows = polars_rows(path, header.first_row_line, n_channels)
+            if rows is None or not np.isfinite(rows).all():
+                rows = read_rows(text, n_channels, header, path)
     except _BinaryFile as exc:
         raise InputError("binary data (a NUL byte); expected a BVH text file", path=path,
                          line=_line_of_offset(path, exc.offset)) from None
