@@ -403,7 +403,7 @@ def test_frame_blocks_do_not_change_the_result(data_file):
 def test_frame_spans_in_threads_do_not_change_the_result(data_file, monkeypatch, threads):
     """Spans of frames converted in threads: the same clip, continuous across the seams
     (where a span that starts afresh comes out in the other hemisphere for some joints)."""
-    from usdemo import frame_spans
+    from usdemo import parallel
     from usdemo.bvh.convert import joint_motion
     from usdemo.bvh.hierarchy import parse_hierarchy
     from usdemo.bvh.motion import parse_motion_header, read_rows
@@ -413,9 +413,9 @@ def test_frame_spans_in_threads_do_not_change_the_result(data_file, monkeypatch,
         ts = TokenStream(f, str(path))
         h = parse_hierarchy(ts)
         rows = read_rows(f, h.n_channels, parse_motion_header(ts), path)
-    monkeypatch.setattr(frame_spans, "MIN_FRAMES", 1)
-    monkeypatch.setenv(frame_spans.THREADS_VARIABLE, threads)
-    spans = frame_spans.spans(len(rows))
+    monkeypatch.setattr(parallel, "MIN_FRAMES", 1)
+    monkeypatch.setenv(parallel.THREADS_VARIABLE, threads)
+    spans = parallel.spans(len(rows))
     assert len(spans) == int(threads)
     seam = spans[-1][0] or len(rows)
     # spin every joint, its angles wrapping at +-180 degrees as BVH writers print them: each
@@ -425,7 +425,7 @@ def test_frame_spans_in_threads_do_not_change_the_result(data_file, monkeypatch,
     spin = rows[:, 3:] + 540.0 * np.arange(len(rows))[:, None] / seam
     rows[:, 3:] = (spin + 180.0) % 360.0 - 180.0
     _, t_many, q_many = joint_motion(h, rows)
-    monkeypatch.setenv(frame_spans.THREADS_VARIABLE, "1")
+    monkeypatch.setenv(parallel.THREADS_VARIABLE, "1")
     _, t_one, q_one = joint_motion(h, rows)
     np.testing.assert_array_equal(t_many, t_one)
     np.testing.assert_array_equal(q_many, q_one)

@@ -118,7 +118,7 @@ def test_forward_kinematics_of_a_branching_tree_matches_per_frame_composition():
 
 @pytest.mark.parametrize("threads", ["2", "3"])
 def test_forward_kinematics_in_frame_spans_equals_one_span(monkeypatch, threads):
-    from usdemo import frame_spans
+    from usdemo import parallel
     rng = np.random.default_rng(5)
     parents = np.array([-1, 0, 1, 1, 0, 4, 2])
     n, f = len(parents), 50
@@ -126,11 +126,11 @@ def test_forward_kinematics_in_frame_spans_equals_one_span(monkeypatch, threads)
     q = Rotation.random(f * n, random_state=6).as_quat().reshape(f, n, 4)
     s = rng.uniform(0.5, 2.0, size=(f, n, 3))
     clip = Clip(Skeleton(tuple("abcdefg"), parents, t[0], q[0]), t, q, fps=24, scales=s)
-    monkeypatch.setenv(frame_spans.THREADS_VARIABLE, "1")
+    monkeypatch.setenv(parallel.THREADS_VARIABLE, "1")
     pos_one, wq_one = clip.world()
-    monkeypatch.setattr(frame_spans, "MIN_FRAMES", 1)
-    monkeypatch.setenv(frame_spans.THREADS_VARIABLE, threads)
-    assert len(frame_spans.spans(f)) == int(threads)
+    monkeypatch.setattr(parallel, "MIN_FRAMES", 1)
+    monkeypatch.setenv(parallel.THREADS_VARIABLE, threads)
+    assert len(parallel.spans(f)) == int(threads)
     pos_many, wq_many = clip.world()
     np.testing.assert_array_equal(pos_many, pos_one)
     np.testing.assert_array_equal(wq_many, wq_one)

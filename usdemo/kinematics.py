@@ -1,10 +1,10 @@
 """Forward kinematics: a loop over joints (parents first), vectorised over frames (and run in
-threads over spans of frames for long clips, see :mod:`usdemo.frame_spans`)."""
+threads over spans of frames for long clips, see :mod:`usdemo.parallel`)."""
 from __future__ import annotations
 
 import numpy as np
 
-from . import frame_spans
+from . import parallel
 from . import rotations as rot
 
 
@@ -45,5 +45,5 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
             ps[k] = ps[p] + rot.rotate(ws[p], offset)
             ws[k] = rot.compose_unit(ws[p], qj[k])
 
-    frame_spans.run(span, frame_spans.spans(n_frames))
+    parallel.run(span, parallel.spans(n_frames))
     return np.moveaxis(pos, 0, 1), np.moveaxis(wq, 0, 1)

@@ -126,7 +126,10 @@ def make_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     if q.shape[0] < 2:
         return np.moveaxis(q.copy(), 0, axis)
     dots = np.einsum("...i,...i->...", q[1:], q[:-1])  # no (F-1, ..., 4) product temporary
-    step = np.where(dots < 0, -1.0, 1.0)
+    flips = dots < 0
+    if not flips.any():  # already continuous (e.g. read back from a layer usdemo wrote)
+        return np.moveaxis(q.copy(), 0, axis)
+    step = np.where(flips, -1.0, 1.0)
     sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
     return np.moveaxis(q * sign[..., None], 0, axis)
 

@@ -26,7 +26,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from .. import frame_spans
+from .. import parallel
 from ..atomic import sha256_file
 from ..clip import Clip
 from ..errors import UsdemoError
@@ -86,11 +86,11 @@ def init_worker() -> None:
     """Process-pool initializer: Ctrl-C is the coordinator's to handle; SIGTERM unwinds cleanly.
 
     Unwinding (rather than dying) on SIGTERM lets ``atomic_output`` delete its temporary file.
-    Frame-span threads are off in workers (``USDEMO_THREADS=1`` unless the user set it).
+    usdemo.parallel threads are off in workers (``USDEMO_THREADS=1`` unless the user set it).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # the pool's processes already use the cores: no frame-span threads inside each of them
-    os.environ.setdefault(frame_spans.THREADS_VARIABLE, "1")
+    # the pool's processes already use the cores: no usdemo.parallel threads inside each
+    os.environ.setdefault(parallel.THREADS_VARIABLE, "1")
 
     def _term(signum: int, frame: Any) -> None:
         if not _busy:

@@ -98,7 +98,9 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
     cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
     offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
-    q = target.rotations
+    n_o = target.n_frames
+    if p["timing"] == "eq9":
+        n_o = timing.output_frames(target.n_frames, component.frame_ratio, s)
     if len(idx):
         a = component.value("alpha")[cidx] ** s
         b = component.value("beta")[cidx] ** s
@@ -109,13 +111,19 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
             offset = synthesis.scale_rotation(component.value(offset_name)[cidx], s)
         q = synthesis.modified_rotations(target, idx, a, b, c, offset,
                                          axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
-                                         drift_window=p["drift_window"])
-    n_o = target.n_frames
-    if p["timing"] == "eq9":
-        n_o = timing.output_frames(target.n_frames, component.frame_ratio, s)
+                                         drift_window=p["drift_window"], n_out=n_o)
+    elif n_o != target.n_frames:
+        q = timing.resample_rotations(target.rotations, timing.sample_points(target.n_frames, n_o))
+    else:
+        q = target.rotations
     t, sc = target.translations, target.scales
     if n_o != target.n_frames:
-        t, q, sc = timing.retime_arrays(t, q, sc, n_o)
+        pts = timing.sample_points(target.n_frames, n_o)
+        t = timing.resample_linear(t, pts)
+        sc = None if sc is None else timing.resample_linear(sc, pts)
+    for array in (t, q, sc):  # new arrays, frozen: the Clip takes them without a copy
+        if array is not None and array.flags.owndata:
+            array.setflags(write=False)
     in_target = set(target.joints)
     meta = dict(target.metadata)
     meta["variance_bbox"] = {

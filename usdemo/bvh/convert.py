@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import frame_spans
+from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip, ClipSource, Skeleton
 from .euler import euler_to_quat
@@ -40,7 +40,7 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
     Works through blocks of ``block`` frames, all joints at once per block (joints that share
     an Euler order are converted together), so every array touched is a cache-sized block
     rather than a strided column of the whole clip. Long clips are cut into spans of frames
-    converted in threads at once (:mod:`usdemo.frame_spans`); rotations are made continuous
+    converted in threads at once (:mod:`usdemo.parallel`); rotations are made continuous
     within each span and then across the seams between spans.
     The arrays returned are new and read-only, ready to be a Clip's.
     """
@@ -93,8 +93,8 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
                 last[order] = q[-1]
                 rotations[f0:f1, joints] = q
 
-    spans = frame_spans.spans(n_frames)
-    frame_spans.run(convert_span, spans)
+    spans = parallel.spans(n_frames)
+    parallel.run(convert_span, spans)
     for a, _ in spans[1:]:  # each span began with its own sign: continue the previous one
         flip = np.einsum("jk,jk->j", rotations[a - 1], rotations[a]) < 0
         if flip.any():

@@ -27,10 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip
 from .directions import bone_directions, world_oriented
-from .features import Features, axis_frames, features, lat_lon
+from .features import Features, axis_frames, features, folded_coordinates, lat_lon, longitude_slope
 
 #: a box needs at least this many measurable axes
 MIN_AXES = 3
@@ -42,7 +43,8 @@ class Measure:
 
     feats: the :class:`Features`; rms: (J,) RMS theta in rad/s (eq. 4 per second);
     use: (F-1, J) axes inside the box; frames: (J, 3, 3) lat/lon frames (rows e1, e2, pole);
-    sign, lat, lon: (F-1, J) fold sign and axis coordinates, radians;
+    sign, lat, lon: (F-1, J) fold sign and axis coordinates, radians (None when measured for
+    the box only);
     box: (J, 4) lat_lo, lat_hi, lon_lo, lon_hi; count: (J,) axes in the box.
     """
 
@@ -50,9 +52,9 @@ class Measure:
     rms: np.ndarray
     use: np.ndarray
     frames: np.ndarray
-    sign: np.ndarray
-    lat: np.ndarray
-    lon: np.ndarray
+    sign: np.ndarray | None
+    lat: np.ndarray | None
+    lon: np.ndarray | None
     box: np.ndarray
     count: np.ndarray
 
@@ -81,19 +83,34 @@ def _box(x: np.ndarray, use: np.ndarray, count: np.ndarray, trim: float) -> tupl
 
 
 def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
-            joints: np.ndarray | None = None, dirs: np.ndarray | None = None) -> Measure:
+            joints: np.ndarray | None = None, dirs: np.ndarray | None = None,
+            rotations: np.ndarray | None = None, coordinates: bool = True) -> Measure:
     """Eq. (1)-(2) and (4) for ``clip`` (all joints, or the indices ``joints``), with eq. (5)'s box.
 
-    ``dirs``: the clip's (J, 3) joint-vector directions if already known.
+    ``dirs``: the clip's (J, 3) joint-vector directions if already known; ``rotations``:
+    ``clip.rotations[:, joints]`` if already taken. ``coordinates=False``: only the box is
+    wanted, and sign, lat and lon are None. With the paper's min/max box (``box_trim`` 0) the
+    box is then taken over sin(latitude) and tan(longitude), which increase with them, and
+    only its ends go through arcsin and arctan (the same box, without two inverse
+    trigonometric functions per frame and joint).
     """
-    f = features(clip, joints, dirs)
+    f = features(clip, joints, dirs, rotations=rotations)
     rms_frame = np.sqrt(np.mean(f.theta ** 2, axis=0))
     use = f.defined & (f.theta >= axis_min_ratio * rms_frame) & (f.theta > 0)
     frames = axis_frames(f.v, f.axis, use)
-    sign, lat, lon = lat_lon(f.axis, frames)
     count = use.sum(axis=0)
-    lat_lo, lat_hi = _box(lat, use, count, box_trim)
-    lon_lo, lon_hi = _box(lon, use, count, box_trim)
+    if coordinates or box_trim > 0:
+        sign, lat, lon = lat_lon(f.axis, frames)
+        lat_lo, lat_hi = _box(lat, use, count, box_trim)
+        lon_lo, lon_hi = _box(lon, use, count, box_trim)
+    else:
+        sign = lat = lon = None
+        _, c = folded_coordinates(f.axis, frames)
+        z_lo, z_hi = _box(c[..., 2], use, count, 0.0)
+        t_lo, t_hi = _box(longitude_slope(c), use, count, 0.0)
+        ok = count > 0
+        lat_lo, lat_hi = (np.where(ok, np.arcsin(np.clip(z, -1.0, 1.0)), 0.0) for z in (z_lo, z_hi))
+        lon_lo, lon_hi = (np.where(ok, np.arctan(t), 0.0) for t in (t_lo, t_hi))
     return Measure(feats=f, rms=rms_frame * clip.fps, use=use, frames=frames, sign=sign, lat=lat, lon=lon,
                    box=np.stack([lat_lo, lat_hi, lon_lo, lon_hi], axis=-1), count=count)
 
@@ -112,7 +129,8 @@ class Summary:
 
 
 def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
-    """:func:`measure` of every joint, CHUNK joints at a time, keeping only the per-joint numbers.
+    """:func:`measure` of every joint, CHUNK joints at a time (the groups in threads, see
+    :mod:`usdemo.parallel`), keeping only the per-joint numbers.
 
     A joint whose rotation never changes (an End Site, a static root) is not measured: its
     rms, widths and count are 0.
@@ -122,10 +140,14 @@ def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
     q = clip.rotations
     moving = np.flatnonzero(~np.all(q == q[:1], axis=(0, 2)))
     dirs, _ = bone_directions(clip)
-    for start in range(0, len(moving), CHUNK):
-        part = moving[start:start + CHUNK]
-        m = measure(clip, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=part, dirs=dirs)
+
+    def measure_part(part: np.ndarray) -> None:  # groups write disjoint joints: thread-safe
+        m = measure(clip, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=part, dirs=dirs,
+                    coordinates=False)
         rms[part], widths[part], count[part] = m.rms, m.widths, m.count
+
+    parts = [moving[start:start + CHUNK] for start in range(0, len(moving), CHUNK)]
+    parallel.map_in_threads(measure_part, parts, n_frames=clip.n_frames)
     return Summary(rms=rms, widths=widths, count=count)
 
 

@@ -46,6 +46,8 @@ class Features:
     theta: (F-1, J) rotation amount, radians, >= 0.
     axis: (F-1, J, 3) unit rotation axes (parent's frame), 0 where undefined.
     defined: (F-1, J) bool, the axis is defined.
+    sin, cos: (F-1, J) |v_f x v_f+1| and v_f . v_f+1 (sin and cos of theta), which give the
+      swing's quaternion without trigonometry (:func:`swing_inverse`).
     """
 
     dirs: np.ndarray
@@ -53,6 +55,8 @@ class Features:
     theta: np.ndarray
     axis: np.ndarray
     defined: np.ndarray
+    sin: np.ndarray | None = None
+    cos: np.ndarray | None = None
 
 
 def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -61,30 +65,55 @@ def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
 
 
-def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined."""
+def _features(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     c = quat.cross(v[:-1], v[1:])
     s = np.sqrt(np.einsum("...i,...i->...", c, c))
     dot = np.einsum("...i,...i->...", v[:-1], v[1:])
     theta = np.arctan2(s, dot)
     defined = s > DEFINED
-    axis = np.where(defined[..., None], c / np.where(defined, s, 1.0)[..., None], 0.0)
+    c *= np.divide(1.0, s, out=np.zeros_like(s), where=defined)[..., None]  # unit, 0 where undefined
+    return theta, c, defined, s, dot
+
+
+def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined."""
+    theta, axis, defined, _, _ = _features(v)
     return theta, axis, defined
 
 
-def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | None = None) -> Features:
+def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | None = None, *,
+             rotations: np.ndarray | None = None) -> Features:
     """The features of ``clip``'s joints (all, or the indices ``joints`` (K,), in that order).
 
-    ``dirs``: the clip's (J, 3) joint-vector directions if already known (else computed).
+    ``dirs``: the clip's (J, 3) joint-vector directions if already known (else computed);
+    ``rotations``: ``clip.rotations[:, joints]`` if the caller already has it.
     """
     if dirs is None:
         dirs, _ = bone_directions(clip)
-    q = clip.rotations
+    q = clip.rotations if rotations is None else rotations
     if joints is not None:
-        dirs, q = dirs[joints], q[:, joints]
+        dirs = dirs[joints]
+        if rotations is None:
+            q = q[:, joints]
     v = joint_vectors(q, dirs)
-    theta, axis, defined = features_of_vectors(v)
-    return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
+    theta, axis, defined, sin, cos = _features(v)
+    return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined, sin=sin, cos=cos)
+
+
+def swing_inverse(f: Features) -> np.ndarray:
+    """S_f^-1 (F-1, J, 4): the inverse of the shortest rotation taking v_f to v_f+1.
+
+    From the unnormalised (v_f x v_f+1, 1 + v_f . v_f+1) = 2 cos(theta/2) (sin(theta/2) r,
+    cos(theta/2)): no sine or cosine to evaluate. The identity where the axis is undefined
+    (as eq. 6 leaves such a step).
+    """
+    w = np.where(f.defined, 1.0 + f.cos, 1.0)
+    s = np.where(f.defined, f.sin, 0.0)
+    n = np.sqrt(s * s + w * w)
+    out = np.empty(f.axis.shape[:-1] + (4,))
+    np.multiply(f.axis, (-s / n)[..., None], out=out[..., :3])
+    out[..., 3] = w / n
+    return out
 
 
 def _perpendicular(n: np.ndarray) -> np.ndarray:
@@ -115,15 +144,36 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
     return np.stack([e1, e2, pole], axis=1)
 
 
-def lat_lon(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fold axes (F-1, J, 3) to r . e1 >= 0 and give (sign (F-1, J), latitude, longitude) radians."""
-    # coordinates along e1, e2, pole: (J, F-1, 3) @ (J, 3, 3)
+def folded_coordinates(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fold axes (F-1, J, 3) to r . e1 >= 0: (sign (F-1, J), coordinates (F-1, J, 3) along
+    e1, e2, pole, the first >= 0)."""
+    # (J, F-1, 3) @ (J, 3, 3)
     c = np.matmul(axis.transpose(1, 0, 2), frames.transpose(0, 2, 1)).transpose(1, 0, 2)
     sign = np.where(c[..., 0] < 0, -1.0, 1.0)
-    c = c * sign[..., None]
+    c *= sign[..., None]
+    return sign, c
+
+
+def lat_lon(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fold axes (F-1, J, 3) to r . e1 >= 0 and give (sign (F-1, J), latitude, longitude) radians."""
+    sign, c = folded_coordinates(axis, frames)
     lat = np.arcsin(np.clip(c[..., 2], -1.0, 1.0))
     lon = np.arctan2(c[..., 1], c[..., 0])
     return sign, lat, lon
+
+
+def latitude(c: np.ndarray) -> np.ndarray:
+    """Latitude (radians) of folded coordinates (..., 3)."""
+    return np.arcsin(np.clip(c[..., 2], -1.0, 1.0))
+
+
+def longitude_slope(c: np.ndarray) -> np.ndarray:
+    """tan(longitude) of folded coordinates (..., 3): c_e2 / c_e1 (+-inf on the e1 = 0 great
+    circle, 0 at the poles). Increasing with the longitude, so a box over it is the box over
+    the longitude, through arctan of its two ends."""
+    x, y = c[..., 0], c[..., 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((x == 0) & (y == 0), 0.0, y / x)
 
 
 def from_lat_lon(lat: np.ndarray, lon: np.ndarray, frames: np.ndarray) -> np.ndarray:

@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip
-from . import quat
+from . import quat, timing
 from .component import CHUNK, measure
 from .directions import bone_directions
-from .features import from_lat_lon
+from .features import from_lat_lon, swing_inverse
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -53,27 +54,36 @@ def scale_rotation(q: np.ndarray, s: float) -> np.ndarray:
 
 def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                        offset: np.ndarray, *, axis_min_ratio: float, box_trim: float,
-                       drift_window: float) -> np.ndarray:
-    """O's local rotations (F, J, 4) for the target: joints ``idx`` (K,) rebuilt, others copied.
+                       drift_window: float, n_out: int | None = None) -> np.ndarray:
+    """O's local rotations (n_out, J, 4) for the target: joints ``idx`` (K,) rebuilt, others copied.
 
     a, b, c: (K,) alpha^s, beta^s, gamma^s of those joints; offset: (K, 4) P^s. A joint with
     a = b = c = 1 and no offset (below 1e-12 rad) is copied too: the rebuild would give it
-    back up to round-off.
+    back up to round-off. ``n_out`` (default: the target's frame count): O is resampled to it
+    (eq. 9) group by group, right after each group is rebuilt, as
+    :func:`usdemo.method.timing.resample_rotations` would resample the whole.
     """
     idx = np.asarray(idx, dtype=np.int64)
     a, b, c = (np.asarray(x, dtype=np.float64) for x in (a, b, c))
     offset = np.asarray(offset, dtype=np.float64)
     active = ~((a == 1.0) & (b == 1.0) & (c == 1.0) & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
-    out = np.array(target.rotations)
-    if not np.any(active):
-        return out
     idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
+    n_frames = target.n_frames
+    pts = None if n_out is None or n_out == n_frames else timing.sample_points(n_frames, n_out)
+    others = np.setdiff1d(np.arange(target.n_joints), idx)
+    if pts is None:
+        out = np.array(target.rotations)
+    else:
+        out = np.empty((pts.n_frames, target.n_joints, 4))
+        out[:, others] = timing.resample_rotations(target.rotations[:, others], pts)
+    if not len(idx):
+        return out
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
-    # a loop over groups of joints, vectorised over frames: the arrays of one group stay small
+    # groups of joints, vectorised over frames, in threads: the arrays of one group stay small
     # enough (< 32 MB) for the allocator to reuse instead of mapping fresh pages each time
     dirs, _ = bone_directions(target)
-    for start in range(0, len(idx), CHUNK):
-        part = slice(start, start + CHUNK)
+
+    def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
         s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = np.empty_like(right)
@@ -81,8 +91,12 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         o[1:] = rot.compose_unit(quat.left_cumprod(s_o), right[1:])
         o = rot.normalize(o)
         if window:
-            o = contain_drift(o, out[:, idx[part]], offset[part], window)
-        out[:, idx[part]] = rot.make_continuous(o, axis=0)
+            o = contain_drift(o, target.rotations[:, idx[part]], offset[part], window)
+        o = rot.make_continuous(o, axis=0)
+        out[:, idx[part]] = o if pts is None else timing.resample_rotations(o, pts, threads=1)
+
+    parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
+    parallel.map_in_threads(rebuild, parts, n_frames=n_frames)
     return out
 
 
@@ -93,9 +107,10 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
 
     dirs: the target's (J, 3) joint-vector directions.
     """
-    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx, dirs=dirs)
+    q_t = target.rotations[:, idx]  # a copy (fancy index): contiguous per group
+    m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx, dirs=dirs,
+                rotations=q_t)
     f = m.feats
-    q_t = np.array(target.rotations[:, idx])
     theta, axis, defined, d = f.theta, f.axis, f.defined, f.dirs
     centre = m.centre
 
@@ -116,7 +131,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
 
     # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
     # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    p = rot.compose_unit(quat.from_axis_angle(axis, -theta), q_t[1:])  # S_f^-1 T_f+1
+    p = rot.compose_unit(swing_inverse(f), q_t[1:])  # S_f^-1 T_f+1
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
     td = rot.compose_unit(q_t[:-1], d0)
     tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))

@@ -13,8 +13,11 @@ target's; End Sites and static roots are not slerped).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip
 
@@ -29,37 +32,73 @@ def output_frames(n_target: int, ratio: float, intensity: float) -> int:
     return max(2, int(round(float(ratio) ** float(intensity) * n_target)))
 
 
-def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None,
-                  n_frames: int, chunk: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Translations (N, J, 3), rotations (N, J, 4), scales of ``n_frames`` = N frames over the same span.
+@dataclass(frozen=True)
+class SamplePoints:
+    """Where each of N output frames falls among F input frames: between ``i0`` and ``i1``
+    (N,) at fraction ``w`` (N,) in [0, 1] (the positions of :meth:`Clip.resample`)."""
 
-    Inputs are (F, J, ...) arrays; rotations continuous over frames. Joints are slerped
-    ``chunk`` at a time (arrays that fit in cache).
-    """
-    f, j = rotations.shape[:2]
+    i0: np.ndarray
+    i1: np.ndarray
+    w: np.ndarray
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.w)
+
+
+def sample_points(f: int, n_frames: int) -> SamplePoints:
+    """The points of ``n_frames`` output frames spread evenly over ``f`` input frames."""
     src = np.linspace(0.0, f - 1, int(n_frames))
     i0 = np.minimum(np.floor(src).astype(np.int64), f - 1)
-    i1 = np.minimum(i0 + 1, f - 1)
-    w = (src - i0)[:, None]
-    const = np.all(translations == translations[:1], axis=(0, 2))
-    tr = np.empty((len(src), j, 3))
-    tr[:, const] = translations[0, const]
+    return SamplePoints(i0=i0, i1=np.minimum(i0 + 1, f - 1), w=src - i0)
+
+
+def resample_linear(x: np.ndarray, pts: SamplePoints) -> np.ndarray:
+    """(F, J, k) -> (N, J, k) by linear interpolation; joints constant over frames are copied
+    bit for bit (a BVH's non-root bones keep exactly the target's length)."""
+    const = np.all(x == x[:1], axis=(0, 2))
+    out = np.empty((pts.n_frames,) + x.shape[1:])
+    out[:, const] = x[0, const]
     moving = ~const
-    tm = translations[:, moving]
-    tr[:, moving] = tm[i0] * (1.0 - w[..., None]) + tm[i1] * w[..., None]
-    q = np.empty((len(src), j, 4))
-    still = np.all(rotations == rotations[:1], axis=(0, 2))  # End Sites, static roots: nothing to slerp
-    q[:, still] = rotations[0, still]
+    if moving.any():
+        xm = x[:, moving]
+        w = pts.w[:, None, None]
+        out[:, moving] = xm[pts.i0] * (1.0 - w) + xm[pts.i1] * w
+    return out
+
+
+def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
+                       threads: int | None = None) -> np.ndarray:
+    """(F, J, 4) unit rotations, continuous over frames -> (N, J, 4), slerped and continuous.
+
+    Joints whose rotation never changes (End Sites, static roots) are copied, not slerped;
+    the others go ``chunk`` at a time (arrays that fit in cache), the groups in threads
+    (:mod:`usdemo.parallel`; ``threads=1`` when already inside one).
+    """
+    out = np.empty((pts.n_frames,) + q.shape[1:])
+    still = np.all(q == q[:1], axis=(0, 2))
+    out[:, still] = q[0, still]
     turning = np.flatnonzero(~still)
-    for start in range(0, len(turning), chunk):
-        part = turning[start:start + chunk]
-        qp = rotations[:, part]
-        q[:, part] = rot.make_continuous(rot.slerp_unit(qp[i0], qp[i1], np.broadcast_to(w, (len(src), len(part)))),
-                                         axis=0)
-    sc = None
-    if scales is not None:
-        sc = scales[i0] * (1.0 - w[..., None]) + scales[i1] * w[..., None]
-    return tr, q, sc
+
+    def slerp_part(part: np.ndarray) -> None:  # groups write disjoint joints of out: thread-safe
+        qp = q[:, part]
+        t = np.broadcast_to(pts.w[:, None], (pts.n_frames, len(part)))
+        out[:, part] = rot.make_continuous(rot.slerp_unit(qp[pts.i0], qp[pts.i1], t), axis=0)
+
+    parallel.map_in_threads(slerp_part, [turning[s:s + chunk] for s in range(0, len(turning), chunk)],
+                            threads=threads, n_frames=max(len(q), pts.n_frames))
+    return out
+
+
+def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None,
+                  n_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Translations (N, J, 3), rotations (N, J, 4), scales of ``n_frames`` = N frames over the same span.
+
+    Inputs are (F, J, ...) arrays; rotations continuous over frames.
+    """
+    pts = sample_points(rotations.shape[0], n_frames)
+    sc = None if scales is None else resample_linear(scales, pts)
+    return resample_linear(translations, pts), resample_rotations(rotations, pts), sc
 
 
 def retime(clip: Clip, n_frames: int) -> Clip:

@@ -1,0 +1,72 @@
+"""Independent array work in threads: spans of frames, or groups of joints.
+
+numpy releases the GIL inside each operation on arrays of more than a few hundred elements, so
+array code whose pieces do not depend on each other (Euler conversion and forward kinematics per
+span of frames; the method's features, rebuild and resampling per group of joints) runs on every
+core when the pieces go to threads. Small work stays in the calling thread: below
+:data:`MIN_FRAMES` frames the thread start costs more than it saves.
+
+``USDEMO_THREADS=N`` caps the threads (``1`` turns this off; the batch runner's worker
+processes set it to 1 so that N workers do not each start N threads).
+"""
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import TypeVar
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: frames below which one span (no thread) is used
+MIN_FRAMES = 4096
+#: the environment variable that caps the thread count
+THREADS_VARIABLE = "USDEMO_THREADS"
+
+
+def thread_count() -> int:
+    """Threads to use: ``USDEMO_THREADS`` if set (>= 1), else the cores, at most 4."""
+    raw = os.environ.get(THREADS_VARIABLE, "").strip()
+    if raw:
+        try:
+            return max(1, int(raw))
+        except ValueError:
+            pass
+    return min(4, os.cpu_count() or 1)
+
+
+def spans(n_frames: int, min_frames: int | None = None) -> list[tuple[int, int]]:
+    """Contiguous ``(start, stop)`` frame spans covering ``range(n_frames)``, one per thread
+    (one span below ``min_frames``, default :data:`MIN_FRAMES`)."""
+    count = thread_count() if n_frames >= (MIN_FRAMES if min_frames is None else min_frames) else 1
+    count = max(1, min(count, n_frames))
+    bounds = [round(i * n_frames / count) for i in range(count + 1)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def run(work: Callable[[int, int], None], frame_spans: Sequence[tuple[int, int]]) -> None:
+    """Call ``work(start, stop)`` for every span, in threads when there are several.
+
+    Exceptions are re-raised in the caller (the first span's first).
+    """
+    map_in_threads(lambda span: work(*span), frame_spans, threads=len(frame_spans))
+
+
+def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int | None = None,
+                   n_frames: int | None = None) -> list[R]:
+    """``[work(item) for item in items]``, the items shared among threads.
+
+    threads: at most this many (default :func:`thread_count`); ``n_frames``: the frames each
+    item covers, when known: under :data:`MIN_FRAMES` everything runs in the calling thread.
+    Results keep the items' order; the first exception (in item order) is re-raised.
+    """
+    items = list(items)
+    count = min(len(items), thread_count() if threads is None else threads)
+    if n_frames is not None and n_frames < MIN_FRAMES:
+        count = 1
+    if count <= 1:
+        return [work(item) for item in items]
+    with ThreadPoolExecutor(count, thread_name_prefix="usdemo-parallel") as pool:
+        futures = [pool.submit(work, item) for item in items]
+        return [future.result() for future in futures]
