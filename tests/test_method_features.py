@@ -132,6 +132,51 @@ def test_left_cumprod_equals_the_sequential_product():
         for i in range(1, n):
             ref[i] = (Rotation.from_quat(q[i]) * Rotation.from_quat(ref[i - 1])).as_quat()
         assert np.all(rot.angle_between(quat.left_cumprod(q), ref) < 1e-7)
+        right = Rotation.random(n * 2, random_state=5).as_quat().reshape(n, 2, 4)
+        want = rot.compose_unit(ref, right)
+        for block in (1, 5, 1024):  # the join runs in blocks of output frames: any size is exact
+            got = quat.left_cumprod(q, right, block=block)
+            assert np.all(rot.angle_between(got, want) < 1e-7)
+            np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)
+
+
+def test_swing_inverse_is_the_inverse_of_the_axis_angle_step():
+    """S_f^-1 from |v x w| and v . w (no trig) equals (axis, -theta) of eq. (1)-(2)."""
+    rng = np.random.default_rng(8)
+    v = rng.normal(size=(500, 3, 3))
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    v[10:20] = v[9]  # steps of zero angle: the identity
+    v[30, 0] = -v[29, 0]  # half a turn: the axis is undefined, the identity too
+    theta, axis, defined, sin, cos = features._features(v)
+    got = features.swing_inverse(axis, sin, cos, defined)
+    want = quat.from_axis_angle(axis, -np.where(defined, theta, 0.0))
+    np.testing.assert_allclose(got, want, atol=1e-12)  # both have w >= 0: the same sign
+    assert np.allclose(got[~defined], [0, 0, 0, 1])
+    # the swing takes v_f to v_f+1
+    moved = rot.rotate(rot.inverse(got), v[:-1])
+    assert np.allclose(moved[defined], v[1:][defined], atol=1e-9)
+
+
+@pytest.mark.parametrize("block", [3, 7, 2048])
+def test_box_only_measure_equals_the_full_one(monkeypatch, block):
+    """The box over sin(lat)/tan(lon) (estimate) is the box over lat/lon (apply), and blocks of
+    frames of any size give the same features."""
+    rng = np.random.default_rng(2)
+    f, j = 120, 4
+    rv = np.cumsum(rng.normal(scale=0.05, size=(f, j, 3)), axis=0)
+    rv[:, 3] = 0.0  # a joint that never moves: no box
+    clip = _clip(["a", "b", "c", "d"], [-1, 0, 1, 2], [[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 1, 0]], rv)
+    full = component.measure(clip, axis_min_ratio=0.1, box_trim=0.0)
+    monkeypatch.setattr(features, "BLOCK", block)
+    monkeypatch.setattr(features.blocks, "__defaults__", (block,))
+    box_only = component.measure(clip, axis_min_ratio=0.1, box_trim=0.0, coordinates=False)
+    assert box_only.lat is None and box_only.sign is None
+    np.testing.assert_allclose(box_only.box, full.box, atol=1e-12)
+    np.testing.assert_array_equal(box_only.count, full.count)
+    assert full.count[3] == 0 and np.all(full.box[3] == 0)
+    again = component.measure(clip, axis_min_ratio=0.1, box_trim=0.0)
+    np.testing.assert_allclose(again.lat, full.lat, atol=1e-14)
+    np.testing.assert_allclose(again.feats.axis, full.feats.axis, atol=1e-14)
 
 
 def test_numpy_slerp_matches_scipy_and_extrapolates():

@@ -159,14 +159,16 @@ def slerp_unit(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     q1 = np.asarray(q1, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     dot = np.einsum("...i,...i->...", q0, q1)
-    q1 = np.where(dot[..., None] < 0, -q1, q1)
     omega = np.arccos(np.minimum(np.abs(dot), 1.0))
     sin = np.sin(omega)
     small = sin < 1e-6
-    safe = np.where(small, 1.0, sin)
-    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
-    w1 = np.where(small, t, np.sin(t * omega) / safe)
-    return normalize(w0[..., None] * q0 + w1[..., None] * q1)
+    inv = np.divide(1.0, sin, out=np.zeros_like(sin), where=~small)
+    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) * inv)
+    w1 = np.where(small, t, np.sin(t * omega) * inv)
+    np.negative(w1, out=w1, where=dot < 0)  # the short way: -q1 is the same rotation
+    out = q0 * w0[..., None]
+    out += q1 * w1[..., None]
+    return normalize(out)
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip
 from .directions import bone_directions, world_oriented
-from .features import Features, axis_frames, features, folded_coordinates, lat_lon, longitude_slope
+from .features import Features, axis_frames, blocks, features, folded_coordinates, lat_lon, longitude_slope
 
 #: a box needs at least this many measurable axes
 MIN_AXES = 3
@@ -105,9 +105,14 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
         lon_lo, lon_hi = _box(lon, use, count, box_trim)
     else:
         sign = lat = lon = None
-        _, c = folded_coordinates(f.axis, frames)
-        z_lo, z_hi = _box(c[..., 2], use, count, 0.0)
-        t_lo, t_hi = _box(longitude_slope(c), use, count, 0.0)
+        k = len(count)
+        z_lo, t_lo, z_hi, t_hi = np.full(k, np.inf), np.full(k, np.inf), np.full(k, -np.inf), np.full(k, -np.inf)
+        for s, e in blocks(len(use)):
+            _, c = folded_coordinates(f.axis[s:e], frames)
+            u = use[s:e]
+            for x, lo, hi in ((c[..., 2], z_lo, z_hi), (longitude_slope(c), t_lo, t_hi)):
+                np.minimum(lo, np.where(u, x, np.inf).min(axis=0, initial=np.inf), out=lo)
+                np.maximum(hi, np.where(u, x, -np.inf).max(axis=0, initial=-np.inf), out=hi)
         ok = count > 0
         lat_lo, lat_hi = (np.where(ok, np.arcsin(np.clip(z, -1.0, 1.0)), 0.0) for z in (z_lo, z_hi))
         lon_lo, lon_hi = (np.where(ok, np.arctan(t), 0.0) for t in (t_lo, t_hi))

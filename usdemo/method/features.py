@@ -59,20 +59,44 @@ class Features:
     cos: np.ndarray | None = None
 
 
+#: frames per block for elementwise work: one block's arrays (2048 frames x 16 joints x 4
+#: floats = 1 MB) stay in cache, which makes a chain of numpy operations up to 3x faster than
+#: over whole clips; smaller blocks lose it again to the per-call overhead (measured with
+#: benchmarks/bench_method.py: 512, 1024, 2048, 4096 frames)
+BLOCK = 2048
+
+
+def blocks(n: int, block: int = BLOCK) -> list[tuple[int, int]]:
+    """``(start, stop)`` ranges of at most ``block`` covering ``range(n)``."""
+    return [(s, min(n, s + block)) for s in range(0, n, block)]
+
+
 def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
-    v = rot.rotate(rotations, dirs[None])
-    return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
+    out = np.empty(rotations.shape[:-1] + (3,))
+    for s, e in blocks(len(rotations)):
+        v = rot.rotate(rotations[s:e], dirs[None])
+        np.divide(v, np.sqrt(np.einsum("...i,...i->...", v, v))[..., None], out=out[s:e])
+    return out
 
 
 def _features(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    c = quat.cross(v[:-1], v[1:])
-    s = np.sqrt(np.einsum("...i,...i->...", c, c))
-    dot = np.einsum("...i,...i->...", v[:-1], v[1:])
-    theta = np.arctan2(s, dot)
-    defined = s > DEFINED
-    c *= np.divide(1.0, s, out=np.zeros_like(s), where=defined)[..., None]  # unit, 0 where undefined
-    return theta, c, defined, s, dot
+    """theta, unit axis, defined, |v_f x v_f+1|, v_f . v_f+1 of (F, J, 3) joint vectors, a block
+    of frames at a time."""
+    n = len(v) - 1
+    shape = (max(n, 0),) + v.shape[1:-1]
+    theta, sin, cos = np.empty(shape), np.empty(shape), np.empty(shape)
+    defined = np.empty(shape, dtype=bool)
+    axis = np.empty(shape + (3,))
+    for s, e in blocks(n):
+        a, b = v[s:e], v[s + 1:e + 1]
+        c = quat.cross(a, b)
+        sn = np.sqrt(np.einsum("...i,...i->...", c, c), out=sin[s:e])
+        cs = np.einsum("...i,...i->...", a, b, out=cos[s:e])
+        np.arctan2(sn, cs, out=theta[s:e])
+        ok = np.greater(sn, DEFINED, out=defined[s:e])
+        np.multiply(c, np.divide(1.0, sn, out=np.zeros_like(sn), where=ok)[..., None], out=axis[s:e])
+    return theta, axis, defined, sin, cos
 
 
 def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -100,19 +124,20 @@ def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | No
     return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined, sin=sin, cos=cos)
 
 
-def swing_inverse(f: Features) -> np.ndarray:
-    """S_f^-1 (F-1, J, 4): the inverse of the shortest rotation taking v_f to v_f+1.
+def swing_inverse(axis: np.ndarray, sin: np.ndarray, cos: np.ndarray, defined: np.ndarray) -> np.ndarray:
+    """S_f^-1 (..., 4): the inverse of the shortest rotation taking v_f to v_f+1, from its unit
+    ``axis`` (..., 3), ``sin`` = |v_f x v_f+1| and ``cos`` = v_f . v_f+1 (...,).
 
     From the unnormalised (v_f x v_f+1, 1 + v_f . v_f+1) = 2 cos(theta/2) (sin(theta/2) r,
     cos(theta/2)): no sine or cosine to evaluate. The identity where the axis is undefined
     (as eq. 6 leaves such a step).
     """
-    w = np.where(f.defined, 1.0 + f.cos, 1.0)
-    s = np.where(f.defined, f.sin, 0.0)
+    w = np.where(defined, 1.0 + cos, 1.0)
+    s = np.where(defined, sin, 0.0)
     n = np.sqrt(s * s + w * w)
-    out = np.empty(f.axis.shape[:-1] + (4,))
-    np.multiply(f.axis, (-s / n)[..., None], out=out[..., :3])
-    out[..., 3] = w / n
+    out = np.empty(axis.shape[:-1] + (4,))
+    np.multiply(axis, (-s / n)[..., None], out=out[..., :3])
+    np.divide(w, n, out=out[..., 3])
     return out
 
 
@@ -131,9 +156,12 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
     pole = v.mean(axis=0)
     n = np.linalg.norm(pole, axis=-1)
     pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-300)[:, None], v[0])  # bone spins round
-    flat = axis - np.einsum("fji,ji->fj", axis, pole)[..., None] * pole
-    flat = (flat * use[..., None]).transpose(1, 0, 2)  # (J, F-1, 3)
-    scatter = np.matmul(flat.transpose(0, 2, 1), flat)  # (J, 3, 3)
+    scatter = np.zeros((len(pole), 3, 3))
+    for s, e in blocks(len(axis)):
+        a = axis[s:e]
+        flat = a - np.einsum("fji,ji->fj", a, pole)[..., None] * pole
+        flat *= use[s:e, :, None]
+        scatter += np.matmul(flat.transpose(1, 2, 0), flat.transpose(1, 0, 2))  # (J, 3, 3)
     w, vecs = np.linalg.eigh(scatter)
     e1 = vecs[..., -1]
     e1 = e1 - np.sum(e1 * pole, axis=-1, keepdims=True) * pole
@@ -147,7 +175,7 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
 def folded_coordinates(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fold axes (F-1, J, 3) to r . e1 >= 0: (sign (F-1, J), coordinates (F-1, J, 3) along
     e1, e2, pole, the first >= 0)."""
-    # (J, F-1, 3) @ (J, 3, 3)
+    # (J, F-1, 3) @ (J, 3, 3); matmul: numpy's einsum takes 5x as long for this contraction
     c = np.matmul(axis.transpose(1, 0, 2), frames.transpose(0, 2, 1)).transpose(1, 0, 2)
     sign = np.where(c[..., 0] < 0, -1.0, 1.0)
     c *= sign[..., None]
@@ -156,15 +184,12 @@ def folded_coordinates(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray
 
 def lat_lon(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fold axes (F-1, J, 3) to r . e1 >= 0 and give (sign (F-1, J), latitude, longitude) radians."""
-    sign, c = folded_coordinates(axis, frames)
-    lat = np.arcsin(np.clip(c[..., 2], -1.0, 1.0))
-    lon = np.arctan2(c[..., 1], c[..., 0])
+    sign, lat, lon = (np.empty(axis.shape[:-1]) for _ in range(3))
+    for s, e in blocks(len(axis)):
+        sign[s:e], c = folded_coordinates(axis[s:e], frames)
+        np.arcsin(np.clip(c[..., 2], -1.0, 1.0), out=lat[s:e])
+        np.arctan2(c[..., 1], c[..., 0], out=lon[s:e])
     return sign, lat, lon
-
-
-def latitude(c: np.ndarray) -> np.ndarray:
-    """Latitude (radians) of folded coordinates (..., 3)."""
-    return np.arcsin(np.clip(c[..., 2], -1.0, 1.0))
 
 
 def longitude_slope(c: np.ndarray) -> np.ndarray:

@@ -51,20 +51,22 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def left_cumprod(q: np.ndarray) -> np.ndarray:
-    """Inclusive left-multiplying prefix product along axis 0: ``out[k] = q[k] q[k-1] ... q[0]``.
+def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int = 1024) -> np.ndarray:
+    """Inclusive left-multiplying prefix product along axis 0: ``out[k] = q[k] q[k-1] ... q[0]``,
+    times ``right[k]`` on the right when given (``right``: the shape of q).
 
     q: (N, ..., 4). A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one
     pass scans inside every block at once (sqrt(N) vectorised steps over blocks x joints), a
-    second scans the sqrt(N) block totals (recursively), and one product joins them. About 2 full-size
-    products and 2 sqrt(N) small Python steps, instead of N steps of one frame each; one
-    normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is off by
-    ~sqrt(N) ulp).
+    second scans the sqrt(N) block totals (recursively), and one product joins them, ``block``
+    output frames at a time (arrays that stay in cache), with ``right`` in the same pass. About
+    2 full-size products and 2 sqrt(N) small Python steps, instead of N steps of one frame
+    each; one normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is
+    off by ~sqrt(N) ulp).
     """
     q = np.asarray(q, dtype=np.float64)
     n = q.shape[0]
     if n <= 1:
-        return q.copy()
+        return q.copy() if right is None else normalize(compose_unit(q, right))
     k = max(1, int(np.ceil(np.sqrt(n))))
     nb = -(-n // k)
     pad = nb * k - n
@@ -80,5 +82,14 @@ def left_cumprod(q: np.ndarray) -> np.ndarray:
     carry[0] = IDENTITY
     if nb > 1:
         carry[1:] = left_cumprod(inner[-1, :-1])
-    out = compose_unit(inner, carry[None]).swapaxes(0, 1)
-    return normalize(out.reshape((nb * k,) + rest)[:n])
+    by_frame = inner.swapaxes(0, 1)  # (nb, k, ...): frame b * k + i at [b, i]
+    out = np.empty((n,) + rest)
+    rows = max(1, block // k)  # block rows of k frames each
+    for b0 in range(0, nb, rows):
+        b1 = min(nb, b0 + rows)
+        f0, f1 = b0 * k, min(n, b1 * k)
+        part = compose_unit(by_frame[b0:b1], carry[b0:b1, None]).reshape((-1,) + rest)[:f1 - f0]
+        if right is not None:
+            part = compose_unit(part, right[f0:f1])
+        out[f0:f1] = normalize(part)
+    return out

@@ -42,7 +42,7 @@ from ..clip import Clip
 from . import quat, timing
 from .component import CHUNK, measure
 from .directions import bone_directions
-from .features import from_lat_lon, swing_inverse
+from .features import blocks, from_lat_lon, swing_inverse
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -87,9 +87,8 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = np.empty_like(right)
-        o[0] = right[0]
-        o[1:] = rot.compose_unit(quat.left_cumprod(s_o), right[1:])
-        o = rot.normalize(o)
+        o[0] = rot.normalize(right[0])
+        o[1:] = quat.left_cumprod(s_o, right[1:])  # normalised
         if window:
             o = contain_drift(o, target.rotations[:, idx[part]], offset[part], window)
         o = rot.make_continuous(o, axis=0)
@@ -118,29 +117,37 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     has_box = m.count > 0
     b = np.where(has_box, b, 1.0)
     c = np.where(has_box, c, 1.0)
-    theta = np.where(defined, theta, 0.0)  # an undefined axis: no step (the identity)
-    if np.all((b == 1.0) & (c == 1.0)):
-        r_o = m.sign[..., None] * axis  # exact when there is nothing to scale
-    else:
-        lat_o = np.clip(b * (m.lat - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
-        lon_o = c * (m.lon - centre[:, 1]) + centre[:, 1]
-        r_o = from_lat_lon(lat_o, lon_o, m.frames)
-        unchanged = (b == 1.0) & (c == 1.0)
-        r_o[:, unchanged] = m.sign[:, unchanged, None] * axis[:, unchanged]
-    s_o = quat.from_axis_angle(r_o, a * m.sign * theta)
-
-    # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
-    # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-    p = rot.compose_unit(swing_inverse(f), q_t[1:])  # S_f^-1 T_f+1
+    unchanged = (b == 1.0) & (c == 1.0)  # exact when there is nothing to scale
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
-    td = rot.compose_unit(q_t[:-1], d0)
-    tau = 2.0 * np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[:-1]))
-    half = 0.5 * np.concatenate([np.zeros((1, len(idx))), np.cumsum(tau, axis=0)], axis=0)
+    n = len(theta)
+    s_o = np.empty((n, len(idx), 4))
+    tau = np.empty((n, len(idx)))
+    for s, e in blocks(n):  # elementwise work a block of frames at a time (cache-sized arrays)
+        th = np.where(defined[s:e], theta[s:e], 0.0)  # an undefined axis: no step (the identity)
+        sign = m.sign[s:e]
+        r_o = sign[..., None] * axis[s:e]
+        if not np.all(unchanged):
+            lat_o = np.clip(b * (m.lat[s:e] - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
+            lon_o = c * (m.lon[s:e] - centre[:, 1]) + centre[:, 1]
+            scaled = from_lat_lon(lat_o, lon_o, m.frames)
+            r_o[:, ~unchanged] = scaled[:, ~unchanged]
+        s_o[s:e] = quat.from_axis_angle(r_o, a * sign * th)
+        # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
+        # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
+        p = rot.compose_unit(swing_inverse(axis[s:e], f.sin[s:e], f.cos[s:e], defined[s:e]), q_t[s + 1:e + 1])
+        td = rot.compose_unit(q_t[s:e], d0)
+        np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[s:e]), out=tau[s:e])
+    half = np.empty((n + 1, len(idx)))
+    half[0] = 0.0
+    np.cumsum(tau, axis=0, out=half[1:])  # tau is half the twist angle: 2 atan2(...) / 2
 
     # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
     o0 = rot.compose_unit(offset, q_t[0])
     o0d = rot.compose_unit(o0, d0)
-    right = np.cos(half)[..., None] * o0 + np.sin(half)[..., None] * o0d
+    right = np.empty((n + 1, len(idx), 4))
+    for s, e in blocks(n + 1):
+        h = half[s:e, :, None]
+        np.add(np.cos(h) * o0, np.sin(h) * o0d, out=right[s:e])
     return s_o, right
 
 

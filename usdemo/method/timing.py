@@ -20,6 +20,7 @@ import numpy as np
 from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip
+from .features import blocks
 
 
 def duration_ratio(neutral: Clip, emotional: Clip) -> float:
@@ -82,8 +83,11 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
 
     def slerp_part(part: np.ndarray) -> None:  # groups write disjoint joints of out: thread-safe
         qp = q[:, part]
-        t = np.broadcast_to(pts.w[:, None], (pts.n_frames, len(part)))
-        out[:, part] = rot.make_continuous(rot.slerp_unit(qp[pts.i0], qp[pts.i1], t), axis=0)
+        res = np.empty((pts.n_frames, len(part), 4))
+        for s, e in blocks(pts.n_frames):  # output frames a cache-sized block at a time
+            t = np.broadcast_to(pts.w[s:e, None], (e - s, len(part)))
+            res[s:e] = rot.slerp_unit(qp[pts.i0[s:e]], qp[pts.i1[s:e]], t)
+        out[:, part] = rot.make_continuous(res, axis=0)
 
     parallel.map_in_threads(slerp_part, [turning[s:s + chunk] for s in range(0, len(turning), chunk)],
                             threads=threads, n_frames=max(len(q), pts.n_frames))
