@@ -44,6 +44,24 @@ def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) 
     return arr
 
 
+def constant_joints(x: np.ndarray) -> np.ndarray:
+    """(J,) bool: which joints of a per-frame array (F, J, k) hold the same value at every frame.
+
+    Joints that differ between the first two frames (nearly every moving joint) are settled by
+    those two frames alone; only the others are compared over the whole clip (a quarter of the
+    work of ``np.all(x == x[:1], axis=(0, 2))`` on a BVH whose End Sites are a quarter of its
+    joints).
+    """
+    x = np.asarray(x)
+    if len(x) < 2:
+        return np.ones(x.shape[1], dtype=bool)
+    maybe = np.flatnonzero(np.all(x[1] == x[0], axis=-1))
+    out = np.zeros(x.shape[1], dtype=bool)
+    if len(maybe):
+        out[maybe] = np.all(x[:, maybe] == x[:1, maybe], axis=(0, 2))
+    return out
+
+
 def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4) -> None:
     n = np.sqrt(np.einsum("...i,...i->...", q, q))  # no (..., 4) temporary, unlike linalg.norm
     bad = np.abs(n - 1.0) > tol

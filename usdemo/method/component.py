@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import parallel
 from .. import rotations as rot
-from ..clip import Clip
+from ..clip import Clip, constant_joints
 from .directions import bone_directions, world_oriented
 from .features import Features, axis_frames, blocks, features, folded_coordinates, lat_lon, longitude_slope
 
@@ -143,7 +143,7 @@ def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
     j = clip.n_joints
     rms, widths, count = np.zeros(j), np.zeros((j, 2)), np.zeros(j, dtype=np.int64)
     q = clip.rotations
-    moving = np.flatnonzero(~np.all(q == q[:1], axis=(0, 2)))
+    moving = np.flatnonzero(~constant_joints(q))
     dirs, _ = bone_directions(clip)
 
     def measure_part(part: np.ndarray) -> None:  # groups write disjoint joints: thread-safe

@@ -133,10 +133,9 @@ def swing_inverse(axis: np.ndarray, sin: np.ndarray, cos: np.ndarray, defined: n
     (as eq. 6 leaves such a step).
     """
     w = np.where(defined, 1.0 + cos, 1.0)
-    s = np.where(defined, sin, 0.0)
-    n = np.sqrt(s * s + w * w)
+    n = np.sqrt(sin * sin + w * w)  # where undefined, axis is 0 and sin <= 1e-12: the identity
     out = np.empty(axis.shape[:-1] + (4,))
-    np.multiply(axis, (-s / n)[..., None], out=out[..., :3])
+    np.multiply(axis, (-sin / n)[..., None], out=out[..., :3])
     np.divide(w, n, out=out[..., 3])
     return out
 
@@ -159,7 +158,8 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
     scatter = np.zeros((len(pole), 3, 3))
     for s, e in blocks(len(axis)):
         a = axis[s:e]
-        flat = a - np.einsum("fji,ji->fj", a, pole)[..., None] * pole
+        along = a[..., 0] * pole[:, 0] + a[..., 1] * pole[:, 1] + a[..., 2] * pole[:, 2]
+        flat = a - along[..., None] * pole
         flat *= use[s:e, :, None]
         scatter += np.matmul(flat.transpose(1, 2, 0), flat.transpose(1, 0, 2))  # (J, 3, 3)
     w, vecs = np.linalg.eigh(scatter)

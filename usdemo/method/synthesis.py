@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import parallel
 from .. import rotations as rot
-from ..clip import Clip
+from ..clip import Clip, constant_joints
 from . import quat, timing
 from .component import CHUNK, measure
 from .directions import bone_directions
@@ -75,7 +75,12 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         out = np.array(target.rotations)
     else:
         out = np.empty((pts.n_frames, target.n_joints, 4))
-        out[:, others] = timing.resample_rotations(target.rotations[:, others], pts)
+        q = target.rotations
+        still = others[constant_joints(q[:, others])]  # End Sites: filled, not gathered
+        out[:, still] = q[0, still]
+        moving = np.setdiff1d(others, still)
+        if len(moving):
+            out[:, moving] = timing.resample_rotations(q[:, moving], pts)
     if not len(idx):
         return out
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0

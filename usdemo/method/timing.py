@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import parallel
 from .. import rotations as rot
-from ..clip import Clip
+from ..clip import Clip, constant_joints
 from .features import blocks
 
 
@@ -57,7 +57,7 @@ def sample_points(f: int, n_frames: int) -> SamplePoints:
 def resample_linear(x: np.ndarray, pts: SamplePoints) -> np.ndarray:
     """(F, J, k) -> (N, J, k) by linear interpolation; joints constant over frames are copied
     bit for bit (a BVH's non-root bones keep exactly the target's length)."""
-    const = np.all(x == x[:1], axis=(0, 2))
+    const = constant_joints(x)
     out = np.empty((pts.n_frames,) + x.shape[1:])
     out[:, const] = x[0, const]
     moving = ~const
@@ -77,7 +77,7 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
     (:mod:`usdemo.parallel`; ``threads=1`` when already inside one).
     """
     out = np.empty((pts.n_frames,) + q.shape[1:])
-    still = np.all(q == q[:1], axis=(0, 2))
+    still = constant_joints(q)
     out[:, still] = q[0, still]
     turning = np.flatnonzero(~still)
 
