@@ -187,7 +187,9 @@ def test_planted_feet_stay_planted(clips):
     exact = api.apply(c, t, params={"foot_smoothing": 0.0})
     # the synthetic run skates (0.41 m/s); planted feet stay nearly put (double support averages two feet)
     assert plausibility.foot_skating(exact) < 0.25 * plausibility.foot_skating(t)
-    assert plausibility.foot_skating(exact) <= plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
+    # (<= up to rounding: on this clip smoothing moves no planted frame, so the two can tie)
+    assert plausibility.foot_skating(exact) <= plausibility.foot_skating(o) + 1e-12
+    assert plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
     assert plausibility.foot_skating(o) <= plausibility.foot_skating(t)
     # smoothing trades a little sliding for a smoother root: less jerk than the exact lock
     assert plausibility.jerk(o) < plausibility.jerk(exact)
