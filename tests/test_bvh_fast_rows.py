@@ -17,7 +17,7 @@ from usdemo.errors import InputError
 
 from test_bvh_bad_input import CASES, HEADER, HIERARCHY
 
-pytest.importorskip("polars", reason="the `fast` extra (polars) is not installed")
+pytest.importorskip("polars", reason="the `fast` extra (polars) is not installed", exc_type=ImportError)
 
 
 @pytest.fixture(autouse=True)

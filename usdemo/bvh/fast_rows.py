@@ -94,7 +94,10 @@ def polars_rows(path: str | os.PathLike, first_row_line: int, n_channels: int, *
         min_bytes = MIN_BYTES
     if not available() or n_channels < 1 or path.stat().st_size < min_bytes:
         return None
-    pl = _polars()
+    try:
+        pl = _polars()
+    except ImportError:  # installed but broken (e.g. a wheel for another CPU): numpy reads it
+        return None
     start = _rows_start(path, first_row_line, n_channels)
     if start is None:
         return None

@@ -26,7 +26,8 @@ P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to 
 The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
 prefix product (a blocked scan of ~2 sqrt(F) vectorised steps,
 :func:`usdemo.method.quat.left_cumprod`), the right one a cumulative sum of twist angles about
-the fixed d. No loop over frames x joints; joints go 16 at a time.
+the fixed d. No loop over frames x joints: joints go 16 at a time (the groups in threads,
+:mod:`usdemo.parallel`), and elementwise work runs over blocks of 2048 frames (arrays in cache).
 
 Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
 supposed to oscillate about the posture offset D_0; its moving average over the window (in
@@ -85,7 +86,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         return out
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
     # groups of joints, vectorised over frames, in threads: the arrays of one group stay small
-    # enough (< 32 MB) for the allocator to reuse instead of mapping fresh pages each time
+    # enough for the allocator to reuse instead of mapping fresh pages each time
     dirs, _ = bone_directions(target)
 
     def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
@@ -126,7 +127,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
     n = len(theta)
     s_o = np.empty((n, len(idx), 4))
-    tau = np.empty((n, len(idx)))
+    half_twist = np.empty((n, len(idx)))  # half the angle of W_f about d
     for s, e in blocks(n):  # elementwise work a block of frames at a time (cache-sized arrays)
         th = np.where(defined[s:e], theta[s:e], 0.0)  # an undefined axis: no step (the identity)
         sign = m.sign[s:e]
@@ -141,10 +142,11 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
         # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
         p = rot.compose_unit(swing_inverse(axis[s:e], f.sin[s:e], f.cos[s:e], defined[s:e]), q_t[s + 1:e + 1])
         td = rot.compose_unit(q_t[s:e], d0)
-        np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[s:e]), out=tau[s:e])
-    half = np.empty((n + 1, len(idx)))
+        np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[s:e]),
+                   out=half_twist[s:e])
+    half = np.empty((n + 1, len(idx)))  # half the twist accumulated up to each frame
     half[0] = 0.0
-    np.cumsum(tau, axis=0, out=half[1:])  # tau is half the twist angle: 2 atan2(...) / 2
+    np.cumsum(half_twist, axis=0, out=half[1:])
 
     # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
     o0 = rot.compose_unit(offset, q_t[0])
