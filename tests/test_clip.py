@@ -93,15 +93,24 @@ def test_paths_follow_hierarchy():
     assert chain().skeleton.paths() == ("root", "root/mid", "root/mid/tip")
 
 
+BRANCHING = np.array([-1, 0, 1, 1, 0, 4, 2])
+
+
+def _branching_clip(frames: int, seed: int) -> Clip:
+    """A 7-joint tree with random translations, rotations and scales at every frame."""
+    rng = np.random.default_rng(seed)
+    n = len(BRANCHING)
+    t = rng.normal(size=(frames, n, 3))
+    q = Rotation.random(frames * n, random_state=seed + 1).as_quat().reshape(frames, n, 4)
+    s = rng.uniform(0.5, 2.0, size=(frames, n, 3))
+    return Clip(Skeleton(tuple("abcdefg"), BRANCHING, t[0], q[0]), t, q, fps=24, scales=s)
+
+
 def test_forward_kinematics_of_a_branching_tree_matches_per_frame_composition():
-    rng = np.random.default_rng(3)
-    parents = np.array([-1, 0, 1, 1, 0, 4, 2])
-    n, f = len(parents), 5
-    t = rng.normal(size=(f, n, 3))
-    q = Rotation.random(f * n, random_state=4).as_quat().reshape(f, n, 4)
-    s = rng.uniform(0.5, 2.0, size=(f, n, 3))
-    skel = Skeleton(tuple("abcdefg"), parents, t[0], q[0])
-    pos, wq = Clip(skel, t, q, fps=24, scales=s).world()
+    clip = _branching_clip(5, 3)
+    parents, f = BRANCHING, clip.n_frames
+    t, q, s = clip.translations, clip.rotations, clip.scales
+    pos, wq = clip.world()
     for frame in range(f):
         world = []
         for j, p in enumerate(parents):
@@ -119,13 +128,8 @@ def test_forward_kinematics_of_a_branching_tree_matches_per_frame_composition():
 @pytest.mark.parametrize("threads", ["2", "3"])
 def test_forward_kinematics_in_frame_spans_equals_one_span(monkeypatch, threads):
     from usdemo import parallel
-    rng = np.random.default_rng(5)
-    parents = np.array([-1, 0, 1, 1, 0, 4, 2])
-    n, f = len(parents), 50
-    t = rng.normal(size=(f, n, 3))
-    q = Rotation.random(f * n, random_state=6).as_quat().reshape(f, n, 4)
-    s = rng.uniform(0.5, 2.0, size=(f, n, 3))
-    clip = Clip(Skeleton(tuple("abcdefg"), parents, t[0], q[0]), t, q, fps=24, scales=s)
+    f = 50
+    clip = _branching_clip(f, 5)
     monkeypatch.setenv(parallel.THREADS_VARIABLE, "1")
     pos_one, wq_one = clip.world()
     monkeypatch.setattr(parallel, "MIN_FRAMES", 1)
