@@ -164,3 +164,20 @@ def test_real_files_read_identically(data_dir, monkeypatch):
             h = parse_hierarchy(ts)
             header = parse_motion_header(ts)
         assert fast_rows.polars_rows(path, header.first_row_line, h.n_channels) is not None, path
+
+
+def test_a_polars_panic_falls_back_to_numpy(tmp_path, monkeypatch):
+    """polars reports its own bugs as PanicException, which is not an Exception."""
+    import polars as pl
+    panic = getattr(pl.exceptions, "PanicException", None)
+    if panic is None:
+        pytest.skip("this polars has no PanicException")
+    assert not issubclass(panic, Exception)
+    path = _write(tmp_path, "0 1 2 3 4 5 6 7 8\n" * 3)
+
+    def boom(*args, **kwargs):
+        raise panic("simulated panic")
+
+    monkeypatch.setattr(fast_rows, "_clean_table", boom)
+    assert fast_rows.polars_rows(path, FIRST_ROW_LINE, N_CHANNELS) is None
+    assert read_clip(path).n_frames == 3  # numpy read it

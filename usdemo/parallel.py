@@ -59,7 +59,8 @@ def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int |
 
     threads: at most this many (default :func:`thread_count`); ``n_frames``: the frames each
     item covers, when known: under :data:`MIN_FRAMES` everything runs in the calling thread.
-    Results keep the items' order; the first exception (in item order) is re-raised.
+    Results keep the items' order; the first exception (in item order) is re-raised once the
+    items already running have finished, and the items not yet started are cancelled.
     """
     items = list(items)
     count = min(len(items), thread_count() if threads is None else threads)
@@ -69,4 +70,9 @@ def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int |
         return [work(item) for item in items]
     with ThreadPoolExecutor(count, thread_name_prefix="usdemo-parallel") as pool:
         futures = [pool.submit(work, item) for item in items]
-        return [future.result() for future in futures]
+        try:
+            return [future.result() for future in futures]
+        except BaseException:  # an error or Ctrl-C: do not start the items still queued
+            for future in futures:
+                future.cancel()
+            raise

@@ -191,12 +191,16 @@ def mean_rotation(q: np.ndarray, axis: int = 0) -> np.ndarray:
 
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
-    """3x3 rotation matrices (..., 3, 3), column-vector convention; q is normalised first.
+    """3x3 rotation matrices (..., 3, 3), column-vector convention; q is normalised first, and
+    a zero quaternion is a ValueError (as in scipy).
 
     The standard closed form in numpy (what scipy's ``as_matrix`` computes): writing a layer
     needs it for the rest pose, and importing scipy.spatial for that costs 0.17 s of every
     ``usdemo convert``.
     """
+    q = np.asarray(q, dtype=np.float64)
+    if not np.all(np.einsum("...i,...i->...", q, q) > 0):
+        raise ValueError("found zero norm quaternions")
     x, y, z, w = np.moveaxis(normalize(q), -1, 0)
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z

@@ -86,11 +86,13 @@ def init_worker() -> None:
     """Process-pool initializer: Ctrl-C is the coordinator's to handle; SIGTERM unwinds cleanly.
 
     Unwinding (rather than dying) on SIGTERM lets ``atomic_output`` delete its temporary file.
-    usdemo.parallel threads are off in workers (``USDEMO_THREADS=1`` unless the user set it).
+    usdemo.parallel threads are off in workers (``USDEMO_THREADS=1``), and so are polars' own
+    (``POLARS_MAX_THREADS=1``), unless the user set them.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # the pool's processes already use the cores: no usdemo.parallel threads inside each
     os.environ.setdefault(parallel.THREADS_VARIABLE, "1")
+    os.environ.setdefault("POLARS_MAX_THREADS", "1")  # read before polars is first imported
 
     def _term(signum: int, frame: Any) -> None:
         if not _busy:

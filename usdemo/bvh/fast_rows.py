@@ -105,11 +105,19 @@ def polars_rows(path: str | os.PathLike, first_row_line: int, n_channels: int, *
     schema = {f"c{i}": pl.Float64 for i in range(n_channels)}
     if trailing_space:
         schema["trailing"] = pl.String
+    # polars reports a bug in itself as a PanicException, a BaseException: catch it too
+    failures = (Exception, getattr(pl.exceptions, "PanicException", Exception))
     try:
-        df = pl.read_csv(path, has_header=False, separator=" ", quote_char=None, skip_lines=skip,
-                         schema=schema, raise_if_empty=False)
-    except Exception:  # noqa: BLE001 - any refusal means "let numpy read it and explain"
+        return _clean_table(pl, path, skip, schema, n_channels, trailing_space)
+    except failures:  # any refusal means "let numpy read it and explain"
         return None
+
+
+def _clean_table(pl, path: Path, skip: int, schema: dict, n_channels: int,
+                 trailing_space: bool) -> np.ndarray | None:
+    """polars' table of the rows as float64 (F, n_channels), or None unless it is clean."""
+    df = pl.read_csv(path, has_header=False, separator=" ", quote_char=None, skip_lines=skip,
+                     schema=schema, raise_if_empty=False)
     nulls = df.null_count().row(0)
     blank_tail = nulls[0]
     if blank_tail:  # blank lines after the last row read as all-null rows: drop only those

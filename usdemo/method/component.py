@@ -91,8 +91,8 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
     ``clip.rotations[:, joints]`` if already taken. ``coordinates=False``: only the box is
     wanted, and sign, lat and lon are None. With the paper's min/max box (``box_trim`` 0) the
     box is then taken over sin(latitude) and tan(longitude), which increase with them, and
-    only its ends go through arcsin and arctan (the same box, without two inverse
-    trigonometric functions per frame and joint).
+    only its ends go through arcsin and arctan (the same box up to rounding, ~1e-16 rad,
+    without two inverse trigonometric functions per frame and joint).
     """
     f = features(clip, joints, dirs, rotations=rotations)
     rms_frame = np.sqrt(np.mean(f.theta ** 2, axis=0))

@@ -196,7 +196,7 @@ def longitude_slope(c: np.ndarray) -> np.ndarray:
     """tan(longitude) of folded coordinates (..., 3): c_e2 / c_e1 (+-inf on the e1 = 0 great
     circle, 0 at the poles). Increasing with the longitude, so a box over it is the box over
     the longitude, through arctan of its two ends."""
-    x, y = c[..., 0], c[..., 1]
+    x, y = np.abs(c[..., 0]), c[..., 1]  # abs: x >= 0 after folding, but may be -0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where((x == 0) & (y == 0), 0.0, y / x)
 

@@ -77,7 +77,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     else:
         out = np.empty((pts.n_frames, target.n_joints, 4))
         q = target.rotations
-        still = others[constant_joints(q[:, others])]  # End Sites: filled, not gathered
+        still = others[constant_joints(q)[others]]  # End Sites: filled, not gathered
         out[:, still] = q[0, still]
         moving = np.setdiff1d(others, still)
         if len(moving):

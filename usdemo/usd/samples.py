@@ -58,7 +58,8 @@ def _stack(values: list, attr: Usd.Attribute, times: np.ndarray, n: int, k: int)
     try:
         views = [memoryview(v) for v in values]
         fmt = views[0].format if views else ""
-        if views and all(m.format == fmt and m.nbytes == views[0].nbytes for m in views):
+        shape = (n,) if k == 1 else (n, k)  # a float[] of 3n values is not n float3s
+        if views and all(m.format == fmt and m.shape == shape for m in views):
             flat = np.frombuffer(b"".join(m.cast("B") for m in views), dtype=np.dtype(fmt))
             if flat.size == len(values) * n * k:
                 arr = flat.reshape(len(values), n, k)
