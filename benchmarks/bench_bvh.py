@@ -10,8 +10,9 @@ printed with 6 decimals: about 35 MB for 20,000 x 60) and prints one table, best
 - reading + forward kinematics of every frame (``clip.world()``),
 - ``usdemo convert`` to .usdc in-process, when that command exists,
 - peak traced memory of one read (tracemalloc), against the float64 size of the motion block,
-  and the growth of the peak resident set over one read in a fresh process (this counts what
-  tracemalloc cannot see: polars' own buffers and the file's pages it maps).
+  and the growth of the peak resident set over one read in a fresh process after one warm-up
+  read (this counts what tracemalloc cannot see: polars' own buffers and the file's pages it
+  maps; not the one-time imports and library pages).
 
 The rows are parsed by polars when the ``fast`` extra is installed (the table says which, and
 prints the numpy-only read beside it); ``USDEMO_BVH_PARSER=numpy`` forces numpy throughout.
@@ -127,7 +128,9 @@ def rss(field):
     with open("/proc/self/status") as f:
         return next(int(line.split()[1]) * 1024 for line in f if line.startswith(field))
 
-if sys.argv[2] == "read_clip":  # the first read's lazy imports are not the read's memory
+if sys.argv[2] == "read_clip":
+    # one warm-up read of a 5 MB file: the first read's lazy imports, polars' import and the
+    # pages of its library that a big parse touches (13 MB) are the process's, not the read's
     read_clip(sys.argv[4])
 base = rss("VmRSS:")
 result = read_clip(sys.argv[1]) if sys.argv[2] == "read_clip" else np.loadtxt(sys.argv[1], skiprows=int(sys.argv[3]))
@@ -145,7 +148,7 @@ def peak_rss_bytes(path: Path, what: str, skip: int, parser: str | None = None) 
         env["USDEMO_BVH_PARSER"] = parser
     small = path.with_name("rss-warm-up.bvh")
     if not small.exists():
-        generate_bvh(small, 10, 5)
+        generate_bvh(small, 2500, 60)  # over fast_rows.MIN_BYTES: polars is used and warmed
     out = subprocess.run([sys.executable, "-c", _RSS_SCRIPT, str(path), what, str(skip), str(small)],
                          capture_output=True, text=True, check=True, env=env)
     return int(out.stdout.strip())
