@@ -37,7 +37,9 @@ def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) 
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
         want = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
         raise UsdemoError(f"{name} has shape {arr.shape}, expected {want}")
-    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+    # the sum is finite when every element is (one fast reduction, no boolean temporary); a
+    # non-finite sum (or a finite overflow) is checked element by element
+    if arr.dtype.kind == "f" and not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise UsdemoError(f"{name} holds a non-finite value at index {tuple(int(i) for i in bad)}")
     arr.setflags(write=False)
