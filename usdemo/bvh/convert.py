@@ -26,6 +26,18 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _continue_signs(q: np.ndarray, before: np.ndarray | None) -> None:
+    """Flip, in place, the signs of a block of quaternions q (n, J, 4) so that each frame has a
+    non-negative dot with the previous one, starting from ``before`` (J, 4), the previous
+    block's last frame (None: the block's first frame keeps its sign)."""
+    dots = np.einsum("fji,fji->fj", q[1:], q[:-1])
+    flips = np.empty(q.shape[:2], dtype=bool)
+    flips[0] = False if before is None else np.einsum("ji,ji->j", q[0], before) < 0
+    np.less(dots, 0, out=flips[1:])
+    if flips.any():
+        q *= np.where(np.logical_xor.accumulate(flips, axis=0), -1.0, 1.0)[..., None]
+
+
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     """``index`` as a slice when it is a run of consecutive integers, else unchanged."""
     if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
@@ -71,6 +83,7 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
     rotations = np.empty((n_frames, n_joints, 4))
     # a group whose channels are one run of columns is read as a view, not gathered
     group_columns = {order: _as_slice(np.ravel(columns)) for order, (_, columns) in groups.items()}
+    group_joints = {order: _as_slice(np.asarray(joints)) for order, (joints, _) in groups.items()}
 
     def convert_span(start: int, stop: int) -> None:
         last: dict[str, np.ndarray] = {}
@@ -83,15 +96,12 @@ def joint_motion(h: Hierarchy, rows: np.ndarray, drop_end_sites: bool = False, *
                 tb[:, pos_joint, pos_axis] = rb[:, pos_col]
             if still:
                 rotations[f0:f1, still] = rot.IDENTITY
-            for order, (joints, columns) in groups.items():
+            for order, (joints, _) in groups.items():
                 q = euler_to_quat(order, rb[:, group_columns[order]].reshape(-1, len(order)))
                 q = q.reshape(f1 - f0, len(joints), 4)
-                if order in last:  # continue the sign from the previous block's last frame
-                    q = rot.make_continuous(np.concatenate([last[order][None], q]), axis=0)[1:]
-                else:
-                    q = rot.make_continuous(q, axis=0)
+                _continue_signs(q, last.get(order))
                 last[order] = q[-1]
-                rotations[f0:f1, joints] = q
+                rotations[f0:f1, group_joints[order]] = q
 
     spans = parallel.spans(n_frames)
     parallel.run(convert_span, spans)
