@@ -46,22 +46,23 @@ def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) 
     return arr
 
 
-def constant_joints(x: np.ndarray) -> np.ndarray:
+def constant_joints(x: np.ndarray, block: int = 1024) -> np.ndarray:
     """(J,) bool: which joints of a per-frame array (F, J, k) hold the same value at every frame.
 
     Joints that differ between the first two frames (nearly every moving joint) are settled by
-    those two frames alone; only the others are compared over the whole clip (a quarter of the
-    work of ``np.all(x == x[:1], axis=(0, 2))`` on a BVH whose End Sites are a quarter of its
-    joints).
+    those two frames alone; the rest are compared with frame 0 a block of frames at a time (no
+    gathered copy, no full-size boolean temporary), stopping once none is left.
     """
     x = np.asarray(x)
     if len(x) < 2:
         return np.ones(x.shape[1], dtype=bool)
-    maybe = np.flatnonzero(np.all(x[1] == x[0], axis=-1))
-    out = np.zeros(x.shape[1], dtype=bool)
-    if len(maybe):
-        out[maybe] = np.all(x[:, maybe] == x[:1, maybe], axis=(0, 2))
-    return out
+    flat = x.reshape(len(x), -1)  # (F, J*k): the reduction over frames runs along rows
+    same = flat[1] == flat[0]
+    for s in range(2, len(x), block):
+        if not same.any():
+            break
+        same &= np.logical_and.reduce(flat[s:s + block] == flat[0], axis=0)
+    return same.reshape(x.shape[1], -1).all(axis=-1)
 
 
 def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4) -> None:

@@ -6,6 +6,7 @@ import numpy as np
 
 from . import parallel
 from . import rotations as rot
+from .clip import constant_joints
 
 
 def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations: np.ndarray,
@@ -22,7 +23,9 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     """
     # Work joint-major: each joint's column over all frames is then one contiguous array, and
     # the per-joint products run at memory speed instead of gathering a stride per frame.
-    # Frames are independent: long clips run as spans of frames in threads.
+    # Frames are independent: long clips run as spans of frames in threads. Constant
+    # translations (every non-root bone of a BVH) are used as one vector, and a joint whose
+    # rotation is always the identity (an End Site) takes its parent's: no copies, no products.
     translations = np.asarray(translations, dtype=np.float64)
     rotations = np.asarray(rotations, dtype=np.float64)
     scales = None if scales is None else np.asarray(scales, dtype=np.float64)
@@ -30,20 +33,27 @@ def forward_kinematics(parents: np.ndarray, translations: np.ndarray, rotations:
     pos = np.empty((n_joints, n_frames, 3))
     wq = np.empty((n_joints, n_frames, 4))
     order = [int(p) for p in parents]
+    fixed_t = constant_joints(translations) if scales is None else np.zeros(n_joints, dtype=bool)
+    identity = constant_joints(rotations) & np.all(rotations[0] == rot.IDENTITY, axis=-1)
+    moving_t = np.flatnonzero(~fixed_t)
+    turning = np.flatnonzero(~identity)
+    row_t = {int(k): i for i, k in enumerate(moving_t)}
+    row_q = {int(k): i for i, k in enumerate(turning)}
 
     def span(a: int, b: int) -> None:
-        tj = np.ascontiguousarray(np.moveaxis(translations[a:b], 1, 0))
-        qj = np.ascontiguousarray(np.moveaxis(rotations[a:b], 1, 0))
+        tj = np.ascontiguousarray(np.moveaxis(translations[a:b, moving_t], 1, 0))
+        qj = np.ascontiguousarray(np.moveaxis(rotations[a:b, turning], 1, 0))
         sj = None if scales is None else np.ascontiguousarray(np.moveaxis(scales[a:b], 1, 0))
         ps, ws = pos[:, a:b], wq[:, a:b]
         for k, p in enumerate(order):
+            t = translations[0, k] if fixed_t[k] else tj[row_t[k]]
+            q = rot.IDENTITY if identity[k] else qj[row_q[k]]
             if p < 0:
-                ps[k] = tj[k]
-                ws[k] = qj[k]
+                ps[k] = t
+                ws[k] = q
                 continue
-            offset = tj[k] if sj is None else tj[k] * sj[p]
-            ps[k] = ps[p] + rot.rotate(ws[p], offset)
-            ws[k] = rot.compose_unit(ws[p], qj[k])
+            ps[k] = ps[p] + rot.rotate(ws[p], t if sj is None else t * sj[p])
+            ws[k] = ws[p] if identity[k] else rot.compose_unit(ws[p], q)
 
     parallel.run(span, parallel.spans(n_frames))
     return np.moveaxis(pos, 0, 1), np.moveaxis(wq, 0, 1)
