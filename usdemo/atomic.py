@@ -91,8 +91,10 @@ def _name_the_output(exc: UsdemoError, tmp: Path, out: Path) -> None:
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
     """Hex SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
     with open(path, "rb") as f:
+        if hasattr(hashlib, "file_digest"):  # Python 3.11+: reads into one reused buffer
+            return hashlib.file_digest(f, "sha256").hexdigest()
+        h = hashlib.sha256()
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
