@@ -87,7 +87,9 @@ def polars_rows(path: str | os.PathLike, first_row_line: int, n_channels: int, *
     """The motion rows (F, n_channels) float64 parsed by polars, or None to use numpy.
 
     first_row_line: the 1-based line after the ``Frame Time:`` line (as the header parser
-    reports it). min_bytes: the smallest file to use polars for (default :data:`MIN_BYTES`). The array is C-contiguous; values are not checked for finiteness here.
+    reports it). min_bytes: the smallest file to use polars for (default :data:`MIN_BYTES`).
+    The array is column-major (polars' layout, often without a copy); values are not checked
+    for finiteness here.
     """
     path = Path(path)
     if min_bytes is None:
@@ -133,5 +135,5 @@ def _clean_table(pl, path: Path, skip: int, schema: dict, n_channels: int,
         if df["trailing"].null_count() != df.height:
             return None  # a row with more fields than the first
         df = df.drop("trailing")
-    rows = df.to_numpy(order="c")
+    rows = df.to_numpy(order="fortran")  # polars' own column layout: no transposing copy
     return rows if rows.dtype == np.float64 else None

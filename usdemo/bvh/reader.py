@@ -154,7 +154,7 @@ def read_bvh(path: str | os.PathLike, options: Mapping[str, Any] | None = None) 
                                  "expected at least one channel", path=path,
                                  line=hierarchy.joints[0].line)
             rows = polars_rows(path, header.first_row_line, n_channels)
-            if rows is None or not np.isfinite(rows).all():
+            if rows is None or not np.isfinite(rows.sum()):  # NaN/inf: numpy finds and names it
                 rows = read_rows(text, n_channels, header, path)
     except _BinaryFile as exc:
         raise InputError("binary data (a NUL byte); expected a BVH text file", path=path,
