@@ -1,17 +1,18 @@
 """An optional faster parse of the MOTION rows with polars (the ``fast`` extra).
 
-polars' CSV reader parses the rows on every core, straight from the file: 0.07 s for the
-benchmark's 20,000 x 183 numbers against 0.21 s for ``np.loadtxt`` on 2 cores, with the same
-float64 bits (checked on all 258 BVH files of the shared data). It only splits on single spaces,
+polars' CSV reader parses the rows on every core, straight from the file: 0.07-0.14 s for the
+benchmark's 20,000 x 183 numbers against 0.19-0.24 s for ``np.loadtxt`` on 2 cores (on one core
+it is no faster), with the same float64 bits (checked on all 258 BVH files of the shared data). It only splits on single spaces,
 so it is used only where its answer cannot differ from numpy's: every other layout, and every
 malformed file, falls back to :func:`usdemo.bvh.motion.read_rows`, which also writes the errors.
 
 :func:`polars_rows` returns None ("use numpy") when polars is not installed, when
 ``USDEMO_BVH_PARSER=numpy`` is set, for files under :data:`MIN_BYTES`, when the header's line
 endings are ones polars would count differently (a lone CR), when the first row is not
-``n_channels`` single-space separated numbers, or when polars reports anything but a clean table: a parse error, a missing value (a short row,
-two spaces, a blank line between rows) or an extra field. Blank lines after the last row are
-dropped, as numpy drops them. The result is then exactly what numpy would have read.
+``n_channels`` single-space separated numbers, or when polars reports anything but a clean
+table: a parse error, a panic, a missing value (a short row, two spaces, a blank line between
+rows) or an extra field. Blank lines after the last row are dropped, as numpy drops them. The
+result is then exactly what numpy would have read.
 
 polars is imported on the first file big enough to use it; when this module imports it, it
 first sets ``_RJEM_MALLOC_CONF`` (if unset) so that polars' allocator returns freed memory at
