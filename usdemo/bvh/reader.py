@@ -16,8 +16,9 @@ see :func:`usdemo.bvh.motion.frame_rate_from_text`.
 The text is decoded as UTF-8 (an optional BOM skipped); a NUL byte stops the read as a binary
 file. The rows are parsed by polars when the ``fast`` extra is installed and the layout allows
 (:mod:`usdemo.bvh.fast_rows`), else by numpy (:mod:`usdemo.bvh.motion`); both give the same
-bits, and every error is numpy's path's. ``clip.source.sha256`` is computed in a thread beside the parse (it costs about a tenth of
-the parse and needs no Python). The input is opened read-only and never modified.
+bits, and every error message comes from numpy's path. ``clip.source.sha256`` is computed in a
+thread beside the parse (it costs about a tenth of the parse and needs no Python). The input is
+opened read-only and never modified.
 """
 from __future__ import annotations
 
