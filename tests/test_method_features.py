@@ -140,21 +140,30 @@ def test_left_cumprod_equals_the_sequential_product():
             np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)
 
 
-def test_swing_inverse_is_the_inverse_of_the_axis_angle_step():
-    """S_f^-1 from |v x w| and v . w (no trig) equals (axis, -theta) of eq. (1)-(2)."""
+def test_twist_half_angles_are_those_of_the_composed_twist():
+    """atan2(vec(R) . d, w(R)) of R = T_f^-1 T_f+1 is the half angle of W_f = T_f^-1 S_f^-1 T_f+1
+    (S_f the shortest swing from v_f to v_f+1), including zero-angle and half-turn swings."""
+    from usdemo.method import synthesis
     rng = np.random.default_rng(8)
-    v = rng.normal(size=(500, 3, 3))
-    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-    v[10:20] = v[9]  # steps of zero angle: the identity
-    v[30, 0] = -v[29, 0]  # half a turn: the axis is undefined, the identity too
-    theta, axis, defined, sin, cos = features._features(v)
-    got = features.swing_inverse(axis, sin, cos, defined)
-    want = quat.from_axis_angle(axis, -np.where(defined, theta, 0.0))
-    np.testing.assert_allclose(got, want, atol=1e-12)  # both have w >= 0: the same sign
-    assert np.allclose(got[~defined], [0, 0, 0, 1])
-    # the swing takes v_f to v_f+1
-    moved = rot.rotate(rot.inverse(got), v[:-1])
-    assert np.allclose(moved[defined], v[1:][defined], atol=1e-9)
+    n, k = 400, 3
+    d = rng.normal(size=(k, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    t = rot.make_continuous(Rotation.random(n * k, random_state=9).as_quat().reshape(n, k, 4))
+    t[10:20] = t[9]  # no motion: no swing, no twist
+    half_turn = Rotation.from_rotvec(np.pi * features._perpendicular(d)).as_quat()
+    t[31] = rot.compose_unit(t[30], half_turn)  # a half-turn swing between frames 30 and 31
+    v = features.joint_vectors(t, d)
+    theta, axis, defined = features.features_of_vectors(v)
+    s_inv = quat.from_axis_angle(axis, -np.where(defined, theta, 0.0))
+    w = rot.compose_unit(rot.inverse(t[:-1]), rot.compose_unit(s_inv, t[1:]))
+    want = np.arctan2(np.einsum("...i,...i->...", w[..., :3], d), w[..., 3])
+    got = synthesis.twist_half_angles(t[:-1], t[1:], d)
+    np.testing.assert_allclose(got[defined], want[defined], atol=1e-9)
+    np.testing.assert_allclose(got[10:19], 0.0, atol=1e-12)
+    assert not defined[30].all()  # the half turn: no axis, the step is left as it is
+    # where the swing is defined, W_f keeps d fixed: it is a twist
+    kept = rot.rotate(w, d[None])
+    np.testing.assert_allclose(kept[defined], np.broadcast_to(d, kept.shape)[defined], atol=1e-9)
 
 
 @pytest.mark.parametrize("block", [3, 7, 2048])

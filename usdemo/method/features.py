@@ -46,8 +46,6 @@ class Features:
     theta: (F-1, J) rotation amount, radians, >= 0.
     axis: (F-1, J, 3) unit rotation axes (parent's frame), 0 where undefined.
     defined: (F-1, J) bool, the axis is defined.
-    sin, cos: (F-1, J) |v_f x v_f+1| and v_f . v_f+1 (sin and cos of theta), which give the
-      swing's quaternion without trigonometry (:func:`swing_inverse`).
     """
 
     dirs: np.ndarray
@@ -55,8 +53,6 @@ class Features:
     theta: np.ndarray
     axis: np.ndarray
     defined: np.ndarray
-    sin: np.ndarray | None = None
-    cos: np.ndarray | None = None
 
 
 #: frames per block for elementwise work: one block's arrays (2048 frames x 16 joints x 4
@@ -80,28 +76,21 @@ def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     return out
 
 
-def _features(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """theta, unit axis, defined, |v_f x v_f+1|, v_f . v_f+1 of (F, J, 3) joint vectors, a block
-    of frames at a time."""
+def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined;
+    a block of frames at a time."""
     n = len(v) - 1
     shape = (max(n, 0),) + v.shape[1:-1]
-    theta, sin, cos = np.empty(shape), np.empty(shape), np.empty(shape)
+    theta = np.empty(shape)
     defined = np.empty(shape, dtype=bool)
     axis = np.empty(shape + (3,))
     for s, e in blocks(n):
         a, b = v[s:e], v[s + 1:e + 1]
         c = quat.cross(a, b)
-        sn = np.sqrt(np.einsum("...i,...i->...", c, c), out=sin[s:e])
-        cs = np.einsum("...i,...i->...", a, b, out=cos[s:e])
-        np.arctan2(sn, cs, out=theta[s:e])
+        sn = np.sqrt(np.einsum("...i,...i->...", c, c))
+        np.arctan2(sn, np.einsum("...i,...i->...", a, b), out=theta[s:e])
         ok = np.greater(sn, DEFINED, out=defined[s:e])
         np.multiply(c, np.divide(1.0, sn, out=np.zeros_like(sn), where=ok)[..., None], out=axis[s:e])
-    return theta, axis, defined, sin, cos
-
-
-def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined."""
-    theta, axis, defined, _, _ = _features(v)
     return theta, axis, defined
 
 
@@ -120,24 +109,8 @@ def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | No
         if rotations is None:
             q = q[:, joints]
     v = joint_vectors(q, dirs)
-    theta, axis, defined, sin, cos = _features(v)
-    return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined, sin=sin, cos=cos)
-
-
-def swing_inverse(axis: np.ndarray, sin: np.ndarray, cos: np.ndarray, defined: np.ndarray) -> np.ndarray:
-    """S_f^-1 (..., 4): the inverse of the shortest rotation taking v_f to v_f+1, from its unit
-    ``axis`` (..., 3), ``sin`` = |v_f x v_f+1| and ``cos`` = v_f . v_f+1 (...,).
-
-    From the unnormalised (v_f x v_f+1, 1 + v_f . v_f+1) = 2 cos(theta/2) (sin(theta/2) r,
-    cos(theta/2)): no sine or cosine to evaluate. The identity where the axis is undefined
-    (as eq. 6 leaves such a step).
-    """
-    w = np.where(defined, 1.0 + cos, 1.0)
-    n = np.sqrt(sin * sin + w * w)  # where undefined, axis is 0 and sin <= 1e-12: the identity
-    out = np.empty(axis.shape[:-1] + (4,))
-    np.multiply(axis, (-sin / n)[..., None], out=out[..., :3])
-    np.divide(w, n, out=out[..., 3])
-    return out
+    theta, axis, defined = features_of_vectors(v)
+    return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
 
 
 def _perpendicular(n: np.ndarray) -> np.ndarray:

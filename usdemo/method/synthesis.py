@@ -26,7 +26,8 @@ P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to 
 The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
 prefix product (a blocked scan of ~2 sqrt(F) vectorised steps,
 :func:`usdemo.method.quat.left_cumprod`), the right one a cumulative sum of twist angles about
-the fixed d. No loop over frames x joints: joints go 16 at a time (the groups in threads,
+the fixed d (the half angles from a swing-twist decomposition, :func:`twist_half_angles`).
+No loop over frames x joints: joints go 16 at a time (the groups in threads,
 :mod:`usdemo.parallel`), and elementwise work runs over blocks of 2048 frames (arrays in cache).
 
 Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
@@ -43,7 +44,7 @@ from ..clip import Clip, constant_joints
 from . import quat, timing
 from .component import CHUNK, measure
 from .directions import bone_directions
-from .features import blocks, from_lat_lon, swing_inverse
+from .features import blocks, from_lat_lon
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -138,12 +139,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
             scaled = from_lat_lon(lat_o, lon_o, m.frames)
             r_o[:, ~unchanged] = scaled[:, ~unchanged]
         s_o[s:e] = quat.from_axis_angle(r_o, a * sign * th)
-        # the target's twist steps W_f = T_f^-1 S_f^-1 T_f+1, as angles about d:
-        # w(W) = T_f . P and vec(W) . d = P . (T_f (d, 0)) with P = S_f^-1 T_f+1
-        p = rot.compose_unit(swing_inverse(axis[s:e], f.sin[s:e], f.cos[s:e], defined[s:e]), q_t[s + 1:e + 1])
-        td = rot.compose_unit(q_t[s:e], d0)
-        np.arctan2(np.einsum("...i,...i->...", p, td), np.einsum("...i,...i->...", p, q_t[s:e]),
-                   out=half_twist[s:e])
+        half_twist[s:e] = twist_half_angles(q_t[s:e], q_t[s + 1:e + 1], d)
     half = np.empty((n + 1, len(idx)))  # half the twist accumulated up to each frame
     half[0] = 0.0
     np.cumsum(half_twist, axis=0, out=half[1:])
@@ -156,6 +152,23 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
         h = half[s:e, :, None]
         np.add(np.cos(h) * o0, np.sin(h) * o0d, out=right[s:e])
     return s_o, right
+
+
+def twist_half_angles(t0: np.ndarray, t1: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Half the angle of each twist step W_f = T_f^-1 S_f^-1 T_f+1 about the bone direction d.
+
+    t0, t1: (n, K, 4) the target's rotations at frames f and f+1; d: (K, 3) unit directions.
+    Returns (n, K) radians. With R_f = T_f^-1 T_f+1 = S'_f W_f (S'_f = T_f^-1 S_f T_f is the
+    shortest rotation taking d to R_f d, so its vector part is perpendicular to d and its w is
+    >= 0), the swing-twist decomposition gives W_f's half angle as atan2(vec(R_f) . d, w(R_f)),
+    and vec(R_f) . d = w0 (v1 . d) - w1 (v0 . d) - v0 . (v1 x d): no product of quaternions.
+    Where the swing is half a turn (w(S') = 0) the angle is 0.
+    """
+    v0, w0 = t0[..., :3], t0[..., 3]
+    v1, w1 = t1[..., :3], t1[..., 3]
+    along = (w0 * np.einsum("...i,...i->...", v1, d) - w1 * np.einsum("...i,...i->...", v0, d)
+             - np.einsum("...i,...i->...", v0, quat.cross(v1, d)))
+    return np.arctan2(along, np.einsum("...i,...i->...", t0, t1))
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
