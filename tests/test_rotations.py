@@ -50,3 +50,17 @@ def test_mean_rotation_is_sign_robust():
     q[1] *= -1
     m = rot.mean_rotation(q)
     assert abs(Rotation.from_quat(m).magnitude() - 0.2) < 1e-6
+
+
+def test_sin_cos_from_one_tangent_matches_numpy():
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.uniform(-4 * np.pi, 4 * np.pi, 200_000), rng.uniform(-1e4, 1e4, 20_000),
+                        np.pi * np.arange(-9, 10, 2.0), np.pi * np.arange(-8, 9, 2.0),
+                        [0.0, -0.0, 1e-300, -1e-300, np.pi / 2, -np.pi / 2]])
+    s, c = rot.sin_cos(x)
+    np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=1e-15)
+    assert np.all(np.abs(s * s + c * c - 1.0) < 1e-15)
+    with np.errstate(invalid="ignore"):
+        s, c = rot.sin_cos(np.array([np.nan, np.inf]))
+    assert np.all(np.isnan(s)) and np.all(np.isnan(c))

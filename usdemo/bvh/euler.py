@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import rotations as rot
+
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
@@ -35,7 +37,7 @@ def _distinct3(order: str, half: np.ndarray) -> np.ndarray:
     """
     i, j, k = (_AXIS[a] for a in order)
     eps = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
-    s, c = np.sin(half), np.cos(half)
+    s, c = rot.sin_cos(half)
     s1, s2, s3 = s.T
     c1, c2, c3 = c.T
     c1c2, s1s2, s1c2, c1s2 = c1 * c2, s1 * s2, s1 * c2, c1 * s2
@@ -66,7 +68,7 @@ def euler_to_quat(order: str, angles_deg: np.ndarray) -> np.ndarray:
         if len(order) < 3:
             half = np.concatenate([half, np.zeros((len(half), 3 - len(order)))], axis=1)
         return _distinct3(full, half)
-    s, c = np.sin(half), np.cos(half)
+    s, c = rot.sin_cos(half)
     q = None
     for i, axis in enumerate(order):  # a repeated axis (e.g. "ZXZ"): the general product
         e = np.zeros((len(angles), 4))

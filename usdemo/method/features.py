@@ -176,6 +176,7 @@ def longitude_slope(c: np.ndarray) -> np.ndarray:
 
 def from_lat_lon(lat: np.ndarray, lon: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """Unit axes (F-1, J, 3) from latitude/longitude (F-1, J) in per-joint frames (J, 3, 3)."""
-    cl = np.cos(lat)
-    c = np.stack([cl * np.cos(lon), cl * np.sin(lon), np.sin(lat)], axis=-1)
+    s_lat, c_lat = rot.sin_cos(lat)
+    s_lon, c_lon = rot.sin_cos(lon)
+    c = np.stack([c_lat * c_lon, c_lat * s_lon, s_lat], axis=-1)
     return np.matmul(c.transpose(1, 0, 2), frames).transpose(1, 0, 2)

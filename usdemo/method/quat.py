@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rotations import IDENTITY, compose_unit, normalize
+from ..rotations import IDENTITY, compose_unit, normalize, sin_cos
 
 
 def log(q: np.ndarray) -> np.ndarray:
@@ -35,9 +35,8 @@ def exp(rv: np.ndarray) -> np.ndarray:
 
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions (..., 4) of rotations by ``angle`` (...,) radians about unit ``axis`` (..., 3)."""
-    half = 0.5 * np.asarray(angle, dtype=np.float64)
-    return np.concatenate([np.asarray(axis, float) * np.sin(half)[..., None], np.cos(half)[..., None]],
-                          axis=-1)
+    s, c = sin_cos(0.5 * np.asarray(angle, dtype=np.float64))
+    return np.concatenate([np.asarray(axis, float) * s[..., None], c[..., None]], axis=-1)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

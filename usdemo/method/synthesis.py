@@ -149,8 +149,8 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     o0d = rot.compose_unit(o0, d0)
     right = np.empty((n + 1, len(idx), 4))
     for s, e in blocks(n + 1):
-        h = half[s:e, :, None]
-        np.add(np.cos(h) * o0, np.sin(h) * o0d, out=right[s:e])
+        sin_h, cos_h = rot.sin_cos(half[s:e, :, None])
+        np.add(cos_h * o0, sin_h * o0d, out=right[s:e])
     return s_o, right
 
 
