@@ -112,8 +112,10 @@ def sin_cos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     sin x = 2u / (1 + u^2) and cos x = (1 - u^2) / (1 + u^2).
 
     Within 2 ulp of ``np.sin`` / ``np.cos`` (tests check 1e-15 over wide ranges, and x at odd
-    multiples of pi, where u is ~1e16), and half their cost: numpy's float64 sine and cosine
-    are scalar loops here, its tangent about twice as fast.
+    multiples of pi, where u is ~1e16). numpy's float64 sine and cosine are scalar loops that
+    slow down with the argument; for the pair, one tangent costs the same at |x| < 0.05 rad,
+    half at |x| ~ pi (BVH Euler angles) and a third at |x| ~ 30 (measured on 1M values). A
+    lone sine of a small angle is cheaper with ``np.sin``.
     """
     u = np.tan(0.5 * np.asarray(x, dtype=np.float64))
     u2 = u * u
