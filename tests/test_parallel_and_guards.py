@@ -53,22 +53,20 @@ def test_thread_count_reads_the_variable(monkeypatch):
     assert 1 <= parallel.thread_count() <= 4
 
 
-def test_pool_does_not_fork_a_process_with_native_threads(monkeypatch):
-    """polars (or any native pool) runs threads that ``threading`` does not see; a forked
-    worker would inherit their locks and hang."""
+def test_pool_does_not_fork_a_process_that_loaded_polars(monkeypatch):
+    """polars runs a native thread pool that ``threading`` does not see; a forked worker would
+    inherit its locks and hang. numpy (OpenBLAS) alone still allows a fork."""
     monkeypatch.setattr(executors.multiprocessing, "get_all_start_methods",
                         lambda: ["fork", "spawn", "forkserver"])
     monkeypatch.delitem(sys.modules, "pxr", raising=False)
     monkeypatch.delitem(sys.modules, "polars", raising=False)
     monkeypatch.setattr(executors.threading, "active_count", lambda: 1)
-    monkeypatch.setattr(executors, "_native_threads", lambda: 1)
-    assert executors.start_method() == "fork"
-    monkeypatch.setattr(executors, "_native_threads", lambda: 12)
-    assert executors.start_method() == "forkserver"
-    monkeypatch.setattr(executors, "_native_threads", lambda: 1)
+    assert "numpy" in sys.modules and executors.start_method() == "fork"
     monkeypatch.setitem(sys.modules, "polars", types.ModuleType("polars"))
     assert executors.start_method() == "forkserver"
-    assert executors._native_threads() >= 1  # the real count
+    monkeypatch.delitem(sys.modules, "polars")
+    monkeypatch.setitem(sys.modules, "pxr", types.ModuleType("pxr"))
+    assert executors.start_method() == "forkserver"
 
 
 def _float3_attribute():

@@ -112,24 +112,18 @@ class InProcess:
 
 
 def start_method() -> str:
-    """``fork`` when this process is single-threaded (no native thread pool either) and has not
-    loaded USD or polars (the ``usdemo batch`` coordinator only plans and hashes): workers start at once, sharing its imports. Otherwise
+    """``fork`` when this process is single-threaded and has not loaded USD or polars (the
+    ``usdemo batch`` coordinator only plans and hashes): workers start at once, sharing its imports. Otherwise
     (a process that runs USD or other threads, e.g. a test session or a DCC) ``forkserver``,
     whose workers fork from a clean, warm server; ``spawn`` where neither exists."""
     methods = multiprocessing.get_all_start_methods()
+    # polars runs a native thread pool that ``threading`` does not see and that does not survive
+    # a fork (a forked worker hangs on its first parse). numpy's OpenBLAS pool also runs from
+    # import on, but it re-initialises itself in a forked child, so it does not count.
     if ("fork" in methods and "pxr" not in sys.modules and "polars" not in sys.modules
-            and threading.active_count() == 1 and _native_threads() <= 1):
+            and threading.active_count() == 1):
         return "fork"
     return "forkserver" if "forkserver" in methods else "spawn"
-
-
-def _native_threads() -> int:
-    """Threads of this process as the OS counts them (native pools too, such as polars' or an
-    OpenMP runtime's, which ``threading`` does not see); 1 where that cannot be known."""
-    try:
-        return len(os.listdir("/proc/self/task"))
-    except OSError:
-        return 1
 
 
 def _pool_context(method: str) -> Any:
