@@ -349,21 +349,30 @@ def describe_names(names: Iterable[str], limit: int = 12) -> str:
     return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
 
+def _match_some(src: Sequence[str], dst: Clip, joint_map: JointMap | None, dst_role: str,
+                src_role: str, pair: str, src_label: str) -> Match:
+    """:func:`match_joints` of ``src`` to ``dst``'s joints with the map's ``dst_role`` entries;
+    an InputError naming ``dst``'s file when no joint matches (``pair``: who has none in common,
+    ``src_label``: how to call ``src`` in the message)."""
+    m = match_joints(src, dst.joints, joint_map.for_role(dst_role) if joint_map else None,
+                     map_path=joint_map.path if joint_map else None, dst_role=dst_role,
+                     src_role=src_role)
+    if not m.src:
+        raise InputError(
+            f"{pair} have no joint in common ({src_label}: {describe_names(src, 6)}; "
+            f"{dst_role}: {describe_names(dst.joints, 6)}); give a joint map with --joint-map",
+            path=dst.source.path)
+    return m
+
+
 def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None) -> tuple[Clip, Clip, Match]:
     """Neutral and emotional restricted to their common joints, named and ordered as the neutral's.
 
     Raises InputError when they share no joint, or when the shared joints form different
     hierarchies (a joint whose nearest shared ancestor differs between the two).
     """
-    mapping = joint_map.for_role("emotional") if joint_map else None
-    m = match_joints(neutral.joints, emotional.joints, mapping,
-                     map_path=joint_map.path if joint_map else None, dst_role="emotional",
-                     src_role="neutral clip")
-    if not m.src:
-        raise InputError(
-            "the neutral and emotional clips have no joint in common (neutral: "
-            f"{describe_names(neutral.joints, 6)}; emotional: {describe_names(emotional.joints, 6)}); "
-            "give a joint map with --joint-map", path=emotional.source.path)
+    m = _match_some(neutral.joints, emotional, joint_map, "emotional", "neutral clip",
+                    "the neutral and emotional clips", "neutral")
     # each matched joint's nearest matched ancestor, as a pair index (-1: none), in N and in E
     n_par = reduced_skeleton_parents(neutral.skeleton.parents, list(m.src))
     e_order = np.argsort(m.dst, kind="stable")  # E's p-th matched joint (in E's order) is pair e_order[p]
@@ -406,13 +415,5 @@ def _reorder(clip: Clip, order: np.ndarray, names: Sequence[str], parents: np.nd
 
 def match_target(component_joints: Sequence[str], target: Clip, joint_map: JointMap | None = None) -> Match:
     """Match a component's joints (neutral names) to a target clip's; InputError if none match."""
-    mapping = joint_map.for_role("target") if joint_map else None
-    m = match_joints(component_joints, target.joints, mapping,
-                     map_path=joint_map.path if joint_map else None, dst_role="target",
-                     src_role="emotion component")
-    if not m.src:
-        raise InputError(
-            "the emotion component and the target clip have no joint in common (component: "
-            f"{describe_names(component_joints, 6)}; target: {describe_names(target.joints, 6)}); "
-            "give a joint map with --joint-map", path=target.source.path)
-    return m
+    return _match_some(component_joints, target, joint_map, "target", "emotion component",
+                       "the emotion component and the target clip", "component")
