@@ -77,9 +77,14 @@ def _box(x: np.ndarray, use: np.ndarray, count: np.ndarray, trim: float) -> tupl
         masked[:, ~ok] = 0.0  # nanquantile warns on all-NaN columns
         lo, hi = np.nanquantile(masked, [trim, 1.0 - trim], axis=0)
     else:
-        lo = np.where(use, x, np.inf).min(axis=0, initial=np.inf)
-        hi = np.where(use, x, -np.inf).max(axis=0, initial=-np.inf)
+        lo, hi = _extent(x, use)
     return np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
+
+
+def _extent(x: np.ndarray, use: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column (min, max) of x (N, J) over rows where use; +inf, -inf where there are none."""
+    return (np.where(use, x, np.inf).min(axis=0, initial=np.inf),
+            np.where(use, x, -np.inf).max(axis=0, initial=-np.inf))
 
 
 def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
@@ -109,10 +114,10 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
         z_lo, t_lo, z_hi, t_hi = np.full(k, np.inf), np.full(k, np.inf), np.full(k, -np.inf), np.full(k, -np.inf)
         for s, e in blocks(len(use)):
             _, c = folded_coordinates(f.axis[s:e], frames)
-            u = use[s:e]
             for x, lo, hi in ((c[..., 2], z_lo, z_hi), (longitude_slope(c), t_lo, t_hi)):
-                np.minimum(lo, np.where(u, x, np.inf).min(axis=0, initial=np.inf), out=lo)
-                np.maximum(hi, np.where(u, x, -np.inf).max(axis=0, initial=-np.inf), out=hi)
+                block_lo, block_hi = _extent(x, use[s:e])
+                np.minimum(lo, block_lo, out=lo)
+                np.maximum(hi, block_hi, out=hi)
         ok = count > 0
         lat_lo, lat_hi = (np.where(ok, np.arcsin(np.clip(z, -1.0, 1.0)), 0.0) for z in (z_lo, z_hi))
         lon_lo, lon_hi = (np.where(ok, np.arctan(t), 0.0) for t in (t_lo, t_hi))

@@ -125,6 +125,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     b = np.where(has_box, b, 1.0)
     c = np.where(has_box, c, 1.0)
     unchanged = (b == 1.0) & (c == 1.0)  # exact when there is nothing to scale
+    scaled_axes = not np.all(unchanged)
     d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
     n = len(theta)
     s_o = np.empty((n, len(idx), 4))
@@ -133,7 +134,7 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
         th = np.where(defined[s:e], theta[s:e], 0.0)  # an undefined axis: no step (the identity)
         sign = m.sign[s:e]
         r_o = sign[..., None] * axis[s:e]
-        if not np.all(unchanged):
+        if scaled_axes:
             lat_o = np.clip(b * (m.lat[s:e] - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
             lon_o = c * (m.lon[s:e] - centre[:, 1]) + centre[:, 1]
             scaled = from_lat_lon(lat_o, lon_o, m.frames)
