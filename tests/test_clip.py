@@ -75,6 +75,21 @@ def test_clip_refuses_non_unit_nonfinite_and_mismatched():
         clip.replace(up_axis="X")
 
 
+@pytest.mark.parametrize("block", [1, 3, 2048])
+def test_unit_check_names_the_first_bad_quaternion_in_any_block(block):
+    from usdemo.clip import _check_unit
+    q = np.tile(rot.IDENTITY, (40, 7, 1))
+    q[2, 6] *= 1.0 + 2e-4 * (1 + 1e-9)  # just outside the tolerance
+    q[31, 2] = [0.6, 0, 0, 0.9]  # norm 1.08: a later one
+    with pytest.raises(UsdemoError, match=r"index \(2, 6\) .*norm 1.0002"):
+        _check_unit(q, "rotations", block=block)
+    q[2, 6] = [0, 0, 1e-5, 1.0 - 9e-5]  # inside it (norm 1 - 9e-5): passes
+    with pytest.raises(UsdemoError, match=r"index \(31, 2\)"):
+        _check_unit(q, "rotations", block=block)
+    q[31, 2] = rot.IDENTITY
+    _check_unit(q, "rotations", block=block)
+
+
 def test_clip_arrays_are_read_only():
     clip = chain()
     with pytest.raises(ValueError):

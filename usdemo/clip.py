@@ -65,12 +65,24 @@ def constant_joints(x: np.ndarray, block: int = 1024) -> np.ndarray:
     return same.reshape(x.shape[1], -1).all(axis=-1)
 
 
-def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4) -> None:
-    n = np.sqrt(np.einsum("...i,...i->...", q, q))  # no (..., 4) temporary, unlike linalg.norm
-    bad = np.abs(n - 1.0) > tol
-    if np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise UsdemoError(f"{name} at index {idx} is not a unit quaternion (norm {n[idx]:.6g})")
+def _check_unit(q: np.ndarray, name: str, tol: float = 1e-4, block: int = 2048) -> None:
+    """Raise unless every quaternion of q (..., 4) has a norm within ``tol`` of 1."""
+    flat = q.reshape(-1, 4) if q.size else q.reshape(0, 4)
+    lo, hi = (1.0 - tol) ** 2, (1.0 + tol) ** 2
+    rows = block * 64
+    # the squared norms' min and max, a cache-sized block at a time: no full-size temporaries;
+    # only a block outside [lo, hi] (or NaN) is looked at element by element
+    for s in range(0, len(flat), rows):
+        part = flat[s:s + rows]
+        n2 = np.einsum("ij,ij->i", part, part)
+        if n2.min() >= lo and n2.max() <= hi:
+            continue
+        n = np.sqrt(n2)
+        bad = np.abs(n - 1.0) > tol
+        if np.any(bad):
+            idx = np.unravel_index(s + int(np.argmax(bad)), q.shape[:-1])
+            idx = tuple(int(i) for i in idx)
+            raise UsdemoError(f"{name} at index {idx} is not a unit quaternion (norm {n[np.argmax(bad)]:.6g})")
 
 
 @dataclass(frozen=True, eq=False)

@@ -132,21 +132,25 @@ def normalize(q: np.ndarray) -> np.ndarray:
     return np.where(n > 0, q / np.where(n > 0, n, 1.0), IDENTITY)
 
 
-def make_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
+def make_continuous(q: np.ndarray, axis: int = 0, *, in_place: bool = False) -> np.ndarray:
     """Flip quaternion signs along ``axis`` (frames) so consecutive ones have a non-negative dot.
 
     q and -q are the same rotation; statistics and interpolation need a continuous sign.
-    The first frame keeps its sign (w >= 0 is never forced).
+    The first frame keeps its sign (w >= 0 is never forced). ``in_place``: flip ``q`` itself (a
+    writable float64 array, e.g. a buffer the caller owns) and return it, instead of a copy.
     """
-    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+    q = np.moveaxis(q if in_place else np.asarray(q, dtype=np.float64), axis, 0)
     if q.shape[0] < 2:
-        return np.moveaxis(q.copy(), 0, axis)
+        return np.moveaxis(q if in_place else q.copy(), 0, axis)
     dots = np.einsum("...i,...i->...", q[1:], q[:-1])  # no (F-1, ..., 4) product temporary
     flips = dots < 0
     if not flips.any():  # already continuous (e.g. read back from a layer usdemo wrote)
-        return np.moveaxis(q.copy(), 0, axis)
+        return np.moveaxis(q if in_place else q.copy(), 0, axis)
     step = np.where(flips, -1.0, 1.0)
     sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
+    if in_place:
+        q *= sign[..., None]
+        return np.moveaxis(q, 0, axis)
     return np.moveaxis(q * sign[..., None], 0, axis)
 
 

@@ -50,9 +50,12 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int = 1024) -> np.ndarray:
+def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int = 1024,
+                 out: np.ndarray | None = None) -> np.ndarray:
     """Inclusive left-multiplying prefix product along axis 0: ``out[k] = q[k] q[k-1] ... q[0]``,
-    times ``right[k]`` on the right when given (``right``: the shape of q).
+    times ``right[k]`` on the right when given (``right``: the shape of q). ``out``: a float64
+    array of q's shape to write into (a view will do, and ``right`` itself: each block of it is
+    read before it is written), returned.
 
     q: (N, ..., 4). A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one
     pass scans inside every block at once (sqrt(N) vectorised steps over blocks x joints), a
@@ -65,24 +68,32 @@ def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int =
     q = np.asarray(q, dtype=np.float64)
     n = q.shape[0]
     if n <= 1:
-        return q.copy() if right is None else normalize(compose_unit(q, right))
+        result = q if right is None else normalize(compose_unit(q, right))
+        if out is None:
+            return result.copy() if right is None else result
+        out[...] = result
+        return out
     k = max(1, int(np.ceil(np.sqrt(n))))
     nb = -(-n // k)
     pad = nb * k - n
     rest = q.shape[1:]
-    blocks = np.concatenate([q, np.broadcast_to(IDENTITY, (pad,) + rest)], axis=0) if pad else q
-    # (k, nb, ...): position in block first, so every step of the inner scan is contiguous
-    blocks = np.ascontiguousarray(blocks.reshape((nb, k) + rest).swapaxes(0, 1))
-    inner = np.empty_like(blocks)
-    inner[0] = blocks[0]
-    for i in range(1, k):  # scan within every block at once
-        inner[i] = compose_unit(blocks[i], inner[i - 1])
+    # (k, nb, ...): position in block first, so every step of the inner scan is contiguous;
+    # frame b * k + i at [i, b], the padding after the last frame the identity
+    inner = np.empty((k, nb) + rest)
+    by_frame = inner.swapaxes(0, 1)  # (nb, k, ...): frame b * k + i at [b, i]
+    full = n // k
+    by_frame[:full] = q[:full * k].reshape((full, k) + rest)
+    if pad:
+        by_frame[full, :k - pad] = q[full * k:]
+        by_frame[full, k - pad:] = IDENTITY
+    for i in range(1, k):  # scan within every block at once, in place
+        inner[i] = compose_unit(inner[i], inner[i - 1])
     carry = np.empty((nb,) + rest)  # product of all steps before block b: a scan of block totals
     carry[0] = IDENTITY
     if nb > 1:
         carry[1:] = left_cumprod(inner[-1, :-1])
-    by_frame = inner.swapaxes(0, 1)  # (nb, k, ...): frame b * k + i at [b, i]
-    out = np.empty((n,) + rest)
+    if out is None:
+        out = np.empty((n,) + rest)
     rows = max(1, block // k)  # block rows of k frames each
     for b0 in range(0, nb, rows):
         b1 = min(nb, b0 + rows)

@@ -78,9 +78,10 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     else:
         out = np.empty((pts.n_frames, target.n_joints, 4))
         q = target.rotations
-        still = others[constant_joints(q)[others]]  # End Sites: filled, not gathered
-        out[:, still] = q[0, still]
-        moving = np.setdiff1d(others, still)
+        still = constant_joints(q)
+        still[idx] = False  # End Sites: filled, not gathered
+        timing.hold_first(out, q, still)  # the joints not held are all written below
+        moving = np.setdiff1d(others, np.flatnonzero(still))
         if len(moving):
             out[:, moving] = timing.resample_rotations(q[:, moving], pts)
     if not len(idx):
@@ -93,13 +94,13 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
         s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
-        o = np.empty_like(right)
+        o = right  # O_0 R_n is read frame by frame as O_n is written over it
         o[0] = rot.normalize(right[0])
-        o[1:] = quat.left_cumprod(s_o, right[1:])  # normalised
+        quat.left_cumprod(s_o, right[1:], out=o[1:])  # normalised
         if window:
             o = contain_drift(o, target.rotations[:, idx[part]], offset[part], window)
-        o = rot.make_continuous(o, axis=0)
-        out[:, idx[part]] = o if pts is None else timing.resample_rotations(o, pts, threads=1)
+        o = rot.make_continuous(o, axis=0, in_place=True)
+        out[:, idx[part]] = o if pts is None else timing.slerp_into(np.empty((pts.n_frames,) + o.shape[1:]), o, pts)
 
     parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
     parallel.map_in_threads(rebuild, parts, n_frames=n_frames)
