@@ -190,3 +190,43 @@ def test_captures_from_threads_leave_stderr_working(tmp_path, capfd):
     import os
     os.write(2, b"still here\n")
     assert "still here" in capfd.readouterr().err
+
+
+def test_a_file_rewritten_while_its_layer_is_in_memory_is_read_fresh(tmp_path):
+    from pxr import Sdf
+    path = skel_file(tmp_path)
+    held = Sdf.Layer.FindOrOpen(str(path))  # a host application keeping the layer alive
+    assert usdemo.read_clip(path).n_frames == 2
+    three = "{ 1: [(1,0,0,0), (1,0,0,0)], 2: [(0,1,0,0), (1,0,0,0)], 3: [(0,0,1,0), (1,0,0,0)] }"
+    skel_file(tmp_path, rotations=three)  # same path, new content
+    assert usdemo.read_clip(path).n_frames == 3
+    assert held is not None
+
+
+def test_reading_an_unchanged_file_does_not_reload_its_layer(tmp_path, monkeypatch):
+    """Reloading a layer while another thread's stage reads it crashes USD: only a file changed
+    since usdemo opened it is reloaded."""
+    from pxr import Sdf
+    from usdemo.usd import opening
+    path = skel_file(tmp_path)
+    held = Sdf.Layer.FindOrOpen(str(path))
+    usdemo.read_clip(path)
+    reloads = []
+    real_find = Sdf.Layer.Find
+
+    class Spy:
+        def __init__(self, layer):
+            self._layer, self.dirty = layer, layer.dirty
+
+        def Reload(self):
+            reloads.append(1)
+            return self._layer.Reload()
+
+    monkeypatch.setattr(opening.Sdf.Layer, "Find", lambda p: Spy(real_find(p)))
+    for _ in range(3):
+        usdemo.read_clip(path)
+    assert reloads == []
+    skel_file(tmp_path, rotations=GOOD_R.replace("(0,1,0,0)", "(0,0,1,0)"))
+    usdemo.read_clip(path)
+    assert reloads == [1]
+    assert held is not None

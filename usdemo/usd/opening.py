@@ -69,12 +69,28 @@ def usd_diagnostics(lines: list[str]) -> list[str]:
     return out
 
 
+#: (mtime_ns, size, inode) of each file as usdemo last opened it, by real path
+_OPENED: dict[str, tuple[int, int, int]] = {}
+
+
+def _file_signature(path: Path) -> tuple[int, int, int] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size, st.st_ino
+
+
 def _refresh_cached_layer(path: Path) -> None:
     # Sdf keeps layers that are still referenced somewhere in memory; a file rewritten on disk
-    # since then must not be read stale.
+    # since then must not be read stale. Only a file that changed since usdemo last opened it
+    # (or that usdemo has not opened) is reloaded: reloading a layer that another thread's
+    # stage is reading from crashes USD (MemoryError, or a segfault).
     layer = Sdf.Layer.Find(os.fspath(path))
     if layer is not None and not layer.dirty:
-        layer.Reload()
+        sig = _file_signature(path)
+        if sig is None or _OPENED.get(os.path.realpath(path)) != sig:
+            layer.Reload()
 
 
 def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
@@ -88,6 +104,7 @@ def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
     with captured_stderr() as noise:
         try:
             _refresh_cached_layer(p)
+            signature = _file_signature(p)  # taken before the read: a later rewrite is seen
             stage = Usd.Stage.Open(os.fspath(p), Usd.Stage.LoadAll)
         except Tf.ErrorException as exc:
             stage = None
@@ -102,6 +119,9 @@ def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
         raise InputError(f"cannot open as USD: {msg}", path=p, line=line, column=col)
     if stage is None:
         raise InputError("cannot open as USD", path=p)
+    if signature is not None:
+        with _CAPTURE_LOCK:
+            _OPENED[os.path.realpath(p)] = signature
     return stage, noise, p
 
 
