@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from usdemo import component_major as cm
 from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
 from usdemo.method import component, directions, features, quat, timing
@@ -78,8 +79,9 @@ def test_features_of_a_hinge_are_the_angle_steps_about_the_hinge_axis():
     np.testing.assert_allclose(f.theta[:, 1], np.abs(np.diff(a)), atol=1e-12)
     ok = f.defined[:, 1]
     # axis = v_f x v_f+1 = sign(da) * Z
-    np.testing.assert_allclose(f.axis[ok, 1], np.sign(np.diff(a))[ok, None] * np.array([0, 0, 1.0]), atol=1e-9)
-    assert not f.defined[:, 0].any() and np.all(f.axis[:, 0] == 0)  # the static root: masked, no NaN
+    assert f.axis.shape == (3, 49, 2) and f.v.shape == (3, 50, 2)  # component-major
+    np.testing.assert_allclose(f.axis[:, ok, 1].T, np.sign(np.diff(a))[ok, None] * np.array([0, 0, 1.0]), atol=1e-9)
+    assert not f.defined[:, 0].any() and np.all(f.axis[:, :, 0] == 0)  # the static root: masked, no NaN
 
 
 def test_small_angles_keep_their_precision():
@@ -94,6 +96,7 @@ def test_folding_puts_a_back_and_forth_swing_in_one_hemisphere():
     axes = np.array([[[0, 0, 1.0]], [[0, 0, -1.0]], [[0.1, 0, 0.995]], [[-0.1, 0, -0.995]]])
     axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
     v = np.tile(np.array([[0.0, 1.0, 0.0]]), (5, 1, 1))
+    axes, v = cm.gather(axes), cm.gather(v)  # (3, frames, joints)
     frames = features.axis_frames(v, axes, np.ones((4, 1), bool))
     np.testing.assert_allclose(frames[0, 2], [0, 1, 0])  # pole = the bone
     sign, lat, lon = features.lat_lon(axes, frames)
@@ -102,7 +105,7 @@ def test_folding_puts_a_back_and_forth_swing_in_one_hemisphere():
     # an axis and its negative get the same coordinates once folded
     assert lon[0, 0] == pytest.approx(lon[1, 0]) and lon[2, 0] == pytest.approx(lon[3, 0])
     back = features.from_lat_lon(lat, lon, frames)
-    np.testing.assert_allclose(back, sign[..., None] * axes, atol=1e-12)
+    np.testing.assert_allclose(back, sign * axes, atol=1e-12)
 
 
 def test_guarded_ratio_floors_clamps_and_reports():
@@ -131,11 +134,12 @@ def test_left_cumprod_equals_the_sequential_product():
         ref[0] = q[0]
         for i in range(1, n):
             ref[i] = (Rotation.from_quat(q[i]) * Rotation.from_quat(ref[i - 1])).as_quat()
-        assert np.all(rot.angle_between(quat.left_cumprod(q), ref) < 1e-7)
+        scan = np.moveaxis(quat.left_cumprod(cm.gather(q)), 0, -1)  # component-major in and out
+        assert np.all(rot.angle_between(scan, ref) < 1e-7)
         right = Rotation.random(n * 2, random_state=5).as_quat().reshape(n, 2, 4)
         want = rot.compose_unit(ref, right)
         for block in (1, 5, 1024):  # the join runs in blocks of output frames: any size is exact
-            got = quat.left_cumprod(q, right, block=block)
+            got = np.moveaxis(quat.left_cumprod(cm.gather(q), cm.gather(right), block=block), 0, -1)
             assert np.all(rot.angle_between(got, want) < 1e-7)
             np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)
 
@@ -157,7 +161,8 @@ def test_twist_half_angles_are_those_of_the_composed_twist():
     s_inv = quat.from_axis_angle(axis, -np.where(defined, theta, 0.0))
     w = rot.compose_unit(rot.inverse(t[:-1]), rot.compose_unit(s_inv, t[1:]))
     want = np.arctan2(np.einsum("...i,...i->...", w[..., :3], d), w[..., 3])
-    got = synthesis.twist_half_angles(t[:-1], t[1:], d)
+    tc = cm.gather(t)
+    got = synthesis.twist_half_angles(tc[:, :-1], tc[:, 1:], d.T[:, None])
     np.testing.assert_allclose(got[defined], want[defined], atol=1e-9)
     np.testing.assert_allclose(got[10:19], 0.0, atol=1e-12)
     assert not defined[30].all()  # the half turn: no axis, the step is left as it is

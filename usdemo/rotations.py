@@ -17,6 +17,10 @@ import numpy as np
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
+from . import component_major as cm
+from .component_major import continuity_signs, slerp_weights
+from .component_major import sin_cos  # noqa: F401  (re-exported: the name callers use)
+
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
@@ -57,13 +61,9 @@ def compose_unit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
     The hot path of forward kinematics, where every input comes from a validated Clip.
     """
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)), dtype=np.result_type(a, b))
-    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by  # written in place: no np.stack copy
-    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
-    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
-    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    a, b = np.asarray(a), np.asarray(b)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
+    cm.compose(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0), out=np.moveaxis(out, -1, 0))
     return out
 
 
@@ -78,20 +78,15 @@ def inverse(q: np.ndarray) -> np.ndarray:
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4), broadcast over leading axes.
 
-    Closed form ``v + w t + u x t`` with ``u = q.xyz``, ``t = 2 u x v``: the same result as
-    ``Rotation.apply`` (to rounding), without building a Rotation object per call, which
-    dominated forward kinematics.
+    Closed form ``v + w t + u x t`` with ``u = q.xyz``, ``t = 2 u x v``
+    (:func:`usdemo.component_major.rotate`): the same result as ``Rotation.apply`` (to
+    rounding), without building a Rotation object per call, which dominated forward kinematics.
     """
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    ux, uy, uz, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
-    tx = 2.0 * (uy * vz - uz * vy)
-    ty = 2.0 * (uz * vx - ux * vz)
-    tz = 2.0 * (ux * vy - uy * vx)
-    return np.stack([vx + w * tx + (uy * tz - uz * ty),
-                     vy + w * ty + (uz * tx - ux * tz),
-                     vz + w * tz + (ux * ty - uy * tx)], axis=-1)
+    out = np.empty(np.broadcast_shapes(q.shape[:-1], v.shape[:-1]) + (3,))
+    cm.rotate(np.moveaxis(q, -1, 0), np.moveaxis(v, -1, 0), out=np.moveaxis(out, -1, 0))
+    return out
 
 
 def from_euler(order: str, angles_deg: np.ndarray) -> np.ndarray:
@@ -105,22 +100,6 @@ def to_euler(order: str, q: np.ndarray) -> np.ndarray:
     """Intrinsic Euler angles in degrees (..., 3) in ``order``, from quaternions (..., 4)."""
     flat, shape = _flat(q)
     return _scipy_rotation().from_quat(flat).as_euler(order.upper(), degrees=True).reshape(shape + (3,))
-
-
-def sin_cos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(sin x, cos x) of radians, elementwise, from one tangent: with u = tan(x/2),
-    sin x = 2u / (1 + u^2) and cos x = (1 - u^2) / (1 + u^2).
-
-    Within 2 ulp of ``np.sin`` / ``np.cos`` (tests check 1e-15 over wide ranges, and x at odd
-    multiples of pi, where u is ~1e16). numpy's float64 sine and cosine are scalar loops that
-    slow down with the argument; for the pair, one tangent costs the same at |x| < 0.05 rad,
-    half at |x| ~ pi (BVH Euler angles) and a third at |x| ~ 30 (measured on 1M values). A
-    lone sine of a small angle is cheaper with ``np.sin``.
-    """
-    u = np.tan(0.5 * np.asarray(x, dtype=np.float64))
-    u2 = u * u
-    inv = 1.0 / (1.0 + u2)
-    return 2.0 * u * inv, (1.0 - u2) * inv
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
@@ -143,11 +122,9 @@ def make_continuous(q: np.ndarray, axis: int = 0, *, in_place: bool = False) -> 
     if q.shape[0] < 2:
         return np.moveaxis(q if in_place else q.copy(), 0, axis)
     dots = np.einsum("...i,...i->...", q[1:], q[:-1])  # no (F-1, ..., 4) product temporary
-    flips = dots < 0
-    if not flips.any():  # already continuous (e.g. read back from a layer usdemo wrote)
+    sign = continuity_signs(dots)
+    if sign is None:  # already continuous (e.g. read back from a layer usdemo wrote)
         return np.moveaxis(q if in_place else q.copy(), 0, axis)
-    step = np.where(flips, -1.0, 1.0)
-    sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
     if in_place:
         q *= sign[..., None]
         return np.moveaxis(q, 0, axis)
@@ -178,14 +155,7 @@ def slerp_unit(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
-    dot = np.einsum("...i,...i->...", q0, q1)
-    omega = np.arccos(np.minimum(np.abs(dot), 1.0))
-    sin = np.sin(omega)
-    small = sin < 1e-6
-    inv = np.divide(1.0, sin, out=np.zeros_like(sin), where=~small)
-    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) * inv)
-    w1 = np.where(small, t, np.sin(t * omega) * inv)
-    np.negative(w1, out=w1, where=dot < 0)  # the short way: -q1 is the same rotation
+    w0, w1 = slerp_weights(np.einsum("...i,...i->...", q0, q1), t)
     out = q0 * w0[..., None]
     out += q1 * w1[..., None]
     return normalize(out)

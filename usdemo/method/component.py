@@ -93,7 +93,7 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
     """Eq. (1)-(2) and (4) for ``clip`` (all joints, or the indices ``joints``), with eq. (5)'s box.
 
     ``dirs``: the clip's (J, 3) joint-vector directions if already known; ``rotations``:
-    ``clip.rotations[:, joints]`` if already taken. ``coordinates=False``: only the box is
+    those joints' rotations, component-major (4, F, K), if already gathered. ``coordinates=False``: only the box is
     wanted, and sign, lat and lon are None. With the paper's min/max box (``box_trim`` 0) the
     box is then taken over sin(latitude) and tan(longitude), which increase with them, and
     only its ends go through arcsin and arctan (the same box up to rounding, ~1e-16 rad,
@@ -113,8 +113,8 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
         k = len(count)
         z_lo, t_lo, z_hi, t_hi = np.full(k, np.inf), np.full(k, np.inf), np.full(k, -np.inf), np.full(k, -np.inf)
         for s, e in blocks(len(use)):
-            _, c = folded_coordinates(f.axis[s:e], frames)
-            for x, lo, hi in ((c[..., 2], z_lo, z_hi), (longitude_slope(c), t_lo, t_hi)):
+            _, c = folded_coordinates(f.axis[:, s:e], frames)
+            for x, lo, hi in ((c[2], z_lo, z_hi), (longitude_slope(c), t_lo, t_hi)):
                 block_lo, block_hi = _extent(x, use[s:e])
                 np.minimum(lo, block_lo, out=lo)
                 np.maximum(hi, block_hi, out=hi)

@@ -20,7 +20,9 @@ back and forth flips r every half cycle; unfolded, the two halves would sit at o
 of the sphere and the "bounding box" would span it). Then
   latitude  phi = asin(r . pole)            in [-pi/2, pi/2]
   longitude psi = atan2(r . e2, r . e1)     in [-pi/2, pi/2]: no wrap-around by construction.
-Shapes: F frames, J joints; features have F-1 entries.
+Shapes: F frames, J joints; features have F-1 entries. Vectors are component-major,
+(3, F, J) (:mod:`usdemo.component_major`: every elementwise step over contiguous planes); the
+joint_vectors and features_of_vectors wrappers take and give the interleaved (F, J, 3).
 """
 from __future__ import annotations
 
@@ -28,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import component_major as cm
 from .. import rotations as rot
 from ..clip import Clip
-from . import quat
 from .directions import bone_directions
 
 #: |v_f x v_f+1| below this leaves the axis undefined (theta ~ 0 or ~ pi)
@@ -39,12 +41,12 @@ DEFINED = 1e-12
 
 @dataclass(frozen=True)
 class Features:
-    """Eq. (1)-(2) for every joint and pair of consecutive frames.
+    """Eq. (1)-(2) for every joint and pair of consecutive frames, component-major.
 
     dirs: (J, 3) joint-vector direction in each joint's own frame.
-    v: (F, J, 3) unit joint vectors in the parent's frame.
+    v: (3, F, J) unit joint vectors in the parent's frame.
     theta: (F-1, J) rotation amount, radians, >= 0.
-    axis: (F-1, J, 3) unit rotation axes (parent's frame), 0 where undefined.
+    axis: (3, F-1, J) unit rotation axes (parent's frame), 0 where undefined.
     defined: (F-1, J) bool, the axis is defined.
     """
 
@@ -67,31 +69,43 @@ def blocks(n: int, block: int = BLOCK) -> list[tuple[int, int]]:
     return [(s, min(n, s + block)) for s in range(0, n, block)]
 
 
-def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
-    out = np.empty(rotations.shape[:-1] + (3,))
-    for s, e in blocks(len(rotations)):
-        v = rot.rotate(rotations[s:e], dirs[None])
-        np.divide(v, np.sqrt(np.einsum("...i,...i->...", v, v))[..., None], out=out[s:e])
+def vectors_cm(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """v = R d: (4, F, J) component-major local rotations, (J, 3) directions -> (3, F, J) unit."""
+    out = np.empty((3,) + rotations.shape[1:])
+    d = dirs.T[:, None, :]  # (3, 1, J)
+    for s, e in blocks(rotations.shape[1]):
+        v = cm.rotate(rotations[:, s:e], d, out=out[:, s:e])
+        v /= np.sqrt(cm.dot(v, v))
     return out
 
 
-def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined;
+def steps_cm(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (1)-(2) from joint vectors (3, F, J): theta (F-1, J), unit axis (3, F-1, J), defined;
     a block of frames at a time."""
-    n = len(v) - 1
-    shape = (max(n, 0),) + v.shape[1:-1]
+    n = v.shape[1] - 1
+    shape = (max(n, 0),) + v.shape[2:]
     theta = np.empty(shape)
     defined = np.empty(shape, dtype=bool)
-    axis = np.empty(shape + (3,))
+    axis = np.empty((3,) + shape)
     for s, e in blocks(n):
-        a, b = v[s:e], v[s + 1:e + 1]
-        c = quat.cross(a, b)
-        sn = np.sqrt(np.einsum("...i,...i->...", c, c))
-        np.arctan2(sn, np.einsum("...i,...i->...", a, b), out=theta[s:e])
+        a, b = v[:, s:e], v[:, s + 1:e + 1]
+        c = cm.cross(a, b)
+        sn = np.sqrt(cm.dot(c, c))
+        np.arctan2(sn, cm.dot(a, b), out=theta[s:e])
         ok = np.greater(sn, DEFINED, out=defined[s:e])
-        np.multiply(c, np.divide(1.0, sn, out=np.zeros_like(sn), where=ok)[..., None], out=axis[s:e])
+        np.multiply(c, np.divide(1.0, sn, out=np.zeros_like(sn), where=ok), out=axis[:, s:e])
     return theta, axis, defined
+
+
+def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
+    return np.moveaxis(vectors_cm(cm.gather(rotations), np.asarray(dirs, dtype=np.float64)), 0, -1)
+
+
+def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (1)-(2) from joint vectors (F, J, 3): theta (F-1, J), unit axis (F-1, J, 3), defined."""
+    theta, axis, defined = steps_cm(cm.gather(v))
+    return theta, np.moveaxis(axis, 0, -1), defined
 
 
 def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | None = None, *,
@@ -99,17 +113,16 @@ def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | No
     """The features of ``clip``'s joints (all, or the indices ``joints`` (K,), in that order).
 
     ``dirs``: the clip's (J, 3) joint-vector directions if already known (else computed);
-    ``rotations``: ``clip.rotations[:, joints]`` if the caller already has it.
+    ``rotations``: those joints' rotations, component-major (4, F, K), if the caller already
+    gathered them (:func:`usdemo.component_major.gather`).
     """
     if dirs is None:
         dirs, _ = bone_directions(clip)
-    q = clip.rotations if rotations is None else rotations
     if joints is not None:
         dirs = dirs[joints]
-        if rotations is None:
-            q = q[:, joints]
-    v = joint_vectors(q, dirs)
-    theta, axis, defined = features_of_vectors(v)
+    q = cm.gather(clip.rotations, joints) if rotations is None else rotations
+    v = vectors_cm(q, dirs)
+    theta, axis, defined = steps_cm(v)
     return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
 
 
@@ -123,18 +136,20 @@ def _perpendicular(n: np.ndarray) -> np.ndarray:
 def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
     """Per-joint latitude/longitude frames (J, 3, 3): rows e1, e2, pole.
 
-    v: (F, J, 3) joint vectors; axis: (F-1, J, 3) unit axes; use: (F-1, J) which axes count.
+    v: (3, F, J) joint vectors; axis: (3, F-1, J) unit axes; use: (F-1, J) which axes count.
+    e1 is the principal direction of the used axes projected on the pole's great circle: of
+    P S P, with S = sum r r^T over them and P = I - pole pole^T the projection.
     """
-    pole = v.mean(axis=0)
+    pole = v.mean(axis=1).T  # (J, 3)
     n = np.linalg.norm(pole, axis=-1)
-    pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-300)[:, None], v[0])  # bone spins round
+    pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-300)[:, None], v[:, 0].T)  # bone spins round
     scatter = np.zeros((len(pole), 3, 3))
-    for s, e in blocks(len(axis)):
-        a = axis[s:e]
-        along = a[..., 0] * pole[:, 0] + a[..., 1] * pole[:, 1] + a[..., 2] * pole[:, 2]
-        flat = a - along[..., None] * pole
-        flat *= use[s:e, :, None]
-        scatter += np.matmul(flat.transpose(1, 2, 0), flat.transpose(1, 0, 2))  # (J, 3, 3)
+    for s, e in blocks(axis.shape[1]):
+        a = axis[:, s:e]
+        used = a * use[s:e]
+        scatter += np.matmul(used.transpose(2, 0, 1), a.transpose(2, 1, 0))  # (J, 3, 3)
+    proj = np.eye(3) - pole[:, :, None] * pole[:, None, :]
+    scatter = proj @ scatter @ proj
     w, vecs = np.linalg.eigh(scatter)
     e1 = vecs[..., -1]
     e1 = e1 - np.sum(e1 * pole, axis=-1, keepdims=True) * pole
@@ -146,37 +161,46 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
 
 
 def folded_coordinates(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fold axes (F-1, J, 3) to r . e1 >= 0: (sign (F-1, J), coordinates (F-1, J, 3) along
-    e1, e2, pole, the first >= 0)."""
-    # (J, F-1, 3) @ (J, 3, 3); matmul: numpy's einsum takes 5x as long for this contraction
-    c = np.matmul(axis.transpose(1, 0, 2), frames.transpose(0, 2, 1)).transpose(1, 0, 2)
-    sign = np.where(c[..., 0] < 0, -1.0, 1.0)
-    c *= sign[..., None]
+    """Fold axes (3, n, J) to r . e1 >= 0: (sign (n, J), coordinates (3, n, J) along e1, e2,
+    pole, the first >= 0)."""
+    c = np.empty(axis.shape)
+    for m in range(3):  # c_m = r . frames[:, m]
+        f = frames[:, m]
+        np.multiply(axis[0], f[:, 0], out=c[m])
+        c[m] += axis[1] * f[:, 1]
+        c[m] += axis[2] * f[:, 2]
+    sign = np.where(c[0] < 0, -1.0, 1.0)
+    c *= sign
     return sign, c
 
 
 def lat_lon(axis: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fold axes (F-1, J, 3) to r . e1 >= 0 and give (sign (F-1, J), latitude, longitude) radians."""
-    sign, lat, lon = (np.empty(axis.shape[:-1]) for _ in range(3))
-    for s, e in blocks(len(axis)):
-        sign[s:e], c = folded_coordinates(axis[s:e], frames)
-        np.arcsin(np.clip(c[..., 2], -1.0, 1.0), out=lat[s:e])
-        np.arctan2(c[..., 1], c[..., 0], out=lon[s:e])
+    """Fold axes (3, n, J) to r . e1 >= 0 and give (sign (n, J), latitude, longitude) radians."""
+    sign, lat, lon = (np.empty(axis.shape[1:]) for _ in range(3))
+    for s, e in blocks(axis.shape[1]):
+        sign[s:e], c = folded_coordinates(axis[:, s:e], frames)
+        np.arcsin(np.clip(c[2], -1.0, 1.0), out=lat[s:e])
+        np.arctan2(c[1], c[0], out=lon[s:e])
     return sign, lat, lon
 
 
 def longitude_slope(c: np.ndarray) -> np.ndarray:
-    """tan(longitude) of folded coordinates (..., 3): c_e2 / c_e1 (+-inf on the e1 = 0 great
+    """tan(longitude) of folded coordinates (3, ...): c_e2 / c_e1 (+-inf on the e1 = 0 great
     circle, 0 at the poles). Increasing with the longitude, so a box over it is the box over
     the longitude, through arctan of its two ends."""
-    x, y = np.abs(c[..., 0]), c[..., 1]  # abs: x >= 0 after folding, but may be -0.0
+    x, y = np.abs(c[0]), c[1]  # abs: x >= 0 after folding, but may be -0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where((x == 0) & (y == 0), 0.0, y / x)
 
 
 def from_lat_lon(lat: np.ndarray, lon: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """Unit axes (F-1, J, 3) from latitude/longitude (F-1, J) in per-joint frames (J, 3, 3)."""
+    """Unit axes (3, n, J) from latitude/longitude (n, J) in per-joint frames (J, 3, 3)."""
     s_lat, c_lat = rot.sin_cos(lat)
     s_lon, c_lon = rot.sin_cos(lon)
-    c = np.stack([c_lat * c_lon, c_lat * s_lon, s_lat], axis=-1)
-    return np.matmul(c.transpose(1, 0, 2), frames).transpose(1, 0, 2)
+    coords = (c_lat * c_lon, c_lat * s_lon, s_lat)  # along e1, e2, pole
+    out = np.empty((3,) + np.shape(lat))
+    for i in range(3):  # r_i = sum_m coords_m frames[:, m, i]
+        np.multiply(coords[0], frames[:, 0, i], out=out[i])
+        out[i] += coords[1] * frames[:, 1, i]
+        out[i] += coords[2] * frames[:, 2, i]
+    return out

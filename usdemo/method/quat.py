@@ -4,13 +4,15 @@ the cross product and the prefix product of a sequence of rotations.
 Quaternions are scalar-last ``(x, y, z, w)`` like everywhere in usdemo; the product, inverse,
 rotate, normalize and slerp are :mod:`usdemo.rotations`' (``compose_unit(a, b)`` is the rotation
 "apply b, then a"). All plain numpy, so that work over 20,000 frames x 60 joints costs a few
-array operations instead of a scipy object per step.
+array operations instead of a scipy object per step. The prefix product is component-major,
+(4, N, ...) (:mod:`usdemo.component_major`), like the rest of the method's rebuild; the others
+take the interleaved (..., 4) and (..., 3) layout.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..rotations import IDENTITY, compose_unit, normalize, sin_cos
+from .. import component_major as cm
 
 
 def log(q: np.ndarray) -> np.ndarray:
@@ -35,71 +37,68 @@ def exp(rv: np.ndarray) -> np.ndarray:
 
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions (..., 4) of rotations by ``angle`` (...,) radians about unit ``axis`` (..., 3)."""
-    s, c = sin_cos(0.5 * np.asarray(angle, dtype=np.float64))
-    return np.concatenate([np.asarray(axis, float) * s[..., None], c[..., None]], axis=-1)
+    axis = np.asarray(axis, dtype=np.float64)
+    return np.moveaxis(cm.from_axis_angle(np.moveaxis(axis, -1, 0), np.asarray(angle, dtype=np.float64)), 0, -1)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for (..., 3) vectors, broadcast (numpy's np.cross, without its axis shuffling)."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    return np.moveaxis(cm.cross(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)), 0, -1)
 
 
 def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int = 1024,
                  out: np.ndarray | None = None) -> np.ndarray:
-    """Inclusive left-multiplying prefix product along axis 0: ``out[k] = q[k] q[k-1] ... q[0]``,
-    times ``right[k]`` on the right when given (``right``: the shape of q). ``out``: a float64
+    """Inclusive left-multiplying prefix product along axis 1 of component-major unit
+    quaternions q (4, N, ...): ``out[:, k] = q[:, k] q[:, k-1] ... q[:, 0]``, times
+    ``right[:, k]`` on the right when given (``right``: the shape of q). ``out``: a float64
     array of q's shape to write into (a view will do, and ``right`` itself: each block of it is
     read before it is written), returned.
 
-    q: (N, ..., 4). A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one
-    pass scans inside every block at once (sqrt(N) vectorised steps over blocks x joints), a
-    second scans the sqrt(N) block totals (recursively), and one product joins them, ``block``
-    output frames at a time (arrays that stay in cache), with ``right`` in the same pass. About
-    2 full-size products and 2 sqrt(N) small Python steps, instead of N steps of one frame
-    each; one normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is
-    off by ~sqrt(N) ulp).
+    A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one pass scans
+    inside every block at once (sqrt(N) vectorised steps over blocks x joints), a second scans
+    the sqrt(N) block totals (recursively), and one product joins them, ``block`` output frames
+    at a time (arrays that stay in cache), with ``right`` in the same pass. About 2 full-size
+    products and 2 sqrt(N) small Python steps, instead of N steps of one frame each; one
+    normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is off by
+    ~sqrt(N) ulp).
     """
     q = np.asarray(q, dtype=np.float64)
-    n = q.shape[0]
+    n = q.shape[1]
+    if out is None:
+        out = np.empty(q.shape)
     if n <= 1:
-        result = q if right is None else normalize(compose_unit(q, right))
-        if out is None:
-            return result.copy() if right is None else result
-        out[...] = result
+        if right is None:
+            out[...] = q
+        else:
+            cm.normalize(cm.compose(q, right), out=out)
         return out
     k = max(1, int(np.ceil(np.sqrt(n))))
     nb = -(-n // k)
     pad = nb * k - n
-    rest = q.shape[1:]
-    # (k, nb, ...): position in block first, so every step of the inner scan is contiguous;
-    # frame b * k + i at [i, b], the padding after the last frame the identity
-    inner = np.empty((k, nb) + rest)
-    by_frame = inner.swapaxes(0, 1)  # (nb, k, ...): frame b * k + i at [b, i]
+    rest = q.shape[2:]
+    # (4, k, nb, ...): position in block first, so every step of the inner scan is contiguous;
+    # frame b * k + i at [:, i, b], the padding after the last frame the identity
+    inner = np.empty((4, k, nb) + rest)
+    by_frame = inner.swapaxes(1, 2)  # (4, nb, k, ...): frame b * k + i at [:, b, i]
     full = n // k
-    by_frame[:full] = q[:full * k].reshape((full, k) + rest)
+    by_frame[:, :full] = q[:, :full * k].reshape((4, full, k) + rest)
     if pad:
-        by_frame[full, :k - pad] = q[full * k:]
-        by_frame[full, k - pad:] = IDENTITY
+        by_frame[:, full, :k - pad] = q[:, full * k:]
+        by_frame[:, full, k - pad:] = cm.IDENTITY.reshape((4,) + (1,) * (1 + len(rest)))
     for i in range(1, k):  # scan within every block at once, in place
-        inner[i] = compose_unit(inner[i], inner[i - 1])
-    carry = np.empty((nb,) + rest)  # product of all steps before block b: a scan of block totals
-    carry[0] = IDENTITY
+        inner[:, i] = cm.compose(inner[:, i], inner[:, i - 1])
+    carry = np.empty((4, nb) + rest)  # product of all steps before block b: a scan of block totals
+    carry[:, 0] = cm.IDENTITY.reshape((4,) + (1,) * len(rest))
     if nb > 1:
-        carry[1:] = left_cumprod(inner[-1, :-1])
-    if out is None:
-        out = np.empty((n,) + rest)
+        left_cumprod(inner[:, -1, :-1], out=carry[:, 1:])
     rows = max(1, block // k)  # block rows of k frames each
     for b0 in range(0, nb, rows):
         b1 = min(nb, b0 + rows)
         f0, f1 = b0 * k, min(n, b1 * k)
-        part = compose_unit(by_frame[b0:b1], carry[b0:b1, None]).reshape((-1,) + rest)[:f1 - f0]
+        part = cm.compose(by_frame[:, b0:b1], carry[:, b0:b1, None]).reshape((4, -1) + rest)[:, :f1 - f0]
         if right is not None:
-            part = compose_unit(part, right[f0:f1])
-        out[f0:f1] = normalize(part)
+            part = cm.compose(part, right[:, f0:f1])
+        cm.normalize(part, out=out[:, f0:f1])
     return out

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import component_major as cm
 from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip, constant_joints
@@ -92,29 +93,33 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     dirs, _ = bone_directions(target)
 
     def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
-        s_o, right = _steps(target, idx[part], a[part], b[part], c[part], offset[part], dirs,
+        cols = idx[part]
+        q_t = cm.gather(target.rotations, cols)
+        s_o, right = _steps(target, cols, q_t, a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = right  # O_0 R_n is read frame by frame as O_n is written over it
-        o[0] = rot.normalize(right[0])
-        quat.left_cumprod(s_o, right[1:], out=o[1:])  # normalised
+        cm.normalize(right[:, :1], out=o[:, :1])
+        quat.left_cumprod(s_o, right[:, 1:], out=o[:, 1:])  # normalised
         if window:
-            o = contain_drift(o, target.rotations[:, idx[part]], offset[part], window)
-        o = rot.make_continuous(o, axis=0, in_place=True)
-        out[:, idx[part]] = o if pts is None else timing.slerp_into(np.empty((pts.n_frames,) + o.shape[1:]), o, pts)
+            o = contain_drift(o, q_t, offset[part], window)
+        cm.make_continuous(o)
+        if pts is not None:
+            o = timing.slerp_into(np.empty((4, pts.n_frames, len(cols))), o, pts)
+        cm.scatter(out, cols, o)
 
     parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
     parallel.map_in_threads(rebuild, parts, n_frames=n_frames)
     return out
 
 
-def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+def _steps(target: Clip, idx: np.ndarray, q_t: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
            offset: np.ndarray, dirs: np.ndarray, *, axis_min_ratio: float,
            box_trim: float) -> tuple[np.ndarray, np.ndarray]:
-    """For the target's joints ``idx`` (K,): O's swing steps S^O (F-1, K, 4) and O_0 R_n (F, K, 4).
+    """For the target's joints ``idx`` (K,): O's swing steps S^O (4, F-1, K) and O_0 R_n (4, F, K).
 
-    dirs: the target's (J, 3) joint-vector directions.
+    q_t: those joints' rotations (4, F, K), component-major; dirs: the target's (J, 3)
+    joint-vector directions. Results are component-major.
     """
-    q_t = target.rotations[:, idx]  # a copy (fancy index): contiguous per group
     m = measure(target, axis_min_ratio=axis_min_ratio, box_trim=box_trim, joints=idx, dirs=dirs,
                 rotations=q_t)
     f = m.feats
@@ -127,55 +132,59 @@ def _steps(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     c = np.where(has_box, c, 1.0)
     unchanged = (b == 1.0) & (c == 1.0)  # exact when there is nothing to scale
     scaled_axes = not np.all(unchanged)
-    d0 = np.concatenate([d, np.zeros((len(idx), 1))], axis=-1)
     n = len(theta)
-    s_o = np.empty((n, len(idx), 4))
+    s_o = np.empty((4, n, len(idx)))
     half_twist = np.empty((n, len(idx)))  # half the angle of W_f about d
+    d_cm = d.T[:, None, :]  # (3, 1, K)
     for s, e in blocks(n):  # elementwise work a block of frames at a time (cache-sized arrays)
         th = np.where(defined[s:e], theta[s:e], 0.0)  # an undefined axis: no step (the identity)
         sign = m.sign[s:e]
-        r_o = sign[..., None] * axis[s:e]
+        r_o = axis[:, s:e] * sign
         if scaled_axes:
             lat_o = np.clip(b * (m.lat[s:e] - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
             lon_o = c * (m.lon[s:e] - centre[:, 1]) + centre[:, 1]
             scaled = from_lat_lon(lat_o, lon_o, m.frames)
-            r_o[:, ~unchanged] = scaled[:, ~unchanged]
-        s_o[s:e] = quat.from_axis_angle(r_o, a * sign * th)
-        half_twist[s:e] = twist_half_angles(q_t[s:e], q_t[s + 1:e + 1], d)
+            r_o[:, :, ~unchanged] = scaled[:, :, ~unchanged]
+        cm.from_axis_angle(r_o, a * sign * th, out=s_o[:, s:e])
+        half_twist[s:e] = twist_half_angles(q_t[:, s:e], q_t[:, s + 1:e + 1], d_cm)
     half = np.empty((n + 1, len(idx)))  # half the twist accumulated up to each frame
     half[0] = 0.0
     np.cumsum(half_twist, axis=0, out=half[1:])
 
     # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
-    o0 = rot.compose_unit(offset, q_t[0])
-    o0d = rot.compose_unit(o0, d0)
-    right = np.empty((n + 1, len(idx), 4))
+    o0 = cm.compose(offset.T, q_t[:, 0])  # (4, K)
+    o0d = cm.compose(o0, np.concatenate([d.T, np.zeros((1, len(idx)))]))
+    right = np.empty((4, n + 1, len(idx)))
     for s, e in blocks(n + 1):
-        sin_h, cos_h = rot.sin_cos(half[s:e, :, None])
-        np.add(cos_h * o0, sin_h * o0d, out=right[s:e])
+        sin_h, cos_h = rot.sin_cos(half[s:e])
+        np.multiply(o0[:, None], cos_h, out=right[:, s:e])
+        right[:, s:e] += o0d[:, None] * sin_h
     return s_o, right
 
 
 def twist_half_angles(t0: np.ndarray, t1: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Half the angle of each twist step W_f = T_f^-1 S_f^-1 T_f+1 about the bone direction d.
 
-    t0, t1: (n, K, 4) the target's rotations at frames f and f+1; d: (K, 3) unit directions.
-    Returns (n, K) radians. With R_f = T_f^-1 T_f+1 = S'_f W_f (S'_f = T_f^-1 S_f T_f is the
-    shortest rotation taking d to R_f d, so its vector part is perpendicular to d and its w is
-    >= 0), the swing-twist decomposition gives W_f's half angle as atan2(vec(R_f) . d, w(R_f)),
-    and vec(R_f) . d = w0 (v1 . d) - w1 (v0 . d) - v0 . (v1 x d): no product of quaternions.
-    Where the swing is half a turn (w(S') = 0) the angle is 0.
+    t0, t1: (4, n, K) the target's rotations at frames f and f+1, component-major; d: (3, 1, K)
+    or (3, K) unit directions. Returns (n, K) radians. With R_f = T_f^-1 T_f+1 = S'_f W_f
+    (S'_f = T_f^-1 S_f T_f is the shortest rotation taking d to R_f d, so its vector part is
+    perpendicular to d and its w is >= 0), the swing-twist decomposition gives W_f's half angle
+    as atan2(vec(R_f) . d, w(R_f)), and vec(R_f) . d = w0 (v1 . d) - w1 (v0 . d) - v0 . (v1 x d):
+    no product of quaternions. Where the swing is half a turn (w(S') = 0) the angle is 0.
     """
-    v0, w0 = t0[..., :3], t0[..., 3]
-    v1, w1 = t1[..., :3], t1[..., 3]
-    along = (w0 * np.einsum("...i,...i->...", v1, d) - w1 * np.einsum("...i,...i->...", v0, d)
-             - np.einsum("...i,...i->...", v0, quat.cross(v1, d)))
-    return np.arctan2(along, np.einsum("...i,...i->...", t0, t1))
+    v0, w0 = t0[:3], t0[3]
+    v1, w1 = t1[:3], t1[3]
+    along = w0 * cm.dot(v1, d) - w1 * cm.dot(v0, d) - cm.dot(v0, cm.cross(v1, d))
+    return np.arctan2(along, cm.dot(t0, t1))
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
-    """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset."""
+    """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset.
+
+    o, q_t: (4, F, K) component-major; offset (K, 4). Returns (4, F, K).
+    """
     from scipy.ndimage import uniform_filter1d  # imported on use: it costs start-up time of every command
+    o, q_t = np.moveaxis(o, 0, -1), np.moveaxis(q_t, 0, -1)
     low = uniform_filter1d(quat.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
     corr = rot.compose_unit(offset, rot.inverse(quat.exp(low)))
-    return rot.normalize(rot.compose_unit(corr, o))
+    return cm.gather(rot.normalize(rot.compose_unit(corr, o)))

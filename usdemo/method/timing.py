@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import component_major as cm
 from .. import parallel
 from .. import rotations as rot
 from ..clip import Clip, constant_joints
@@ -92,7 +93,7 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
     turning = np.flatnonzero(~still)
 
     def slerp_part(part: np.ndarray) -> None:  # groups write disjoint joints of out: thread-safe
-        out[:, part] = slerp_into(np.empty((pts.n_frames, len(part), 4)), q[:, part], pts)
+        cm.scatter(out, part, slerp_into(np.empty((4, pts.n_frames, len(part))), cm.gather(q, part), pts))
 
     parallel.map_in_threads(slerp_part, [turning[s:s + chunk] for s in range(0, len(turning), chunk)],
                             threads=threads, n_frames=max(len(q), pts.n_frames))
@@ -100,13 +101,13 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
 
 
 def slerp_into(out: np.ndarray, q: np.ndarray, pts: SamplePoints) -> np.ndarray:
-    """Slerp unit rotations q (F, K, 4), continuous over frames, at ``pts`` into ``out`` (N, K, 4),
-    a writable float64 array or view; returns it, continuous too. One thread, a cache-sized
-    block of output frames at a time."""
+    """Slerp component-major unit rotations q (4, F, K), continuous over frames, at ``pts``
+    into ``out`` (4, N, K), a writable float64 array or view; returns it, continuous too. One
+    thread, a cache-sized block of output frames at a time."""
     for s, e in blocks(pts.n_frames):
-        t = np.broadcast_to(pts.w[s:e, None], (e - s, q.shape[1]))
-        out[s:e] = rot.slerp_unit(q[pts.i0[s:e]], q[pts.i1[s:e]], t)
-    return rot.make_continuous(out, axis=0, in_place=True)
+        t = np.broadcast_to(pts.w[s:e, None], (e - s, q.shape[2]))
+        out[:, s:e] = cm.slerp(q[:, pts.i0[s:e]], q[:, pts.i1[s:e]], t)
+    return cm.make_continuous(out)
 
 
 def retime_arrays(translations: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None,

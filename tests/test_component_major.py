@@ -1,0 +1,85 @@
+"""The component-major kernels agree with scipy and with the interleaved (..., 4) functions."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from usdemo import component_major as cm
+from usdemo import rotations as rot
+from usdemo.method import quat, timing
+
+
+def _quats(n, k, seed):
+    return Rotation.random(n * k, random_state=seed).as_quat().reshape(n, k, 4)
+
+
+def test_gather_and_scatter_are_transposes_of_chosen_joints():
+    x = np.arange(7 * 5 * 4, dtype=float).reshape(7, 5, 4)
+    joints = np.array([4, 1, 2])
+    g = cm.gather(x, joints, block=3)
+    assert g.shape == (4, 7, 3) and g.flags.c_contiguous
+    np.testing.assert_array_equal(g, np.moveaxis(x[:, joints], -1, 0))
+    back = np.zeros_like(x)
+    cm.scatter(back, joints, g, block=2)
+    np.testing.assert_array_equal(back[:, joints], x[:, joints])
+    assert not back[:, [0, 3]].any()
+
+
+def test_compose_and_rotate_match_scipy():
+    a, b = _quats(30, 2, 1), _quats(30, 2, 2)
+    v = np.random.default_rng(0).normal(size=(30, 2, 3))
+    want = (Rotation.from_quat(a.reshape(-1, 4)) * Rotation.from_quat(b.reshape(-1, 4))).as_quat()
+    got = np.moveaxis(cm.compose(cm.gather(a), cm.gather(b)), 0, -1).reshape(-1, 4)
+    assert np.all(rot.angle_between(got, want) < 1e-7)
+    np.testing.assert_allclose(rot.compose_unit(a, b).reshape(-1, 4), got, atol=1e-15)
+    turned = Rotation.from_quat(a.reshape(-1, 4)).apply(v.reshape(-1, 3)).reshape(30, 2, 3)
+    np.testing.assert_allclose(np.moveaxis(cm.rotate(cm.gather(a), cm.gather(v)), 0, -1), turned, atol=1e-12)
+    np.testing.assert_allclose(rot.rotate(a, v), turned, atol=1e-12)
+
+
+def test_normalize_in_place_and_zero_is_identity():
+    q = np.array([[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]).T.copy()  # (4, 3)
+    out = cm.normalize(q, out=q)
+    assert out is q
+    np.testing.assert_allclose(q.T, [[0, 0, 0, 1], [0, 0, 0, 1], [0.5, 0.5, 0.5, 0.5]])
+
+
+def test_slerp_and_continuity_match_the_interleaved_functions():
+    a, b = _quats(50, 3, 3), _quats(50, 3, 4)
+    t = np.random.default_rng(1).uniform(size=(50, 3))
+    got = np.moveaxis(cm.slerp(cm.gather(a), cm.gather(-b), t), 0, -1)
+    np.testing.assert_allclose(got, rot.slerp_unit(a, -b, t), atol=1e-15)
+    seq = _quats(40, 2, 5)
+    seq[::3] *= -1.0  # sign flips to undo
+    c = cm.gather(seq)
+    assert cm.make_continuous(c) is c
+    np.testing.assert_allclose(np.moveaxis(c, 0, -1), rot.make_continuous(seq), atol=0)
+    assert np.all(np.sum(c[:, 1:] * c[:, :-1], axis=0) >= 0)
+
+
+def test_from_axis_angle_is_the_rotation_vector():
+    axis = np.random.default_rng(2).normal(size=(20, 3))
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    angle = np.linspace(-3, 3, 20)
+    got = cm.from_axis_angle(axis.T, angle).T
+    assert np.all(rot.angle_between(got, Rotation.from_rotvec(axis * angle[:, None]).as_quat()) < 1e-7)
+
+
+@pytest.mark.parametrize("n", [1, 2, 37])
+def test_left_cumprod_may_write_over_its_right_factor(n):
+    q, right = cm.gather(_quats(n, 2, 6)), cm.gather(_quats(n, 2, 7))
+    want = quat.left_cumprod(q, right.copy())
+    got = quat.left_cumprod(q, right, block=4, out=right)
+    assert got is right
+    np.testing.assert_allclose(got, want, atol=1e-15)
+
+
+def test_resample_rotations_slerps_each_output_between_its_frames():
+    q = rot.make_continuous(_quats(30, 4, 8))
+    q[:, 2] = q[0, 2]  # a joint that never turns: copied
+    pts = timing.sample_points(30, 47)
+    out = timing.resample_rotations(q, pts, chunk=3)
+    want = rot.slerp_unit(q[pts.i0], q[pts.i1], np.broadcast_to(pts.w[:, None], (47, 4)))
+    np.testing.assert_allclose(out, rot.make_continuous(want), atol=1e-15)
+    assert np.array_equal(out[:, 2], np.broadcast_to(q[0, 2], (47, 4)))
