@@ -24,6 +24,8 @@ def test_gather_and_scatter_are_transposes_of_chosen_joints():
     cm.scatter(back, joints, g, block=2)
     np.testing.assert_array_equal(back[:, joints], x[:, joints])
     assert not back[:, [0, 3]].any()
+    with pytest.raises(ValueError, match="contiguous"):  # a flat view of it is written
+        cm.scatter(np.zeros((5, 7, 4)).transpose(1, 0, 2), joints, g)
 
 
 def test_compose_and_rotate_match_scipy():

@@ -61,25 +61,41 @@ def continuity_signs(dots: np.ndarray) -> np.ndarray | None:
     return np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)], axis=0)
 
 
+def _columns(n_joints: int, joints: np.ndarray | None, k: int) -> np.ndarray:
+    """(k, K): where component c of joint joints[i] sits in a row of a (F, J, k) array seen as (F, J*k)."""
+    j = np.arange(n_joints) if joints is None else np.asarray(joints, dtype=np.int64)
+    return j[None, :] * k + np.arange(k)[:, None]
+
+
 def gather(x: np.ndarray, joints: np.ndarray | None = None, block: int = 2048) -> np.ndarray:
     """The component-major copy (k, F, K) of a per-frame array x (F, J, k), of the joints
-    ``joints`` (K,) or all of them; a block of frames at a time (the gather and the transpose
-    in cache)."""
+    ``joints`` (K,) or all of them; a block of frames at a time, one component plane at a time
+    (a column gather from the rows seen flat: 2x faster than gathering joints and transposing)."""
     x = np.asarray(x)
-    k = x.shape[-1]
-    cols = x.shape[1] if joints is None else len(joints)
-    out = np.empty((k, x.shape[0], cols), dtype=x.dtype)
-    for s in range(0, x.shape[0], block):
-        part = x[s:s + block] if joints is None else x[s:s + block, joints]
-        out[:, s:s + block] = part.transpose(2, 0, 1)
+    f, n_joints, k = x.shape
+    cols = _columns(n_joints, joints, k)
+    flat = x.reshape(f, n_joints * k)
+    out = np.empty((k, f, cols.shape[1]), dtype=x.dtype)
+    for s in range(0, f, block):
+        rows = flat[s:s + block]
+        for c in range(k):
+            np.take(rows, cols[c], axis=1, out=out[c, s:s + block])
     return out
 
 
 def scatter(out: np.ndarray, joints: np.ndarray, x: np.ndarray, block: int = 2048) -> None:
-    """``out[:, joints] = x`` back in the interleaved layout: out (N, J, k), x (k, N, K)
-    component-major, joints (K,) indices; a block of frames at a time."""
-    for s in range(0, x.shape[1], block):
-        out[s:s + block, joints] = x[:, s:s + block].transpose(1, 2, 0)
+    """``out[:, joints] = x`` back in the interleaved layout: out (N, J, k) C-contiguous, x
+    (k, N, K) component-major, joints (K,) indices; a block of frames and one component plane
+    at a time."""
+    n, n_joints, k = out.shape
+    if not out.flags.c_contiguous:
+        raise ValueError("scatter needs a C-contiguous output (it writes through a flat view)")
+    cols = _columns(n_joints, joints, k)
+    flat = out.reshape(n, n_joints * k)
+    for s in range(0, n, block):
+        rows = flat[s:s + block]
+        for c in range(k):
+            rows[:, cols[c]] = x[c, s:s + block]
 
 
 def compose(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
