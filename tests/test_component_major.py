@@ -85,3 +85,18 @@ def test_resample_rotations_slerps_each_output_between_its_frames():
     want = rot.slerp_unit(q[pts.i0], q[pts.i1], np.broadcast_to(pts.w[:, None], (47, 4)))
     np.testing.assert_allclose(out, rot.make_continuous(want), atol=1e-15)
     assert np.array_equal(out[:, 2], np.broadcast_to(q[0, 2], (47, 4)))
+
+
+def test_slerp_weights_are_the_sine_ratios():
+    omega = np.concatenate([np.geomspace(2e-6, 1.5707, 300), [0.0, 1e-9]])
+    t = np.random.default_rng(3).uniform(size=omega.shape)
+    dot = np.cos(omega)
+    w0, w1 = cm.slerp_weights(dot, t)
+    big = omega > 1e-6
+    np.testing.assert_allclose(w1[big], np.sin(t * omega)[big] / np.sin(omega[big]), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(w0[big], np.sin((1 - t) * omega)[big] / np.sin(omega[big]), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(w0[~big], 1 - t[~big])
+    np.testing.assert_allclose(w1[~big], t[~big])
+    n0, n1 = cm.slerp_weights(-dot, t)  # the short way: the same weights, w1 negated
+    np.testing.assert_array_equal(n0, w0)
+    np.testing.assert_array_equal(n1, -w1)

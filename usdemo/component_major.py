@@ -39,14 +39,22 @@ def slerp_weights(dot: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """Slerp's weights (w0, w1) of q0 and q1 from their dot product (...) and fractions t in
     [0, 1], in any layout: ``w0 q0 + w1 q1``, normalised, is the slerp. w1 carries the sign of
     the short way (-q1 is the same rotation). Nearly equal pairs (sin of the angle below 1e-6)
-    get the linear weights (normalised linear interpolation)."""
+    get the linear weights (normalised linear interpolation).
+
+    With omega the angle between q0 and q1: w1 = sin(t omega) / sin omega and
+    w0 = sin((1 - t) omega) / sin omega = cos(t omega) - cos omega w1, so two tangents
+    (:func:`sin_cos`) stand in for three sines.
+    """
     t = np.asarray(t, dtype=np.float64)
     omega = np.arccos(np.minimum(np.abs(dot), 1.0))
-    sin = np.sin(omega)
-    small = sin < 1e-6
-    inv = np.divide(1.0, sin, out=np.zeros_like(sin), where=~small)
-    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) * inv)
-    w1 = np.where(small, t, np.sin(t * omega) * inv)
+    sin_w, cos_w = sin_cos(omega)
+    sin_t, cos_t = sin_cos(t * omega)
+    small = sin_w < 1e-6
+    w1 = sin_t / np.maximum(sin_w, 1e-300)  # omega is in [0, pi/2]: sin_w >= 0
+    w0 = cos_t - cos_w * w1
+    if small.any():
+        w0 = np.where(small, 1.0 - t, w0)
+        w1 = np.where(small, t, w1)
     np.negative(w1, out=w1, where=dot < 0)
     return w0, w1
 
