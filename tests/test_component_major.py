@@ -24,8 +24,10 @@ def test_gather_and_scatter_are_transposes_of_chosen_joints():
     cm.scatter(back, joints, g, block=2)
     np.testing.assert_array_equal(back[:, joints], x[:, joints])
     assert not back[:, [0, 3]].any()
-    with pytest.raises(ValueError, match="contiguous"):  # a flat view of it is written
-        cm.scatter(np.zeros((5, 7, 4)).transpose(1, 0, 2), joints, g)
+    strided = np.zeros((5, 7, 4)).transpose(1, 0, 2)  # not C-contiguous: joints written directly
+    cm.scatter(strided, joints, g)
+    np.testing.assert_array_equal(strided[:, joints], x[:, joints])
+    assert not strided[:, [0, 3]].any()
 
 
 def test_compose_and_rotate_match_scipy():

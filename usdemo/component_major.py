@@ -92,12 +92,14 @@ def gather(x: np.ndarray, joints: np.ndarray | None = None, block: int = 2048) -
 
 
 def scatter(out: np.ndarray, joints: np.ndarray, x: np.ndarray, block: int = 2048) -> None:
-    """``out[:, joints] = x`` back in the interleaved layout: out (N, J, k) C-contiguous, x
-    (k, N, K) component-major, joints (K,) indices; a block of frames and one component plane
-    at a time."""
+    """``out[:, joints] = x`` back in the interleaved layout: out (N, J, k), x (k, N, K)
+    component-major, joints (K,) indices; a block of frames at a time, and, when out is
+    C-contiguous, one component plane at a time through flat rows (2.5x faster)."""
     n, n_joints, k = out.shape
     if not out.flags.c_contiguous:
-        raise ValueError("scatter needs a C-contiguous output (it writes through a flat view)")
+        for s in range(0, n, block):
+            out[s:s + block, joints] = x[:, s:s + block].transpose(1, 2, 0)
+        return
     cols = _columns(n_joints, joints, k)
     flat = out.reshape(n, n_joints * k)
     for s in range(0, n, block):

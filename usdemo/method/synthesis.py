@@ -75,7 +75,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     pts = None if n_out is None or n_out == n_frames else timing.sample_points(n_frames, n_out)
     others = np.setdiff1d(np.arange(target.n_joints), idx)
     if pts is None:
-        out = np.array(target.rotations)
+        out = np.array(target.rotations, order="C")  # C order: written through flat rows
     else:
         out = np.empty((pts.n_frames, target.n_joints, 4))
         q = target.rotations
