@@ -28,6 +28,18 @@ def test_map_in_threads_keeps_order_and_uses_threads(monkeypatch):
     assert set(here) == {threading.current_thread().name}
 
 
+def test_small_operations_use_threads_only_when_asked(monkeypatch):
+    me = threading.current_thread().name
+    monkeypatch.delenv(parallel.THREADS_VARIABLE, raising=False)
+    names = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4), small_ops=True)
+    assert set(names) == {me}
+    big = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4))
+    assert parallel.thread_count() == 1 or me not in big  # large operations: threads by default
+    monkeypatch.setenv(parallel.THREADS_VARIABLE, "2")
+    names = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4), small_ops=True)
+    assert me not in names
+
+
 def test_map_in_threads_reraises_and_cancels_what_has_not_started(monkeypatch):
     monkeypatch.setenv(parallel.THREADS_VARIABLE, "2")
     started = []

@@ -8,6 +8,13 @@ core when the pieces go to threads. Small work stays in the calling thread: belo
 
 ``USDEMO_THREADS=N`` caps the threads (``1`` turns this off; the batch runner's worker
 processes set it to 1 so that N workers do not each start N threads).
+
+Work made of many small operations (the method's joint groups: thousands of numpy calls on
+cache-sized blocks each) runs in the calling thread unless ``USDEMO_THREADS`` is set: every
+call hands the GIL over, and on the 2-vCPU machine this project is measured on, two threads
+made the method 15-30% slower in wall time (and 1.7-1.8x the CPU time) than one, in four
+interleaved experiments (docs/method.md, Speed). Large operations (Euler conversion and forward
+kinematics over spans of frames, a few calls of ~1M elements each) gain there and stay threaded.
 """
 from __future__ import annotations
 
@@ -54,16 +61,20 @@ def run(work: Callable[[int, int], None], frame_spans: Sequence[tuple[int, int]]
 
 
 def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int | None = None,
-                   n_frames: int | None = None) -> list[R]:
+                   n_frames: int | None = None, small_ops: bool = False) -> list[R]:
     """``[work(item) for item in items]``, the items shared among threads.
 
     threads: at most this many (default :func:`thread_count`); ``n_frames``: the frames each
     item covers, when known: under :data:`MIN_FRAMES` everything runs in the calling thread.
+    ``small_ops``: each item is many small numpy calls; threads only when ``USDEMO_THREADS``
+    asks for them (module docstring).
     Results keep the items' order; the first exception (in item order) is re-raised once the
     items already running have finished, and the items not yet started are cancelled.
     """
     items = list(items)
     count = min(len(items), thread_count() if threads is None else threads)
+    if small_ops and not os.environ.get(THREADS_VARIABLE, "").strip():
+        count = 1
     if n_frames is not None and n_frames < MIN_FRAMES:
         count = 1
     if count <= 1:

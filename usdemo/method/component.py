@@ -157,7 +157,7 @@ def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
         rms[part], widths[part], count[part] = m.rms, m.widths, m.count
 
     parts = [moving[start:start + CHUNK] for start in range(0, len(moving), CHUNK)]
-    parallel.map_in_threads(measure_part, parts, n_frames=clip.n_frames)
+    parallel.map_in_threads(measure_part, parts, n_frames=clip.n_frames, small_ops=True)
     return Summary(rms=rms, widths=widths, count=count)
 
 

@@ -56,13 +56,14 @@ def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int =
     array of q's shape to write into (a view will do, and ``right`` itself: each block of it is
     read before it is written), returned.
 
-    A blocked scan: the N steps are cut into ~sqrt(N) blocks of ~sqrt(N); one pass scans
-    inside every block at once (sqrt(N) vectorised steps over blocks x joints), a second scans
-    the sqrt(N) block totals (recursively), and one product joins them, ``block`` output frames
-    at a time (arrays that stay in cache), with ``right`` in the same pass. About 2 full-size
-    products and 2 sqrt(N) small Python steps, instead of N steps of one frame each; one
-    normalisation at the end (the norm of a product of 2 sqrt(N) unit quaternions is off by
-    ~sqrt(N) ulp).
+    A blocked scan: the N steps are cut into N/k blocks of k = N^(1/3); one pass scans inside
+    every block at once (k vectorised steps over blocks x joints), a second scans the N/k block
+    totals (recursively), and one product joins them, ``block`` output frames at a time (arrays
+    that stay in cache), with ``right`` in the same pass. About 2 full-size products and ~80
+    Python-level steps for N = 20,000 (k = sqrt(N) took ~165, and the scan 1.4x as long: each
+    step's overhead outweighs its arithmetic), instead of N steps of one frame each; one
+    normalisation at the end (each output is a product of some 50 unit quaternions, its norm off
+    by a few ulp).
     """
     q = np.asarray(q, dtype=np.float64)
     n = q.shape[1]
@@ -74,7 +75,7 @@ def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int =
         else:
             cm.normalize(cm.compose(q, right), out=out)
         return out
-    k = max(1, int(np.ceil(np.sqrt(n))))
+    k = max(1, int(np.ceil(n ** (1.0 / 3.0))))
     nb = -(-n // k)
     pad = nb * k - n
     rest = q.shape[2:]

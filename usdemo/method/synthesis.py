@@ -108,7 +108,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         cm.scatter(out, cols, o)
 
     parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
-    parallel.map_in_threads(rebuild, parts, n_frames=n_frames)
+    parallel.map_in_threads(rebuild, parts, n_frames=n_frames, small_ops=True)
     return out
 
 

@@ -96,7 +96,7 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
         cm.scatter(out, part, slerp_into(np.empty((4, pts.n_frames, len(part))), cm.gather(q, part), pts))
 
     parallel.map_in_threads(slerp_part, [turning[s:s + chunk] for s in range(0, len(turning), chunk)],
-                            threads=threads, n_frames=max(len(q), pts.n_frames))
+                            threads=threads, n_frames=max(len(q), pts.n_frames), small_ops=True)
     return out
 
 
