@@ -139,8 +139,8 @@ class Summary:
 
 
 def summarize(clip: Clip, *, axis_min_ratio: float, box_trim: float) -> Summary:
-    """:func:`measure` of every joint, CHUNK joints at a time (the groups in threads, see
-    :mod:`usdemo.parallel`), keeping only the per-joint numbers.
+    """:func:`measure` of every joint, CHUNK joints at a time (the groups in threads only when
+    ``USDEMO_THREADS`` is set, see :mod:`usdemo.parallel`), keeping only the per-joint numbers.
 
     A joint whose rotation never changes (an End Site, a static root) is not measured: its
     rms, widths and count are 0.

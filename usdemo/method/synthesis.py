@@ -24,11 +24,12 @@ replaced by O's and the twist kept from the target:
 
 P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to s by slerp.
 The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
-prefix product (a blocked scan of ~2 sqrt(F) vectorised steps,
+prefix product (a blocked scan of ~80 vectorised steps for 20,000 frames,
 :func:`usdemo.method.quat.left_cumprod`), the right one a cumulative sum of twist angles about
 the fixed d (the half angles from a swing-twist decomposition, :func:`twist_half_angles`).
-No loop over frames x joints: joints go 16 at a time (the groups in threads,
-:mod:`usdemo.parallel`), and elementwise work runs over blocks of 2048 frames (arrays in cache).
+No loop over frames x joints: joints go 16 at a time (in threads only when ``USDEMO_THREADS``
+is set, :mod:`usdemo.parallel`), elementwise work runs over blocks of 2048 frames (arrays in
+cache), and the arrays are component-major, (4, F, K) (:mod:`usdemo.component_major`).
 
 Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
 supposed to oscillate about the posture offset D_0; its moving average over the window (in
@@ -88,7 +89,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     if not len(idx):
         return out
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
-    # groups of joints, vectorised over frames, in threads: the arrays of one group stay small
+    # groups of joints, vectorised over frames: the arrays of one group stay small
     # enough for the allocator to reuse instead of mapping fresh pages each time
     dirs, _ = bone_directions(target)
 

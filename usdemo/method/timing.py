@@ -84,8 +84,8 @@ def resample_rotations(q: np.ndarray, pts: SamplePoints, *, chunk: int = 16,
     """(F, J, 4) unit rotations, continuous over frames -> (N, J, 4), slerped and continuous.
 
     Joints whose rotation never changes (End Sites, static roots) are copied, not slerped;
-    the others go ``chunk`` at a time (arrays that fit in cache), the groups in threads
-    (:mod:`usdemo.parallel`; ``threads=1`` when already inside one).
+    the others go ``chunk`` at a time (arrays that fit in cache), the groups in threads when
+    ``USDEMO_THREADS`` is set (:mod:`usdemo.parallel`; ``threads=1`` when already inside one).
     """
     out = np.empty((pts.n_frames,) + q.shape[1:])
     still = constant_joints(q)
