@@ -223,3 +223,24 @@ def test_retime_keeps_constant_translations_bit_for_bit():
     assert np.array_equal(out.translations[:, 1:], np.broadcast_to(clip.translations[0, 1:], (57, 8, 3)))
     np.testing.assert_allclose(out.translations[[0, -1], 0], clip.translations[[0, -1], 0])
     assert np.all(rot.angle_between(out.rotations[[0, -1]], clip.rotations[[0, -1]]) < 1e-7)
+
+
+def test_each_joint_is_rebuilt_alone_whatever_its_group_holds():
+    """A group mixing joints whose axes are scaled (beta, gamma != 1) with joints whose are not
+    gives each joint what it gets when rebuilt alone (per joint, eq. 6-8 and the rebuild)."""
+    from usdemo import samples
+    from usdemo.method import synthesis
+    run = samples.neutral_run()
+    idx = np.arange(1, 9)
+    a = np.linspace(0.8, 1.3, len(idx))
+    b = np.where(idx % 2 == 0, 1.0, 1.25)  # odd joints: axes scaled; even: not
+    c = np.where(idx % 2 == 0, 1.0, 0.8)
+    offset = np.tile(rot.IDENTITY, (len(idx), 1))
+    kw = dict(axis_min_ratio=0.1, box_trim=0.0, drift_window=0.0, n_out=run.n_frames + 7)
+    together = synthesis.modified_rotations(run, idx, a, b, c, offset, **kw)
+    for k, j in enumerate(idx):
+        alone = synthesis.modified_rotations(run, idx[k:k + 1], a[k:k + 1], b[k:k + 1], c[k:k + 1],
+                                             offset[k:k + 1], **kw)
+        np.testing.assert_allclose(together[:, j], alone[:, j], atol=1e-14)
+    assert not np.allclose(together[:, 1:9], timing.resample_rotations(
+        run.rotations, timing.sample_points(run.n_frames, run.n_frames + 7))[:, 1:9], atol=1e-3)

@@ -133,19 +133,22 @@ def _steps(target: Clip, idx: np.ndarray, q_t: np.ndarray, a: np.ndarray, b: np.
     c = np.where(has_box, c, 1.0)
     unchanged = (b == 1.0) & (c == 1.0)  # exact when there is nothing to scale
     scaled_axes = not np.all(unchanged)
+    some_unchanged = bool(np.any(unchanged))
     n = len(theta)
     s_o = np.empty((4, n, len(idx)))
     half_twist = np.empty((n, len(idx)))  # half the angle of W_f about d
     d_cm = d.T[:, None, :]  # (3, 1, K)
     for s, e in blocks(n):  # elementwise work a block of frames at a time (cache-sized arrays)
-        th = np.where(defined[s:e], theta[s:e], 0.0)  # an undefined axis: no step (the identity)
+        th = theta[s:e] * defined[s:e]  # an undefined axis: no step (the identity); theta is finite
         sign = m.sign[s:e]
-        r_o = axis[:, s:e] * sign
         if scaled_axes:
             lat_o = np.clip(b * (m.lat[s:e] - centre[:, 0]) + centre[:, 0], -np.pi / 2, np.pi / 2)
             lon_o = c * (m.lon[s:e] - centre[:, 1]) + centre[:, 1]
-            scaled = from_lat_lon(lat_o, lon_o, m.frames)
-            r_o[:, :, ~unchanged] = scaled[:, :, ~unchanged]
+            r_o = from_lat_lon(lat_o, lon_o, m.frames)
+            if some_unchanged:
+                r_o = np.where(unchanged, axis[:, s:e] * sign, r_o)
+        else:
+            r_o = axis[:, s:e] * sign
         cm.from_axis_angle(r_o, a * sign * th, out=s_o[:, s:e])
         half_twist[s:e] = twist_half_angles(q_t[:, s:e], q_t[:, s + 1:e + 1], d_cm)
     half = np.empty((n + 1, len(idx)))  # half the twist accumulated up to each frame
