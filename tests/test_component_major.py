@@ -102,3 +102,39 @@ def test_slerp_weights_are_the_sine_ratios():
     n0, n1 = cm.slerp_weights(-dot, t)  # the short way: the same weights, w1 negated
     np.testing.assert_array_equal(n0, w0)
     np.testing.assert_array_equal(n1, -w1)
+
+
+def test_scalar_slerp_and_broadcast_axis_angle():
+    q1 = np.array([0.0, 0.0, np.sin(0.3), np.cos(0.3)])
+    half = rot.slerp(rot.IDENTITY, q1, 0.5)  # 0-d weights
+    np.testing.assert_allclose(half, [0, 0, np.sin(0.15), np.cos(0.15)], atol=1e-15)
+    np.testing.assert_allclose(rot.slerp_unit(rot.IDENTITY, q1, 0.5), half, atol=1e-15)
+    angles = np.array([0.1, 0.2, 0.3])  # one axis, several angles: the angles lead
+    want = Rotation.from_rotvec(np.outer(angles, [0, 0, 1.0])).as_quat()
+    np.testing.assert_allclose(quat.from_axis_angle(np.array([0, 0, 1.0]), angles), want, atol=1e-15)
+    np.testing.assert_allclose(cm.from_axis_angle(np.array([0, 0, 1.0]), angles).T, want, atol=1e-15)
+
+
+def test_gather_of_a_non_contiguous_array_is_the_same():
+    x = np.asfortranarray(np.arange(9 * 6 * 4, dtype=float).reshape(9, 6, 4))
+    joints = np.array([5, 0, 3])
+    np.testing.assert_array_equal(cm.gather(x, joints, block=4), cm.gather(np.ascontiguousarray(x), joints))
+    np.testing.assert_array_equal(cm.gather(x), np.moveaxis(x, -1, 0))
+
+
+def test_axis_frames_stay_precise_when_the_axes_hug_the_pole():
+    """Axes within 1e-8 rad of the pole, spread mostly along one direction: e1 is that direction
+    (the axes are projected before they are summed; summing first left rounding noise)."""
+    from usdemo.method import features
+    rng = np.random.default_rng(0)
+    f = 2000
+    turn = Rotation.from_euler("xyz", [0.7, 0.4, 1.1]).as_matrix()
+    ax = np.zeros((f - 1, 1, 3))
+    ax[..., 2] = 1.0
+    ax[..., 0] = 1e-8 * (1 + 0.1 * rng.normal(size=(f - 1, 1)))
+    ax[..., 1] = 3e-9 * rng.normal(size=(f - 1, 1))
+    ax /= np.linalg.norm(ax, axis=-1, keepdims=True)
+    v = np.zeros((f, 1, 3))
+    v[..., 2] = 1.0
+    frames = features.axis_frames(cm.gather(v @ turn.T), cm.gather(ax @ turn.T), np.ones((f - 1, 1), bool))
+    assert abs((frames[0, 0] @ turn)[0]) > 0.999

@@ -35,6 +35,9 @@ def test_small_operations_use_threads_only_when_asked(monkeypatch):
     assert set(names) == {me}
     big = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4))
     assert parallel.thread_count() == 1 or me not in big  # large operations: threads by default
+    explicit = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4), threads=2,
+                                       small_ops=True)  # an explicit count is kept
+    assert me not in explicit
     monkeypatch.setenv(parallel.THREADS_VARIABLE, "2")
     names = parallel.map_in_threads(lambda i: threading.current_thread().name, range(4), small_ops=True)
     assert me not in names

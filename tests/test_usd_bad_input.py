@@ -218,9 +218,9 @@ def test_reading_an_unchanged_file_does_not_reload_its_layer(tmp_path, monkeypat
         def __init__(self, layer):
             self._layer, self.dirty = layer, layer.dirty
 
-        def Reload(self):
+        def Reload(self, force=False):
             reloads.append(1)
-            return self._layer.Reload()
+            return self._layer.Reload(force)
 
     monkeypatch.setattr(opening.Sdf.Layer, "Find", lambda p: Spy(real_find(p)))
     for _ in range(3):
@@ -229,4 +229,34 @@ def test_reading_an_unchanged_file_does_not_reload_its_layer(tmp_path, monkeypat
     skel_file(tmp_path, rotations=GOOD_R.replace("(0,1,0,0)", "(0,0,1,0)"))
     usdemo.read_clip(path)
     assert reloads == [1]
+    assert held is not None
+
+
+def test_a_rewrite_racing_the_open_is_read_at_the_next_one(tmp_path, monkeypatch):
+    """A writer landing right after the reload decision must not leave the file stale for good;
+    nor may a rewrite whose modification time is put back (cp -p, rsync)."""
+    import os
+
+    import numpy as np
+    from pxr import Sdf
+    from usdemo.usd import opening
+    three = "{ 1: [(1,0,0,0), (1,0,0,0)], 2: [(0,1,0,0), (1,0,0,0)], 3: [(0,0,1,0), (1,0,0,0)] }"
+    path = skel_file(tmp_path)
+    held = Sdf.Layer.FindOrOpen(str(path))
+    usdemo.read_clip(path)
+    decide = opening._refresh_cached_layer
+
+    def racing(p, signature):
+        decide(p, signature)
+        skel_file(tmp_path, rotations=three)  # lands between the decision and the read
+
+    monkeypatch.setattr(opening, "_refresh_cached_layer", racing)
+    usdemo.read_clip(path)  # may read either version: the race itself
+    monkeypatch.setattr(opening, "_refresh_cached_layer", decide)
+    assert usdemo.read_clip(path).n_frames == 3
+    st = os.stat(path)
+    skel_file(tmp_path, rotations=three.replace("(0,0,1,0)", "(0,1,0,0)"))  # same size
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    clip = usdemo.read_clip(path)
+    assert np.allclose(np.abs(clip.rotations[2, 0]), [1, 0, 0, 0])  # the new file's half turn about X
     assert held is not None

@@ -50,7 +50,7 @@ def slerp_weights(dot: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
     sin_w, cos_w = sin_cos(omega)
     sin_t, cos_t = sin_cos(t * omega)
     small = sin_w < 1e-6
-    w1 = sin_t / np.maximum(sin_w, 1e-300)  # omega is in [0, pi/2]: sin_w >= 0
+    w1 = np.asarray(sin_t / np.maximum(sin_w, 1e-300))  # omega is in [0, pi/2]: sin_w >= 0
     w0 = cos_t - cos_w * w1
     if small.any():
         w0 = np.where(small, 1.0 - t, w0)
@@ -82,8 +82,13 @@ def gather(x: np.ndarray, joints: np.ndarray | None = None, block: int = 2048) -
     x = np.asarray(x)
     f, n_joints, k = x.shape
     cols = _columns(n_joints, joints, k)
-    flat = x.reshape(f, n_joints * k)
     out = np.empty((k, f, cols.shape[1]), dtype=x.dtype)
+    if not x.flags.c_contiguous:  # no flat view without a copy: joints, then a transpose
+        for s in range(0, f, block):
+            part = x[s:s + block] if joints is None else x[s:s + block, joints]
+            out[:, s:s + block] = part.transpose(2, 0, 1)
+        return out
+    flat = x.reshape(f, n_joints * k)
     for s in range(0, f, block):
         rows = flat[s:s + block]
         for c in range(k):
@@ -187,9 +192,12 @@ def make_continuous(q: np.ndarray) -> np.ndarray:
 
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Quaternions (4, ...) of rotations by ``angle`` (...) radians about unit axes (3, ...)."""
-    s, c = sin_cos(0.5 * angle)
+    shape = np.broadcast_shapes(axis.shape[1:], np.shape(angle))
+    # leading axes of angle beyond axis's go after the component axis, not onto it
+    axis = axis.reshape((3,) + (1,) * (len(shape) - axis.ndim + 1) + axis.shape[1:])
+    s, c = sin_cos(0.5 * np.broadcast_to(angle, shape))
     if out is None:
-        out = np.empty((4,) + np.broadcast_shapes(axis.shape[1:], np.shape(angle)))
+        out = np.empty((4,) + shape)
     np.multiply(axis, s, out=out[:3])
     out[3] = c
     return out

@@ -66,14 +66,14 @@ def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int |
 
     threads: at most this many (default :func:`thread_count`); ``n_frames``: the frames each
     item covers, when known: under :data:`MIN_FRAMES` everything runs in the calling thread.
-    ``small_ops``: each item is many small numpy calls; threads only when ``USDEMO_THREADS``
-    asks for them (module docstring).
+    ``small_ops``: each item is many small numpy calls; unless ``threads`` is given, threads
+    only when ``USDEMO_THREADS`` asks for them (module docstring).
     Results keep the items' order; the first exception (in item order) is re-raised once the
     items already running have finished, and the items not yet started are cancelled.
     """
     items = list(items)
     count = min(len(items), thread_count() if threads is None else threads)
-    if small_ops and not os.environ.get(THREADS_VARIABLE, "").strip():
+    if small_ops and threads is None and not os.environ.get(THREADS_VARIABLE, "").strip():
         count = 1
     if n_frames is not None and n_frames < MIN_FRAMES:
         count = 1

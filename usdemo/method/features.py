@@ -137,19 +137,18 @@ def axis_frames(v: np.ndarray, axis: np.ndarray, use: np.ndarray) -> np.ndarray:
     """Per-joint latitude/longitude frames (J, 3, 3): rows e1, e2, pole.
 
     v: (3, F, J) joint vectors; axis: (3, F-1, J) unit axes; use: (F-1, J) which axes count.
-    e1 is the principal direction of the used axes projected on the pole's great circle: of
-    P S P, with S = sum r r^T over them and P = I - pole pole^T the projection.
+    e1 is the principal direction of the used axes projected on the pole's great circle.
     """
     pole = v.mean(axis=1).T  # (J, 3)
     n = np.linalg.norm(pole, axis=-1)
     pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-300)[:, None], v[:, 0].T)  # bone spins round
     scatter = np.zeros((len(pole), 3, 3))
+    p = pole.T[:, None, :]  # (3, 1, J)
     for s, e in blocks(axis.shape[1]):
         a = axis[:, s:e]
-        used = a * use[s:e]
-        scatter += np.matmul(used.transpose(2, 0, 1), a.transpose(2, 1, 0))  # (J, 3, 3)
-    proj = np.eye(3) - pole[:, :, None] * pole[:, None, :]
-    scatter = proj @ scatter @ proj
+        flat = a - cm.dot(a, p) * p  # projected before summing: precise when they hug the pole
+        flat *= use[s:e]
+        scatter += np.matmul(flat.transpose(2, 0, 1), flat.transpose(2, 1, 0))  # (J, 3, 3)
     w, vecs = np.linalg.eigh(scatter)
     e1 = vecs[..., -1]
     e1 = e1 - np.sum(e1 * pole, axis=-1, keepdims=True) * pole

@@ -38,7 +38,10 @@ def exp(rv: np.ndarray) -> np.ndarray:
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions (..., 4) of rotations by ``angle`` (...,) radians about unit ``axis`` (..., 3)."""
     axis = np.asarray(axis, dtype=np.float64)
-    return np.moveaxis(cm.from_axis_angle(np.moveaxis(axis, -1, 0), np.asarray(angle, dtype=np.float64)), 0, -1)
+    angle = np.asarray(angle, dtype=np.float64)
+    shape = np.broadcast_shapes(axis.shape[:-1], angle.shape)
+    axis = np.moveaxis(np.broadcast_to(axis, shape + (3,)), -1, 0)
+    return np.moveaxis(cm.from_axis_angle(axis, angle), 0, -1)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -69,28 +69,31 @@ def usd_diagnostics(lines: list[str]) -> list[str]:
     return out
 
 
-#: (mtime_ns, size, inode) of each file as usdemo last opened it, by real path
-_OPENED: dict[str, tuple[int, int, int]] = {}
+#: (mtime_ns, ctime_ns, size, inode) of each file as usdemo last opened it, by real path
+_OPENED: dict[str, tuple[int, int, int, int]] = {}
 
 
-def _file_signature(path: Path) -> tuple[int, int, int] | None:
+def _file_signature(path: Path) -> tuple[int, int, int, int] | None:
+    """What changes when a file is rewritten: the status-change time too, which a copy that
+    puts the modification time back (``cp -p``, ``rsync``) cannot restore."""
     try:
         st = os.stat(path)
     except OSError:
         return None
-    return st.st_mtime_ns, st.st_size, st.st_ino
+    return st.st_mtime_ns, st.st_ctime_ns, st.st_size, st.st_ino
 
 
-def _refresh_cached_layer(path: Path) -> None:
+def _refresh_cached_layer(path: Path, signature: tuple[int, int, int, int] | None) -> None:
     # Sdf keeps layers that are still referenced somewhere in memory; a file rewritten on disk
     # since then must not be read stale. Only a file that changed since usdemo last opened it
     # (or that usdemo has not opened) is reloaded: reloading a layer that another thread's
-    # stage is reading from crashes USD (MemoryError, or a segfault).
+    # stage is reading from crashes USD (MemoryError, or a segfault). ``signature`` is the one
+    # recorded after the open, taken before this decision: a rewrite landing after it is
+    # seen at the next open.
     layer = Sdf.Layer.Find(os.fspath(path))
     if layer is not None and not layer.dirty:
-        sig = _file_signature(path)
-        if sig is None or _OPENED.get(os.path.realpath(path)) != sig:
-            layer.Reload()
+        if signature is None or _OPENED.get(os.path.realpath(path)) != signature:
+            layer.Reload(force=True)  # unforced, USD skips it when the mtime looks unchanged
 
 
 def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
@@ -103,8 +106,8 @@ def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
         raise InputError("is a directory, expected a USD file", path=p)
     with captured_stderr() as noise:
         try:
-            _refresh_cached_layer(p)
-            signature = _file_signature(p)  # taken before the read: a later rewrite is seen
+            signature = _file_signature(p)
+            _refresh_cached_layer(p, signature)
             stage = Usd.Stage.Open(os.fspath(p), Usd.Stage.LoadAll)
         except Tf.ErrorException as exc:
             stage = None
