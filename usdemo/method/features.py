@@ -69,12 +69,17 @@ def blocks(n: int, block: int = BLOCK) -> list[tuple[int, int]]:
     return [(s, min(n, s + block)) for s in range(0, n, block)]
 
 
-def vectors_cm(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """v = R d: (4, F, J) component-major local rotations, (J, 3) directions -> (3, F, J) unit."""
-    out = np.empty((3,) + rotations.shape[1:])
-    d = dirs.T[:, None, :]  # (3, 1, J)
-    for s, e in blocks(rotations.shape[1]):
-        v = cm.rotate(rotations[:, s:e], d, out=out[:, s:e])
+def vectors_cm(rotations: np.ndarray, dirs: np.ndarray, joints: np.ndarray | None = None) -> np.ndarray:
+    """v = R d -> (3, F, K) unit vectors, for (K, 3) directions and either component-major
+    rotations (4, F, K), or (``joints`` given) a clip's interleaved rotations (F, J, 4) of
+    which those joints' planes are gathered a block of frames at a time (in cache: no
+    whole-clip copy)."""
+    n = rotations.shape[0 if joints is not None else 1]
+    out = np.empty((3, n, len(dirs)))
+    d = dirs.T[:, None, :]  # (3, 1, K)
+    for s, e in blocks(n):
+        q = cm.gather(rotations[s:e], joints) if joints is not None else rotations[:, s:e]
+        v = cm.rotate(q, d, out=out[:, s:e])
         v /= np.sqrt(cm.dot(v, v))
     return out
 
@@ -99,7 +104,9 @@ def steps_cm(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def joint_vectors(rotations: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     """v = R d: (F, J, 4) local rotations and (J, 3) directions -> (F, J, 3) unit vectors."""
-    return np.moveaxis(vectors_cm(cm.gather(rotations), np.asarray(dirs, dtype=np.float64)), 0, -1)
+    rotations = np.asarray(rotations, dtype=np.float64)
+    v = vectors_cm(rotations, np.asarray(dirs, dtype=np.float64), np.arange(rotations.shape[1]))
+    return np.moveaxis(v, 0, -1)
 
 
 def features_of_vectors(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -120,8 +127,10 @@ def features(clip: Clip, joints: np.ndarray | None = None, dirs: np.ndarray | No
         dirs, _ = bone_directions(clip)
     if joints is not None:
         dirs = dirs[joints]
-    q = cm.gather(clip.rotations, joints) if rotations is None else rotations
-    v = vectors_cm(q, dirs)
+    if rotations is None:
+        v = vectors_cm(clip.rotations, dirs, np.arange(clip.n_joints) if joints is None else joints)
+    else:
+        v = vectors_cm(rotations, dirs)
     theta, axis, defined = steps_cm(v)
     return Features(dirs=dirs, v=v, theta=theta, axis=axis, defined=defined)
 
