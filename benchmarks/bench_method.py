@@ -1,6 +1,7 @@
 """Speed of the variance-bbox method against reading the clips, and its component on real data.
 
     python benchmarks/bench_method.py [--frames 20000] [--joints 60] [--repeat 3]
+    python benchmarks/bench_method.py --threads 1,2 [--repeat 5]
     USDEMO_DATA=/work/shared/data python benchmarks/bench_method.py --bandai
 
 Speed: three synthetic clips (F frames x J joints, a random tree, two-axis swings plus a
@@ -8,6 +9,11 @@ twist, the root travelling) are written as BVH files to a temporary folder, read
 the registered BVH reader, and the estimator's estimate (neutral + emotional) and apply
 (onto the target) are timed. Target: estimate + apply in less time than the three reads.
 Times are the best of ``--repeat`` runs, wall clock, seconds.
+
+--threads 1,2: the same clips, estimate and apply with each USDEMO_THREADS value in turn, in one
+process (the values interleaved in every round, so that the machine's load hits them alike):
+best and median wall and CPU seconds per value. The method's joint groups use threads only when
+USDEMO_THREADS is set (usdemo.parallel); this is the measurement behind that choice.
 
 --bandai: per-joint alpha, beta, gamma (and the fallbacks) of walk normal -> walk exhausted,
 dataset-2 take 001, and the drift of the rebuilt run with and without drift containment.
@@ -119,6 +125,38 @@ def speed(frames: int, joints: int, repeat: int) -> None:
         print(f"estimate + apply / read total ({kind}) = {r:.2f} ({'meets' if r < 1 else 'MISSES'} the target < 1)")
 
 
+def thread_comparison(frames: int, joints: int, repeat: int, values: list[str]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for role, amp, n in (("neutral", 1.0, frames), ("emotional", 1.3, int(frames * 1.1)), ("target", 0.8, frames)):
+            paths[role] = Path(tmp) / f"{role}.bvh"
+            synthetic_bvh(paths[role], n, joints, amp, 1)
+        clips = {role: usdemo.read_clip(p) for role, p in paths.items()}
+    comp = vb.estimate(clips["neutral"], clips["emotional"], {})
+    times: dict[str, list[tuple[float, float, float, float]]] = {v: [] for v in values}
+    saved = os.environ.get("USDEMO_THREADS")
+    try:
+        for _ in range(repeat):
+            for v in values:
+                os.environ["USDEMO_THREADS"] = v
+                (we, ce), _ = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], {}), 1)
+                (wa, ca), _ = best(lambda: vb.apply(comp, clips["target"], 1.0, {}), 1)
+                times[v].append((we, ce, wa, ca))
+    finally:
+        if saved is None:
+            os.environ.pop("USDEMO_THREADS", None)
+        else:
+            os.environ["USDEMO_THREADS"] = saved
+    print(f"\nthreads: {frames} frames x {joints} joints, {repeat} interleaved rounds, seconds "
+          f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    print(f"{'USDEMO_THREADS':>14s} {'estimate best':>14s} {'median':>7s} {'cpu':>6s} "
+          f"{'apply best':>11s} {'median':>7s} {'cpu':>6s}")
+    for v, rows in times.items():
+        a = np.array(rows)
+        print(f"{v:>14s} {a[:, 0].min():14.3f} {np.median(a[:, 0]):7.3f} {a[:, 1].min():6.3f} "
+              f"{a[:, 2].min():11.3f} {np.median(a[:, 2]):7.3f} {a[:, 3].min():6.3f}")
+
+
 def bandai() -> None:
     root = Path(os.environ.get("USDEMO_DATA", "")) / "bandai" / "dataset-2"
     if not root.is_dir():
@@ -157,9 +195,12 @@ def main() -> None:
     ap.add_argument("--joints", type=int, default=60)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--bandai", action="store_true", help="the real-data table instead of the speed one")
+    ap.add_argument("--threads", metavar="N,M", help="compare USDEMO_THREADS values, interleaved in one process")
     args = ap.parse_args()
     if args.bandai:
         bandai()
+    elif args.threads:
+        thread_comparison(args.frames, args.joints, args.repeat, [v.strip() for v in args.threads.split(",")])
     else:
         speed(args.frames, args.joints, args.repeat)
 
