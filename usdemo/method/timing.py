@@ -6,8 +6,10 @@ n_E / n_B when both clips share a frame rate. With intensity s the ratio becomes
 speed at which it covers the target's root path, change by that factor.
 
 Resampling samples the same fractional frame positions as :meth:`Clip.resample`, slerping
-rotations (:func:`usdemo.rotations.slerp_unit`: a Clip's are unit) and interpolating translations and scales linearly.
-Unlike :meth:`Clip.resample` it works on bare arrays, joints 16 at a time, and copies back bit for
+rotations (:func:`usdemo.component_major.slerp`, the weights of
+:func:`usdemo.rotations.slerp_unit`: a Clip's rotations are unit) and interpolating translations
+and scales linearly. Unlike :meth:`Clip.resample` it works on bare arrays, joints 16 at a time,
+component-major, and copies back bit for
 bit what is constant in the target (every non-root bone of a BVH: bone lengths stay exactly the
 target's; End Sites and static roots are not slerped).
 """
@@ -19,7 +21,6 @@ import numpy as np
 
 from .. import component_major as cm
 from .. import parallel
-from .. import rotations as rot
 from ..clip import Clip, constant_joints
 from .features import blocks
 
