@@ -47,6 +47,7 @@ def test_normalize_in_place_and_zero_is_identity():
     out = cm.normalize(q, out=q)
     assert out is q
     np.testing.assert_allclose(q.T, [[0, 0, 0, 1], [0, 0, 0, 1], [0.5, 0.5, 0.5, 0.5]])
+    np.testing.assert_array_equal(rot.normalize(np.zeros(4)), rot.IDENTITY)  # the interleaved wrapper
 
 
 def test_slerp_and_continuity_match_the_interleaved_functions():

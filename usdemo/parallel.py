@@ -32,15 +32,19 @@ MIN_FRAMES = 4096
 THREADS_VARIABLE = "USDEMO_THREADS"
 
 
+def requested_threads() -> int | None:
+    """``USDEMO_THREADS`` as a count (>= 1), or None when it is unset or not a number."""
+    raw = os.environ.get(THREADS_VARIABLE, "").strip()
+    try:
+        return max(1, int(raw)) if raw else None
+    except ValueError:
+        return None
+
+
 def thread_count() -> int:
     """Threads to use: ``USDEMO_THREADS`` if set (>= 1), else the cores, at most 4."""
-    raw = os.environ.get(THREADS_VARIABLE, "").strip()
-    if raw:
-        try:
-            return max(1, int(raw))
-        except ValueError:
-            pass
-    return min(4, os.cpu_count() or 1)
+    requested = requested_threads()
+    return requested if requested is not None else min(4, os.cpu_count() or 1)
 
 
 def spans(n_frames: int, min_frames: int | None = None) -> list[tuple[int, int]]:
@@ -73,7 +77,7 @@ def map_in_threads(work: Callable[[T], R], items: Iterable[T], *, threads: int |
     """
     items = list(items)
     count = min(len(items), thread_count() if threads is None else threads)
-    if small_ops and threads is None and not os.environ.get(THREADS_VARIABLE, "").strip():
+    if small_ops and threads is None and requested_threads() is None:
         count = 1
     if n_frames is not None and n_frames < MIN_FRAMES:
         count = 1

@@ -105,10 +105,9 @@ def to_euler(order: str, q: np.ndarray) -> np.ndarray:
 def normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions; a zero quaternion becomes the identity."""
     q = np.asarray(q, dtype=np.float64)
-    n = np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
-    if np.all(n > 0):  # the usual case: one division, no masks
-        return q / n
-    return np.where(n > 0, q / np.where(n > 0, n, 1.0), IDENTITY)
+    out = np.empty(q.shape)
+    cm.normalize(np.moveaxis(q, -1, 0), out=np.moveaxis(out, -1, 0))
+    return out
 
 
 def make_continuous(q: np.ndarray, axis: int = 0, *, in_place: bool = False) -> np.ndarray:
