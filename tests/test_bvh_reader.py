@@ -234,7 +234,7 @@ def test_bandai_files_read_and_match_reference(data_dir):
 
 def test_every_bandai_file_reads(data_dir):
     files = sorted((data_dir / "bandai").glob("dataset-*/*.bvh"))
-    assert len(files) == 230
+    assert len(files) == 314  # dataset-1: 174, dataset-2: 5 contents x 7 styles x 4 takes
     for path in files:
         clip = read_bvh(path)
         assert clip.n_joints == 27 and clip.n_frames >= 1
