@@ -32,6 +32,7 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
     "variance-bbox": "usdemo.builtin.variance_bbox",
     "posture-amplitude": "usdemo.builtin.posture_amplitude",
+    "relation-aware": "usdemo.estimators.relation_aware.plugin",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),

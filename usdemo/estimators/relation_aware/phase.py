@@ -1,0 +1,72 @@
+"""Where each frame of a clip is in its motion, so that B, E and T can be compared phase by phase.
+
+Two kinds of motion:
+
+``cycle``     a periodic motion (a gait, a wave): the phase u_f counts cycles (u = 1.5 is half way
+              through the second cycle). B's deviations x_f (F, D) (every joint's rotation vector
+              about its mean posture, :mod:`usdemo.styletransfer.deviation`, flattened) are
+              low-passed (Gaussian, sigma = P / (2 pi) frames for a period of P frames: the
+              fundamental keeps 61 % of its amplitude, the second harmonic 14 %) and their two
+              principal directions e1, e2 span the plane the cycle turns in. Any clip's phase
+              is the angle of its low-passed deviations in that plane,
+
+                  u_f = unwrap(atan2(x_f . e2, x_f . e1)) / 2 pi,   made non-decreasing,
+
+              so E and T, projected on B's plane, have phase 0 where B has it (the same step of
+              the same foot): the alignment the paper's per-frame rebuild and Unuma's series need,
+              found without a Python loop and without assuming a constant tempo (takes start and
+              stop). The radius rho_f of the projection says how much of the cycle is present at
+              frame f (0 while standing).
+``progress``  a one-off motion (a bow, a raise of both hands; no period): u_f in [0, 1] is the
+              share of the clip's total pose change (the summed frame-to-frame deviation change)
+              reached by frame f, so a pause does not advance it.
+
+B's plane is stored in the component (per joint, (J, 2, 3)) so that T's phase can be found at
+apply time on the joints T shares.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+#: a clip holds a cycle when its period is at most this share of its length (1.5 cycles seen)
+MAX_PERIOD_SHARE = 2.0 / 3.0
+
+
+def is_cyclic(period_s: float, n_frames: int, fps: float) -> bool:
+    """Whether a period (seconds, NaN if none) makes the clip a repeated cycle."""
+    return bool(math.isfinite(period_s) and 0 < period_s * fps <= MAX_PERIOD_SHARE * n_frames)
+
+
+def lowpass(x: np.ndarray, period_frames: float) -> np.ndarray:
+    """(F, D) x with its mean removed, Gaussian-smoothed over frames (sigma = P / 2 pi)."""
+    x = x - x.mean(axis=0)
+    return gaussian_filter1d(x, sigma=max(period_frames / (2 * np.pi), 0.5), axis=0, mode="nearest")
+
+
+def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
+    """(2, D) the principal plane of B's low-passed deviations x (F, D), oriented so that the
+    phase it gives B increases."""
+    y = lowpass(x, period_frames)
+    w, v = np.linalg.eigh(y.T @ y)
+    plane = v[:, [-1, -2]].T.copy()
+    u = np.unwrap(np.arctan2(y @ plane[1], y @ plane[0]))
+    if u[-1] < u[0]:
+        plane[1] = -plane[1]
+    return plane
+
+
+def cycle_phase(x: np.ndarray, plane: np.ndarray, period_frames: float) -> tuple[np.ndarray, np.ndarray]:
+    """(u (F,) cycles, non-decreasing; rho (F,) radius of the projection) of deviations x (F, D)."""
+    y = lowpass(x, period_frames) @ plane.T
+    u = np.unwrap(np.arctan2(y[:, 1], y[:, 0])) / (2 * np.pi)
+    return np.maximum.accumulate(u), np.hypot(y[:, 0], y[:, 1])
+
+
+def progress(x: np.ndarray) -> np.ndarray:
+    """(F,) share of the total pose change reached at each frame of deviations x (F, D), in [0, 1]."""
+    step = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    c = np.concatenate([[0.0], np.cumsum(step)])
+    return c / c[-1] if c[-1] > 0 else np.linspace(0.0, 1.0, len(x))

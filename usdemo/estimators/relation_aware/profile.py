@@ -1,0 +1,46 @@
+"""A joint's deviation as a function of phase, fitted by least squares over all frames at once.
+
+For deviations d_f (F, D) at phases u_f (:mod:`.phase`), the profile is S(u) = Phi(u) c with
+
+    cycle:     Phi(u) = [1, cos 2 pi u, sin 2 pi u, ..., cos 2 pi H u, sin 2 pi H u]   (Unuma's series)
+    progress:  Phi(u) = [1, cos pi u, cos 2 pi u, ..., cos H pi u]                   (a cosine basis on [0, 1])
+
+c (N, D) = argmin sum_f w_f |Phi(u_f) c - d_f|^2, one weighted least-squares solve for every joint
+and axis (w_f: how much of the cycle frame f holds). The constant term is fitted (so that it does
+not bias the others) and dropped from differences of profiles: the change of mean posture is the
+component's posture offset, not part of the profile.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+KINDS = ("cycle", "progress")
+
+
+def basis(u: np.ndarray, kind: str, harmonics: int) -> np.ndarray:
+    """(F, N) basis functions at phases u (F,): N = 2H + 1 for a cycle, H + 1 for progress."""
+    u = np.asarray(u, dtype=np.float64)[:, None]
+    h = np.arange(1, harmonics + 1, dtype=np.float64)[None]
+    if kind == "cycle":
+        a = 2 * np.pi * h * u
+        return np.concatenate([np.ones_like(u), np.cos(a), np.sin(a)], axis=1)
+    return np.concatenate([np.ones_like(u), np.cos(np.pi * h * u)], axis=1)
+
+
+def fit(d: np.ndarray, u: np.ndarray, kind: str, harmonics: int, weights: np.ndarray | None = None
+        ) -> np.ndarray:
+    """(N, D) coefficients of the profile of deviations d (F, D) at phases u (F,)."""
+    phi = basis(u, kind, harmonics)
+    if weights is not None:
+        sw = np.sqrt(np.maximum(weights, 0.0))[:, None]
+        phi, d = phi * sw, d * sw
+    coef, *_ = np.linalg.lstsq(phi, d, rcond=None)
+    return coef
+
+
+def evaluate(coef: np.ndarray, u: np.ndarray, kind: str) -> np.ndarray:
+    """(F, D) the profile without its constant term, at phases u (F,)."""
+    n = coef.shape[0]
+    harmonics = (n - 1) // 2 if kind == "cycle" else n - 1
+    phi = basis(u, kind, harmonics)
+    return phi[:, 1:] @ coef[1:]
