@@ -70,3 +70,33 @@ def progress(x: np.ndarray) -> np.ndarray:
     step = np.linalg.norm(np.diff(x, axis=0), axis=1)
     c = np.concatenate([[0.0], np.cumsum(step)])
     return c / c[-1] if c[-1] > 0 else np.linspace(0.0, 1.0, len(x))
+
+
+def period_near(clip, reference_s: float, *, min_corr: float = 0.3) -> float:
+    """The clip's cycle period (seconds) within a factor 2 of ``reference_s``, NaN if none.
+
+    The same autocorrelation as :func:`usdemo.metrics.timing.gait_period` (root-relative joint
+    velocities in the heading frame), its highest peak between reference / 2 and 2 reference
+    (at most 2/3 of the clip). The unconstrained search can take a multiple of the period on a
+    short take (a three-cycle turn's emotional take gave 3.46 s against its neutral's 1.12 s).
+    """
+    from ...metrics import common
+    from ...metrics.timing import autocorrelation, local_maxima
+
+    if not (math.isfinite(reference_s) and reference_s > 0) or clip.n_frames < 5:
+        return math.nan
+    rho = autocorrelation(np.diff(common.heading_frame_positions(clip), axis=0))
+    f = len(rho)
+    lo = max(1, int(np.floor(0.5 * reference_s * clip.fps)))
+    hi = min(int(np.ceil(2.0 * reference_s * clip.fps)), int(np.floor(MAX_PERIOD_SHARE * f)))
+    if hi <= lo + 1:
+        return math.nan
+    peaks = local_maxima(rho[:hi + 1])
+    peaks = peaks[(peaks >= lo) & (rho[peaks] >= min_corr)]
+    if not len(peaks):
+        return math.nan
+    p = int(peaks[np.argmax(rho[peaks])])
+    y0, y1, y2 = rho[p - 1], rho[p], rho[min(p + 1, f - 1)]
+    den = y0 - 2 * y1 + y2
+    shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+    return float((p + np.clip(shift, -0.5, 0.5)) / clip.fps)

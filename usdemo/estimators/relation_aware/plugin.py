@@ -118,6 +118,18 @@ def _phase(x: np.ndarray, kind: str, plane: np.ndarray, period_frames: float
     return phase.progress(x), np.ones(len(x))
 
 
+def _aligned_fit(x: np.ndarray, u: np.ndarray, kind: str, harmonics: int, gate: np.ndarray,
+                 reference: np.ndarray) -> np.ndarray:
+    """Profile (N, D) of deviations x (F, D) at phases u, the phase first shifted (in place) so
+    that the profile best matches B's ``reference`` (:func:`.profile.best_shift`): the projection
+    on B's plane leaves an offset where the style changes the cycle's shape."""
+    coef = profile.fit(x, u, kind, harmonics, gate)
+    if kind == "cycle":
+        u -= profile.best_shift(coef, reference)
+        coef = profile.fit(x, u, kind, harmonics, gate)
+    return coef
+
+
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
     """The component of ``emotional`` relative to ``neutral`` (same joints, same order)."""
     p = resolve_params(params)
@@ -139,7 +151,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     d_b[:, keep] = 0.0
     d_e[:, keep] = 0.0
     j = neutral.n_joints
-    period_b, period_e = _period(neutral), _period(emotional)
+    period_b = _period(neutral)
+    period_e = phase.period_near(emotional, period_b)
     cyclic = (phase.is_cyclic(period_b, neutral.n_frames, neutral.fps)
               and phase.is_cyclic(period_e, emotional.n_frames, emotional.fps))
     kind = "cycle" if cyclic else "progress"
@@ -151,7 +164,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     u_b, g_b = _phase(xb, kind, plane, pf_b)
     u_e, g_e = _phase(xe, kind, plane, pf_e)
     s_b = profile.fit(xb, u_b, kind, h, g_b)
-    s_e = profile.fit(xe, u_e, kind, h, g_e)
+    s_e = _aligned_fit(xe, u_e, kind, h, g_e, s_b)
     offset[keep] = IDENTITY
     amp[keep] = np.eye(3)
     gains[keep] = 1.0
@@ -162,7 +175,10 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
                   "reason": f"{int(k)} of 3 principal directions move less than {p['min_amplitude']:g} rad RMS "
                             "in the neutral clip: gain 1 there"}
                  for n, k, kept in zip(neutral.joints, low.sum(axis=1), keep) if k and not kept]
-    ratio, how = timing.speed_ratio(neutral, emotional, p["max_ratio"])
+    if cyclic:
+        ratio, how = float(np.clip(period_e / period_b, 1.0 / p["max_ratio"], p["max_ratio"])), "period"
+    else:
+        ratio, how = timing.speed_ratio(neutral, emotional, p["max_ratio"])
     return EmotionComponent(
         estimator=NAME, estimator_version=VERSION, joints=neutral.joints,
         values={"offset": offset, "amp": amp, "gains": gains, "trunk": _trunk(neutral), "bone_axis": axes, "twist_offset": d_twist,
@@ -193,7 +209,7 @@ def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, 
     kind = component.extra.get("phase_kind", "progress")
     if kind != "cycle":
         return phase.progress(x), np.ones(len(x))
-    period_t = _period(clip)
+    period_t = phase.period_near(clip, float(component.extra["period_neutral_s"]))
     if not phase.is_cyclic(period_t, clip.n_frames, clip.fps):
         period_t = float(component.extra["period_neutral_s"])
     plane = component.value("phase_plane")[cidx].transpose(1, 0, 2).reshape(2, -1)
@@ -239,7 +255,10 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         d_o = np.einsum("jik,fjk->fji", k, d_t)
         if has_shape:
             kind = component.extra.get("phase_kind", "progress")
-            u, g = _target_phase(component, cidx, d_t.reshape(len(d_t), -1), src.fps, src)
+            x_t = d_t.reshape(len(d_t), -1)
+            u, g = _target_phase(component, cidx, x_t, src.fps, src)
+            if kind == "cycle":
+                _aligned_fit(x_t, u, kind, (s_b.shape[1] - 1) // 2, g, s_b.transpose(1, 0, 2).reshape(s_b.shape[1], -1))
             ks_b = np.einsum("jik,jnk->jni", k, s_b)
             delta = (s_e - ks_b).transpose(1, 0, 2).reshape(s_b.shape[1], -1)   # (N, 3K)
             d_o = d_o + (shape * g[:, None] * profile.evaluate(delta, u, kind)).reshape(d_o.shape)

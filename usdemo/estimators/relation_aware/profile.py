@@ -44,3 +44,23 @@ def evaluate(coef: np.ndarray, u: np.ndarray, kind: str) -> np.ndarray:
     harmonics = (n - 1) // 2 if kind == "cycle" else n - 1
     phi = basis(u, kind, harmonics)
     return phi[:, 1:] @ coef[1:]
+
+
+#: phase shifts tried by :func:`best_shift`, cycles
+SHIFTS = 120
+
+
+def best_shift(coef: np.ndarray, reference: np.ndarray) -> float:
+    """The shift delta (cycles, in [-0.5, 0.5)) with S(u + delta) closest to the reference
+    profile S_ref(u), both cycle profiles (N, D) without their constant terms: the delta that
+    maximises sum_u S(u + delta) . S_ref(u) over a grid of phases, all shifts at once.
+
+    A profile fitted at a phase that is off by delta is S_ref(u - delta); subtract the shift
+    from the phase (u - delta) and fit again to bring it to the reference's phase.
+    """
+    grid = np.arange(64) / 64.0
+    ref = evaluate(reference, grid, "cycle")                            # (G, D)
+    shifts = np.arange(SHIFTS) / SHIFTS - 0.5
+    val = evaluate(coef, (grid[None] + shifts[:, None]).ravel(), "cycle").reshape(SHIFTS, len(grid), -1)
+    score = np.einsum("sgd,gd->s", val, ref)
+    return float(shifts[int(np.argmax(score))])
