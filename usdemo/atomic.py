@@ -35,22 +35,42 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
                       force: bool = False) -> Path:
-    """Refuse an output that equals an input, is a directory, lies below a file, or exists when
-    ``force`` is false."""
+    """Refuse an output that equals an input, is a directory, lies below a file, exists when
+    ``force`` is false, or (existing) is a layer or asset a USD input's stage composes."""
     out = Path(path)
+    inputs = list(inputs)
     for inp in inputs:
         if _same_file(out, Path(inp)):
             raise OutputError(f"output {out} is also an input; usdemo never overwrites its inputs")
     if out.is_dir():
         raise OutputError(f"output {out} is a directory; expected a file path")
-    if out.exists() and not force:
-        raise OutputError(f"output {out} exists; pass --force to replace it")
+    if out.exists():
+        if not force:
+            raise OutputError(f"output {out} exists; pass --force to replace it")
+        _refuse_composed(out, inputs)
     for parent in out.parents:  # the nearest existing ancestor must be a directory
         if parent.exists():
             if not parent.is_dir():
                 raise OutputError(f"output {out}: {parent} is a file, not a directory")
             break
     return out
+
+
+#: the suffixes of USD files, whose stage may compose other files
+_USD_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
+
+
+def _refuse_composed(out: Path, inputs: Iterable[str | os.PathLike]) -> None:
+    """An existing output that a USD input composes (sublayer, reference, payload, an asset they
+    name) is part of that input: replacing it, even with --force, would destroy the input."""
+    real = os.path.join(os.path.realpath(out.parent), out.name)  # a link itself is replaced, not followed
+    for inp in inputs:
+        if Path(inp).suffix.lower() not in _USD_SUFFIXES or not os.path.isfile(inp):
+            continue
+        from .usd.dependencies import composed_files  # pxr only when a USD input is involved
+        if real in composed_files(inp)[1:]:
+            raise OutputError(f"output {out} is a layer (or asset) that the input {inp} composes; "
+                              "usdemo never overwrites a layer of its input's stage, even with --force")
 
 
 @contextlib.contextmanager

@@ -34,7 +34,10 @@ Format (version 1; every relative path is relative to the job file's directory, 
 Template fields: components ``{component} {neutral} {emotional}`` (input stems); applications
 ``{component} {target} {target_name} {target_dir} {target_ext} {intensity}`` (``{target}`` is the
 file name without its last suffix, ``{target_dir}`` its directory relative to the job file);
-Python format specs work (``{intensity:.2f}``).
+plain fields only, with a bounded format spec (``{intensity:.2f}``, ``{target:>12}``; see
+:mod:`usdemo.batch.templates`). Every output a template makes lies below ``[output] dir``: an
+absolute path, a ``..`` leaving it, or a symbolic-link directory inside it refuses the job
+(:func:`usdemo.paths.contained_output`).
 
 Line numbers: tomllib reports them for syntax errors only. For semantic errors (unknown key,
 wrong type, missing input, ...) :class:`KeyLocator` scans the text for the line where each key
@@ -60,6 +63,7 @@ else:  # pragma: no cover
 
 from ..bvh import UNITS as BVH_UNITS
 from ..errors import InputError
+from .templates import NUMBER, TEXT, TemplateError, parse_template
 
 FORMAT_VERSION = 1
 UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
@@ -72,8 +76,10 @@ APPLY_KEYS = ("components", "targets", "intensities", "output") + tuple(k for k 
                                                                         if k != "estimator")
 DEFAULT_OUTPUT = {"dir": "out", "component": "components/{component}.emotion.usda",
                   "application": "{component}/{target}_x{intensity}.usda"}
-COMPONENT_FIELDS = ("component", "neutral", "emotional")
-APPLICATION_FIELDS = ("component", "target", "target_name", "target_dir", "target_ext", "intensity")
+#: template fields and their kinds (:mod:`usdemo.batch.templates`)
+COMPONENT_FIELDS = {"component": TEXT, "neutral": TEXT, "emotional": TEXT}
+APPLICATION_FIELDS = {"component": TEXT, "target": TEXT, "target_name": TEXT, "target_dir": TEXT,
+                      "target_ext": TEXT, "intensity": NUMBER}
 
 KeyPath = tuple[Any, ...]
 
@@ -384,24 +390,25 @@ class _Checker:
             if not isinstance(o, (bool, str)) or o == "":
                 raise self.fail(f"over must be true, false or an asset path template, got {_show(o)}",
                                 key + ("over",))
+            if isinstance(o, str):
+                self.template(o, key + ("over",), APPLICATION_FIELDS, "over")
             kw["over"] = o
         return Options(**kw)
 
-    def template(self, v: Any, key: KeyPath, fields: tuple[str, ...], what: str) -> str:
+    def template(self, v: Any, key: KeyPath, fields: Mapping[str, str], what: str) -> str:
+        """A template string in the bounded language of :mod:`usdemo.batch.templates`."""
         s = self.string(v, key, what)
-        import string
         try:
-            parsed = list(string.Formatter().parse(s))
-        except ValueError as exc:
-            raise self.fail(f"{what} template {s!r} is malformed: {exc}", key) from None
-        for _, name, _, _ in parsed:
-            if name is None:
-                continue
-            base = re.split(r"[.\[]", name, maxsplit=1)[0]
-            if base not in fields:
-                raise self.fail(f"{what} template uses unknown field {{{name}}} (known: "
-                                f"{', '.join('{' + f + '}' for f in fields)})", key, "{" + name)
+            parse_template(s, fields)
+        except TemplateError as exc:
+            raise self.fail(f"{what} template {_clip(s)!r}: {exc}", key, s[exc.column:exc.column + 20]
+                            or None) from None
         return s
+
+
+def _clip(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters for a one-line message."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _show(v: Any) -> str:
@@ -409,7 +416,7 @@ def _show(v: Any) -> str:
         return "a table"
     if isinstance(v, list):
         return "an array" if v else "an empty array"
-    return repr(v)
+    return _clip(repr(v))
 
 
 _SYNTAX_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")

@@ -86,6 +86,9 @@ class Manifest:
         exists = os.path.exists(item.output)
         # a directory whose manifest is unreadable is still the batch's: its files may be replaced
         owned = entry is not None or not exists or self.unreadable
+        if os.path.islink(item.output):
+            # a link is never written through (the output replaces it) nor vouched for
+            return Status(False, "the output path is a symbolic link", False)
         if not exists:
             return Status(False, "output missing", owned)
         if force:

@@ -28,9 +28,11 @@ from typing import Any
 
 from .. import __version__
 from ..atomic import sha256_file
-from ..errors import UsdemoError
+from ..errors import OutputError, UsdemoError
+from ..paths import contained_output
 from ..plugins import PluginHost, get_host
-from .jobfile import ApplySpec, ComponentSpec, Job, Options
+from .jobfile import APPLICATION_FIELDS, COMPONENT_FIELDS, ApplySpec, ComponentSpec, Job, Options
+from .templates import render
 
 DEFAULT_ESTIMATOR = "variance-bbox"
 COMPONENT_SUFFIXES = (".usda", ".usdc", ".usd")
@@ -128,8 +130,6 @@ def read_options(opts: Options) -> dict[str, Any]:
     return out
 
 
-def _fmt(template: str, values: Mapping[str, Any]) -> str:
-    return template.format_map(dict(values))
 
 
 def _plugin_id(host: PluginHost, kind: str, record: Any) -> str:
@@ -204,11 +204,12 @@ class _Planner:
                 raise self.job.error(exc.message, self.where(key, "params", k)) from None
 
     def output(self, rel: str, key: tuple) -> Path:
-        p = Path(rel)
-        if p.is_absolute():
-            return p.resolve()
-        out = (self.out_root / p).resolve()
-        return out
+        """The output ``rel`` (a template's text) below the output directory, or the job is
+        refused at ``key`` (absolute, leaving the directory, through a symbolic link, ...)."""
+        try:
+            return contained_output(self.out_root, rel)
+        except OutputError as exc:
+            raise self.job.error(exc.message, key) from None
 
     # -- components ------------------------------------------------------------------------
     def component(self, spec: ComponentSpec) -> "ExtractItem | Input":
@@ -229,11 +230,8 @@ class _Planner:
         jm_path, jm_sha = self.joint_map(opts, key)
         fields = {"component": spec.name, "neutral": Path(neutral.path).stem,
                   "emotional": Path(emotional.path).stem}
-        try:
-            rel = _fmt(spec.output, fields)
-        except (KeyError, ValueError, IndexError, AttributeError) as exc:
-            raise self.job.error(f"output template {spec.output!r}: {exc}", key + ("output",)) from None
-        out = self.output(rel, key + ("output",))
+        rel = render(spec.output, COMPONENT_FIELDS, fields)
+        out = self.output(rel, spec.output_key)
         if out.suffix.lower() not in COMPONENT_SUFFIXES:
             raise self.job.error(f"component output {rel!r} must end in .emotion.usda (or .usdc/.usd)",
                                  spec.output_key)
@@ -287,7 +285,7 @@ class _Planner:
                 if opts.over is True:
                     over_p = tpath
                 else:
-                    over_p = self.root / self._fields_fmt(opts.over, spec, tpath, "", 1.0, key + ("over",))
+                    over_p = self.root / self._fields_fmt(opts.over, spec, tpath, "", 1.0)
                 if not over_p.exists():
                     raise self.job.error(f"over asset {str(over_p)!r} (for target {target.rel}) does not "
                                          "exist", key + ("over",))
@@ -301,8 +299,8 @@ class _Planner:
                 c = comps[name]
                 comp_path = c.output if isinstance(c, ExtractItem) else c.path
                 for x in spec.intensities:
-                    rel = self._fields_fmt(spec.output, spec, tpath, name, x, key + ("output",))
-                    out = self.output(rel, key + ("output",))
+                    rel = self._fields_fmt(spec.output, spec, tpath, name, x)
+                    out = self.output(rel, spec.output_key)
                     try:
                         w = self.host.by_extension("writer", out, writer_name)
                     except UsdemoError as exc:
@@ -331,16 +329,12 @@ class _Planner:
                         writer=writer_name, joint_map=jm_path, over=over_path))
         return items
 
-    def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float,
-                    key: tuple) -> str:
+    def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:
         tdir = _rel(tpath.parent, self.root.resolve())
         fields = {"component": comp, "target": tpath.stem, "target_name": tpath.name,
                   "target_dir": tdir if not os.path.isabs(tdir) else tdir.lstrip("/"),
                   "target_ext": tpath.suffix.lstrip("."), "intensity": x}
-        try:
-            return _fmt(template, fields)
-        except (KeyError, ValueError, IndexError, AttributeError) as exc:
-            raise self.job.error(f"template {template!r}: {exc}", key) from None
+        return render(template, APPLICATION_FIELDS, fields)
 
 
 def build_plan(job: Job, host: PluginHost | None = None) -> Plan:

@@ -289,10 +289,13 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
             o.status = "skipped"
         else:
             if not st.owned and not opts.force:
-                raise OutputError(f"{it.id}: {it.output} exists and no batch manifest records it; "
-                                  "pass --force to replace it", path=job.path)
+                what = "is a symbolic link" if os.path.islink(it.output) else \
+                    "exists and no batch manifest records it"
+                raise OutputError(f"{it.id}: {it.output} {what}; pass --force to replace it",
+                                  path=job.path)
             to_run.append(it)
         outcomes[it.id] = o
+    _check_composed(job, to_run)
     stream = opts.stream or sys.stderr
     progress = Progress(len(to_run), stream, opts.tty)
     for w in manifests.warnings():
@@ -335,6 +338,31 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
             if ex is not None:
                 ex.close(kill=interrupted)
     return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
+
+
+def _real_parent(path: str) -> str:
+    """``path`` with its directory resolved; its last component, if a link, is the link."""
+    return os.path.join(os.path.realpath(os.path.dirname(path)), os.path.basename(path))
+
+
+def _check_composed(job: Job, to_run: list[Item]) -> None:
+    """Refuse, before any work, to replace an existing output that a USD input of the job
+    composes (a sublayer, reference or payload of a target, an over asset): it is an input."""
+    existing = {_real_parent(it.output): it for it in to_run if os.path.lexists(it.output)}
+    if not existing:
+        return
+    usd_inputs = {i.path for it in to_run for i in it.inputs
+                  if Path(i.path).suffix.lower() in (".usda", ".usdc", ".usd", ".usdz")}
+    if not usd_inputs:
+        return
+    from ..usd.dependencies import composed_files
+    for path in sorted(usd_inputs):
+        for real in composed_files(path)[1:]:
+            if real in existing:
+                it = existing[real]
+                raise job.error(f"output {it.id} is a layer (or asset) that the input {path} composes; "
+                                "usdemo never overwrites a layer of its input's stage, even with --force",
+                                it.where)
 
 
 def _check_report_path(path: Path, plan: Plan, manifests: Manifests) -> None:

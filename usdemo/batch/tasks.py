@@ -24,6 +24,7 @@ import traceback
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 from .. import parallel
@@ -147,6 +148,15 @@ def _component(path: str) -> Any:
     return _load_component(path, st.st_mtime_ns, st.st_size)
 
 
+def _check_contained(item: Item) -> None:
+    """Just before writing: no directory between the output directory and the output has
+    become a symbolic link since the plan checked (the write would go where the link points)."""
+    from ..paths import contained_output
+    parts = PurePosixPath(item.id).parts
+    root = Path(item.output).parents[len(parts) - 1]
+    contained_output(root, item.id)
+
+
 def _provenance(task: Task, item: Item, sources: list[dict[str, str]], **extra: Any) -> dict[str, Any]:
     from ..provenance import make_provenance
     return make_provenance(sources, argv=["batch", task.job_name], batch_item=item.id, **extra)
@@ -189,6 +199,7 @@ def _extract(task: Task, item: ExtractItem) -> ItemResult:
                 {"role": "neutral", "path": item.neutral.rel, "sha256": item.neutral.sha256},
                 {"role": "emotional", "path": item.emotional.rel, "sha256": item.emotional.sha256}],
                 estimator=item.estimator, params=dict(sorted(item.params.items())) or None)
+            _check_contained(item)
             save_component(comp, item.output, force=True, inputs=[item.neutral.path, item.emotional.path],
                            provenance=prov)
         return ItemResult(item.id, "done", time.perf_counter() - t0, output_sha256=sha256_file(item.output),
@@ -229,6 +240,7 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
                     opts["over"] = it.over
                     if it.read_options.get("skeleton"):
                         opts["skeleton"] = it.read_options["skeleton"]
+                _check_contained(it)
                 write_clip(clip, it.output, it.writer, force=True,
                            inputs=[it.target.path, it.component_path], **opts)
             out.append(ItemResult(it.id, "done", share + time.perf_counter() - t1,
