@@ -9,6 +9,7 @@ from typing import Any
 from .atomic import atomic_output
 from .clip import Clip
 from .errors import InputError, OutputError, UsdemoError
+from .paths import check_input_file
 from .plugins import get_host
 
 
@@ -20,10 +21,7 @@ def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any
     """
     p = Path(path)
     spec = get_host().by_extension("reader", p, reader)
-    if not p.exists():
-        raise InputError("no such file", path=p)
-    if p.is_dir():
-        raise InputError("is a directory, expected a file", path=p)
+    check_input_file(p, "file", expected="a file to read")
     try:
         return spec.read(p, options)
     except UsdemoError as exc:

@@ -26,6 +26,10 @@ class UsdemoError(Exception):
         super().__init__(self.__str__())
 
     def __str__(self) -> str:
+        return _printable(self.location()) + one_line(self.message)
+
+    def location(self) -> str:
+        """``path:line:column: `` (what is known of it), or empty."""
         where = ""
         if self.path is not None:
             where = self.path
@@ -34,7 +38,32 @@ class UsdemoError(Exception):
                 if self.column is not None:
                     where += f":{self.column}"
             where += ": "
-        return where + self.message
+        return where
+
+
+#: longest message (without its path and position) an error prints; the rest is cut
+MAX_MESSAGE = 300
+
+
+def _printable(text: str) -> str:
+    """``text`` with control characters (a newline or NUL in a file name) shown escaped."""
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
+def one_line(message: str, limit: int = MAX_MESSAGE) -> str:
+    """``message`` as one line of at most ``limit`` characters: its first line (a library's
+    multi-line report starts with the cause), control characters shown escaped, the rest cut."""
+    lines = [ln.strip() for ln in message.replace("\r\n", "\n").replace("\r", "\n").split("\n")]
+    lines = [ln for ln in lines if ln]
+    text = lines[0] if lines else ""
+    if len(lines) > 1:
+        text += " (...)"
+    text = _printable(text)
+    if len(text) > limit:
+        text = text[:limit - 6] + " (...)"
+    return text
 
 
 class InputError(UsdemoError):

@@ -36,7 +36,6 @@ as is a value used twice.
 """
 from __future__ import annotations
 
-import json
 import os
 import re
 import warnings
@@ -116,18 +115,17 @@ def _check_names(m: object, what: str, where: str | None) -> dict[str, str]:
 
 def load_joint_map(path: str | os.PathLike) -> JointMap:
     """Read a mapping file; InputError with line and column on malformed JSON."""
-    p = Path(path)
+    from .paths import check_input_file
+    from .textdata import load_json
+    p = check_input_file(path, "joint-map file", expected="a JSON joint-map file")
     try:
         text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such joint-map file", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read joint map: {exc}", path=p) from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc.msg}", path=p, line=exc.lineno, column=exc.colno) from None
-    return JointMap.from_mapping(data, p)
+    except UnicodeDecodeError as exc:
+        raise InputError(f"cannot read joint map: not UTF-8 text ({exc.reason} at byte {exc.start})",
+                         path=p) from None
+    except OSError as exc:
+        raise InputError(f"cannot read joint map: {exc.strerror or exc}", path=p) from None
+    return JointMap.from_mapping(load_json(text, p, "joint map"), p)
 
 
 def as_joint_map(value: JointMap | Mapping | str | os.PathLike | None) -> JointMap | None:

@@ -79,12 +79,12 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def check_input_file(path: str | os.PathLike, what: str = "file") -> Path:
+def check_input_file(path: str | os.PathLike, what: str = "file", expected: str = "a regular file") -> Path:
     """``path`` as a Path if it names an existing regular file; else an InputError naming it.
 
-    ``what`` names the kind of file expected in the message ("no such job file", "... is a
-    FIFO (named pipe), expected a regular file"). Nothing is opened: a FIFO is refused
-    without blocking on it.
+    ``what`` names the kind of file in the messages ("no such job file"), ``expected`` what it
+    should have been ("is a FIFO (named pipe), expected a regular file"). Nothing is opened: a
+    FIFO is refused without blocking on it, a device without reading it.
     """
     check_path_text(path, what)
     p = Path(path)
@@ -97,7 +97,7 @@ def check_input_file(path: str | os.PathLike, what: str = "file") -> Path:
     except OSError as exc:
         raise InputError(f"cannot read {what}: {exc.strerror or exc}", path=p) from None
     if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"is {_kind(st.st_mode)}; expected a regular file ({what})", path=p)
+        raise InputError(f"is {_kind(st.st_mode)}, expected {expected}", path=p)
     return p
 
 

@@ -50,19 +50,15 @@ from __future__ import annotations
 import difflib
 import math
 import re
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 from ..bvh import UNITS as BVH_UNITS
 from ..errors import InputError
+from ..paths import check_input_file, path_text_problem
+from ..textdata import load_toml
 from .templates import NUMBER, TEXT, TemplateError, parse_template
 
 FORMAT_VERSION = 1
@@ -347,10 +343,18 @@ class _Checker:
                 hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(allowed)})"
                 raise self.fail(f"unknown key {k!r} in {what}{hint}", key + (k,))
 
-    def string(self, v: Any, key: KeyPath, what: str) -> str:
+    def string(self, v: Any, key: KeyPath, what: str, path: bool = False) -> str:
+        """A non-empty string; with ``path``, one the OS can take (no NUL, names <= 255 bytes)."""
         if not isinstance(v, str) or not v.strip():
             raise self.fail(f"{what} must be a non-empty string, got {_show(v)}", key)
+        if path:
+            self.path_text(v, key, what)
         return v
+
+    def path_text(self, v: str, key: KeyPath, what: str) -> None:
+        problem = path_text_problem(v)
+        if problem is not None:
+            raise self.fail(f"{what} {_clip(v)!r}: {problem}", key)
 
     def table(self, v: Any, key: KeyPath, what: str) -> Mapping[str, Any]:
         if not isinstance(v, dict):
@@ -361,13 +365,15 @@ class _Checker:
         items = [v] if isinstance(v, str) else v
         if not isinstance(items, list) or not items or not all(isinstance(s, str) and s for s in items):
             raise self.fail(f"{what} must be a string or a non-empty list of strings, got {_show(v)}", key)
+        for s in items:
+            self.path_text(s, key, what)
         return tuple(items)
 
     def options(self, t: Mapping[str, Any], key: KeyPath) -> Options:
         kw: dict[str, Any] = {}
         for name in ("estimator", "reader", "writer", "joint_map", "skeleton"):
             if name in t:
-                kw[name] = self.string(t[name], key + (name,), name)
+                kw[name] = self.string(t[name], key + (name,), name, path=name == "joint_map")
         if "units" in t:
             u = t["units"]
             if u not in UNITS:
@@ -397,7 +403,7 @@ class _Checker:
 
     def template(self, v: Any, key: KeyPath, fields: Mapping[str, str], what: str) -> str:
         """A template string in the bounded language of :mod:`usdemo.batch.templates`."""
-        s = self.string(v, key, what)
+        s = self.string(v, key, what, path=True)
         try:
             parse_template(s, fields)
         except TemplateError as exc:
@@ -419,34 +425,19 @@ def _show(v: Any) -> str:
     return _clip(repr(v))
 
 
-_SYNTAX_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
-
-
 def parse_toml(text: str, path: Path) -> dict[str, Any]:
-    """``tomllib.loads(text)``; a syntax error is an InputError at its line and column in ``path``."""
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = _SYNTAX_AT.search(msg)
-        line = col = None
-        if m:
-            line, col = int(m.group(1)), int(m.group(2))
-            msg = msg[:m.start()]
-        raise InputError(f"not valid TOML: {msg}", path=path, line=line, column=col) from None
+    """``tomllib.loads(text)``; a syntax error, a nesting too deep or an integer too long is an
+    InputError at its line and column in ``path``."""
+    return load_toml(text, path, "TOML file")
 
 
 def read_toml(path: str | Path, what: str) -> tuple[str, dict[str, Any]]:
     """The text and the parsed table of the TOML file at ``path`` (the job file, an evaluation
     case file). Errors are InputErrors naming the file and, for a syntax error or a byte that is
     not UTF-8, the line; ``what`` ("job file") names the kind of file in them."""
-    p = Path(path)
+    p = check_input_file(path, what, expected=f"a TOML {what}")
     try:
         raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"no such {what}", path=p) from None
-    except IsADirectoryError:
-        raise InputError(f"is a directory, expected a TOML {what}", path=p) from None
     except OSError as exc:
         raise InputError(f"cannot read {what}: {exc.strerror}", path=p) from None
     try:
@@ -454,7 +445,7 @@ def read_toml(path: str | Path, what: str) -> tuple[str, dict[str, Any]]:
     except UnicodeDecodeError as exc:
         line = raw[:exc.start].count(b"\n") + 1
         raise InputError(f"{what} is not UTF-8 text", path=p, line=line) from None
-    return text, parse_toml(text, p)
+    return text, load_toml(text, p, what)
 
 
 def parse_job_text(text: str, path: Path, data: dict[str, Any] | None = None) -> Job:
@@ -474,7 +465,7 @@ def parse_job_text(text: str, path: Path, data: dict[str, Any] | None = None) ->
 
     out_t = ck.table(data.get("output", {}), ("output",), "[output]")
     ck.keys(out_t, OUTPUT_KEYS, ("output",), "[output]")
-    out_dir = ck.string(out_t.get("dir", DEFAULT_OUTPUT["dir"]), ("output", "dir"), "output.dir")
+    out_dir = ck.string(out_t.get("dir", DEFAULT_OUTPUT["dir"]), ("output", "dir"), "output.dir", path=True)
     comp_tpl = ck.template(out_t.get("component", DEFAULT_OUTPUT["component"]),
                            ("output", "component"), COMPONENT_FIELDS, "output.component")
     app_tpl = ck.template(out_t.get("application", DEFAULT_OUTPUT["application"]),
@@ -504,9 +495,9 @@ def parse_job_text(text: str, path: Path, data: dict[str, Any] | None = None) ->
                           "apply to it", key + ("file",))
         components[name] = ComponentSpec(
             name=name,
-            neutral=ck.string(t["neutral"], key + ("neutral",), "neutral") if "file" not in t else None,
-            emotional=ck.string(t["emotional"], key + ("emotional",), "emotional") if "file" not in t else None,
-            file=ck.string(t["file"], key + ("file",), "file") if "file" in t else None,
+            neutral=ck.string(t["neutral"], key + ("neutral",), "neutral", path=True) if "file" not in t else None,
+            emotional=ck.string(t["emotional"], key + ("emotional",), "emotional", path=True) if "file" not in t else None,
+            file=ck.string(t["file"], key + ("file",), "file", path=True) if "file" in t else None,
             output=ck.template(t["output"], key + ("output",), COMPONENT_FIELDS, "output")
             if "output" in t else comp_tpl,
             options=defaults.merged(opts), key=key,
@@ -546,10 +537,14 @@ def parse_job_text(text: str, path: Path, data: dict[str, Any] | None = None) ->
             got = f"{_show(bad[0])} in the list" if isinstance(ints, list) and bad else _show(ints)
             raise ck.fail(f"intensities must be a number or a non-empty list of numbers, got {got}",
                           key + ("intensities",))
-        ints = [float(x) for x in ints]
         for x in ints:
-            if not math.isfinite(x):
-                raise ck.fail(f"intensities must be finite numbers, got {x}", key + ("intensities",))
+            try:
+                finite = math.isfinite(float(x))
+            except OverflowError:  # an integer past float's range (1 followed by 400 zeros)
+                finite = False
+            if not finite:
+                raise ck.fail(f"intensities must be finite numbers, got {_show(x)}", key + ("intensities",))
+        ints = [float(x) for x in ints]
         twice = [x for x in dict.fromkeys(ints) if ints.count(x) > 1]
         if twice:
             raise ck.fail(f"intensities lists {twice[0]:g} twice", key + ("intensities",))

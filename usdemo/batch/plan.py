@@ -29,7 +29,7 @@ from typing import Any
 from .. import __version__
 from ..atomic import sha256_file
 from ..errors import OutputError, UsdemoError
-from ..paths import contained_output
+from ..paths import check_input_file, contained_output, path_text_problem
 from ..plugins import PluginHost, get_host
 from .jobfile import APPLICATION_FIELDS, COMPONENT_FIELDS, ApplySpec, ComponentSpec, Job, Options
 from .templates import render
@@ -148,11 +148,16 @@ class _Planner:
 
     # -- helpers ---------------------------------------------------------------------------
     def input(self, raw: str, key: tuple, what: str) -> Input:
+        problem = path_text_problem(raw)
+        if problem is not None:
+            raise self.job.error(f"{what} path: {problem}", key)
         p = (self.root / raw) if not os.path.isabs(raw) else Path(raw)
         if not p.exists():
             raise self.job.error(f"{what} {raw!r} does not exist (looked for {p})", key, f'"{raw}"')
-        if p.is_dir():
-            raise self.job.error(f"{what} {raw!r} is a directory, expected a file", key, f'"{raw}"')
+        try:
+            check_input_file(p, what)
+        except UsdemoError as exc:
+            raise self.job.error(f"{what} {raw!r} {exc.message}", key, f'"{raw}"') from None
         return self.input_at(p.resolve())
 
     def input_at(self, p: Path) -> Input:
@@ -172,11 +177,12 @@ class _Planner:
         if not opts.joint_map:
             return None, None
         from ..joint_map import load_joint_map
-        inp = self.input(opts.joint_map, key + ("joint_map",), "joint map")
+        where = self.where(key, "joint_map")
+        inp = self.input(opts.joint_map, where, "joint map")
         try:
             load_joint_map(inp.path)
         except UsdemoError as exc:
-            raise self.job.error(f"joint map: {exc}", key + ("joint_map",)) from None
+            raise self.job.error(f"joint map: {exc}", where) from None
         return inp.path, inp.sha256
 
     def where(self, key: tuple, *names: str) -> tuple:

@@ -28,6 +28,7 @@ from .. import rotations as rot
 from ..builtin.usdskel_reader import EXTENSIONS as USD_EXTENSIONS
 from ..clip import Clip
 from ..errors import InputError
+from ..paths import check_input_file
 from . import common
 
 
@@ -197,9 +198,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = Path(args.file)
-    if not path.exists():
-        raise InputError("no such file", path=path)
+    path = check_input_file(args.file, "file", expected="a file to inspect")
     insp = select(path)
     summary = insp.summarize(path, args)
     if args.json:

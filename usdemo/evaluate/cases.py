@@ -45,6 +45,7 @@ from typing import Any
 
 from ..batch.jobfile import read_toml
 from ..errors import InputError
+from ..paths import path_text_problem
 
 ROLES = ("B", "E", "T", "G")
 _KNOWN = {"name", "style", "group", "note", "intensity", "params", *ROLES}
@@ -109,10 +110,23 @@ def load_cases(path: str | os.PathLike, *, check_files: bool = True) -> list[Cas
     for k, entry in enumerate(raw):
         line = lines[k] if k < len(lines) else None
         if not isinstance(entry, dict):
-            raise InputError(f"case entry {k + 1} is {entry!r}, not a table; write each case as a [[case]] "
+            raise InputError(f"case entry {k + 1} is {_short(entry)}, not a table; write each case as a [[case]] "
                              "table", path=p, line=line)
         out.append(_case(p, line, {**defaults, **entry}, root, seen, check_files))
     return out
+
+
+def _short(v: Any, limit: int = 60) -> str:
+    """``repr(v)`` cut to ``limit`` characters for a one-line message."""
+    text = repr(v)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _finite(x: int | float) -> bool:
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer past float's range
+        return False
 
 
 def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: dict[str, int],
@@ -136,7 +150,10 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
 
     def resolve(v: Any, role: str) -> Path:
         if not isinstance(v, str) or not v:
-            raise bad(f"case {name!r}: {role} must be a path string, got {v!r}")
+            raise bad(f"case {name!r}: {role} must be a path string, got {_short(v)}")
+        problem = path_text_problem(v)
+        if problem is not None:
+            raise bad(f"case {name!r}: {role} path {_short(v)}: {problem}")
         q = Path(v)
         q = q if q.is_absolute() else root / q
         if check_files and not q.is_file():
@@ -148,8 +165,8 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
     if not isinstance(takes, list) or not takes:
         raise bad(f"case {name!r}: G must be a path or a non-empty list of paths")
     intensity = entry.get("intensity", 1.0)
-    if isinstance(intensity, bool) or not isinstance(intensity, (int, float)) or not math.isfinite(intensity):
-        raise bad(f"case {name!r}: intensity must be a finite number, got {intensity!r}")
+    if isinstance(intensity, bool) or not isinstance(intensity, (int, float)) or not _finite(intensity):
+        raise bad(f"case {name!r}: intensity must be a finite number, got {_short(intensity)}")
     params = entry.get("params", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise bad(f"case {name!r}: params must be a table of tables, one per estimator name "

@@ -22,6 +22,7 @@ from pathlib import Path
 from pxr import Sdf, Tf, Usd
 
 from ..errors import InputError
+from ..paths import check_input_file
 from .stage_util import tf_error_text
 
 _CAPTURE_LOCK = threading.RLock()
@@ -99,11 +100,7 @@ def _refresh_cached_layer(path: Path, signature: tuple[int, int, int, int] | Non
 def _open(path: str | os.PathLike) -> tuple[Usd.Stage, list[str], Path]:
     """(stage, USD's captured diagnostic lines, path); InputError for a missing file, a
     directory or a layer USD cannot open (line and column when the text parser gave them)."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("no such file", path=p)
-    if p.is_dir():
-        raise InputError("is a directory, expected a USD file", path=p)
+    p = check_input_file(path, "file", expected="a USD file")
     with captured_stderr() as noise:
         try:
             signature = _file_signature(p)
