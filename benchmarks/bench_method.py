@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 import usdemo
 from usdemo import rotations as rot
-from usdemo.builtin import variance_bbox as vb
+from usdemo.estimators.variance_bbox import plugin as vb
 
 
 def synthetic_bvh(path: Path, frames: int, joints: int, amp: float, seed: int, fps: float = 30.0) -> None:

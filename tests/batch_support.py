@@ -112,7 +112,7 @@ def no_absolute(text: bytes, *roots: Path) -> bool:
 # -- a tiny estimator registered in-process (PluginHost(extra_plugins=...)) -------------------
 # Workers of the process pool re-register it by importing this module (see
 # usdemo.batch.executors.plugin_modules), so it must live at module level.
-from usdemo.emotion import EmotionComponent  # noqa: E402
+from usdemo.component import EmotionComponent  # noqa: E402
 from usdemo.hookspecs import hookimpl  # noqa: E402
 from usdemo.records import EstimatorSpec  # noqa: E402
 

@@ -16,7 +16,7 @@ from usdemo.batch.manifest import MANIFEST_NAME
 from usdemo.batch.progress import Progress
 from usdemo.batch.runner import BatchOptions, run_batch
 from usdemo.cli import main
-from usdemo.component_file import load_component
+from usdemo.component.file import load_component
 from usdemo.errors import OutputError
 
 

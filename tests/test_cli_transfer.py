@@ -21,7 +21,7 @@ from usdemo import rotations as rot
 from usdemo.atomic import sha256_file
 from usdemo.cli import main
 from usdemo.clip import Clip, Skeleton
-from usdemo.emotion import FORMAT_VERSION, EmotionComponent
+from usdemo.component import FORMAT_VERSION, EmotionComponent
 from usdemo.errors import OutputError, UsdemoWarning
 from usdemo.plugins import PluginHost, reset_host
 from usdemo.records import EstimatorSpec, WriterSpec
@@ -443,7 +443,7 @@ def test_real_mixamo_target_matches_through_the_namespace(tmp_path, data_file, c
 
 # -- the Python API -----------------------------------------------------------------------------------
 def test_parse_params_and_values():
-    from usdemo.emotion_transfer import parse_params, parse_value
+    from usdemo.params import parse_params, parse_value
     assert parse_params(["a=3", "b=-1.5e-3", "c=TRUE", "d=off", "e=initial", "f= x y "]) == {
         "a": 3, "b": -0.0015, "c": True, "d": False, "e": "initial", "f": " x y "}
     assert type(parse_value("3")) is int and type(parse_value("3.0")) is float
@@ -571,7 +571,7 @@ def test_clips_of_either_up_axis_give_the_same_motion(estimator):
     # BVH is Y-up, USD exports are often Z-up, and a root's rotation is a world orientation:
     # a Z-up E used to put the 90 deg between the worlds into the component (O's root tipped
     # over), and a Z-up T got the root's posture offset about the wrong axes
-    from usdemo.joint_map import to_up_axis
+    from usdemo.clip_ops import to_up_axis
 
     b, e, t = samples.neutral_walk(), samples.tired_walk(), samples.neutral_run()
     q = np.array(e.rotations)  # a sideways roll of the pelvis: an offset that does not commute with the turn

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pxr import Sdf
 
-from usdemo.component_file import (META_KEY, is_component_file, load_component, save_component)
-from usdemo.emotion import FORMAT_VERSION, EmotionComponent
+from usdemo.component.file import (META_KEY, is_component_file, load_component, save_component)
+from usdemo.component import FORMAT_VERSION, EmotionComponent
 from usdemo.errors import InputError, OutputError
 
 
@@ -233,8 +233,8 @@ def test_duplicate_or_non_finite_values_are_refused(tmp_path):
 
 
 def test_fallback_records_are_listed_in_order(tmp_path):
-    from usdemo.component_file import load_component, save_component
-    from usdemo.emotion import EmotionComponent
+    from usdemo.component.file import load_component, save_component
+    from usdemo.component import EmotionComponent
     import numpy as np
     fallbacks = [{"joint": f"j{i}", "quantity": "alpha", "reason": "static"} for i in range(12)]
     comp = EmotionComponent("tiny", "1", ("a",), {"alpha": np.ones(1)}, fallbacks=fallbacks)

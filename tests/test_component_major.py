@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usdemo import component_major as cm
+from usdemo.rotations import _kernels as qk
 from usdemo import rotations as rot
-from usdemo.method import quat, timing
+from usdemo import clip_ops
 
 
 def _quats(n, k, seed):
@@ -17,15 +17,15 @@ def _quats(n, k, seed):
 def test_gather_and_scatter_are_transposes_of_chosen_joints():
     x = np.arange(7 * 5 * 4, dtype=float).reshape(7, 5, 4)
     joints = np.array([4, 1, 2])
-    g = cm.gather(x, joints, block=3)
+    g = qk.gather(x, joints, block=3)
     assert g.shape == (4, 7, 3) and g.flags.c_contiguous
     np.testing.assert_array_equal(g, np.moveaxis(x[:, joints], -1, 0))
     back = np.zeros_like(x)
-    cm.scatter(back, joints, g, block=2)
+    qk.scatter(back, joints, g, block=2)
     np.testing.assert_array_equal(back[:, joints], x[:, joints])
     assert not back[:, [0, 3]].any()
     strided = np.zeros((5, 7, 4)).transpose(1, 0, 2)  # not C-contiguous: joints written directly
-    cm.scatter(strided, joints, g)
+    qk.scatter(strided, joints, g)
     np.testing.assert_array_equal(strided[:, joints], x[:, joints])
     assert not strided[:, [0, 3]].any()
 
@@ -34,17 +34,17 @@ def test_compose_and_rotate_match_scipy():
     a, b = _quats(30, 2, 1), _quats(30, 2, 2)
     v = np.random.default_rng(0).normal(size=(30, 2, 3))
     want = (Rotation.from_quat(a.reshape(-1, 4)) * Rotation.from_quat(b.reshape(-1, 4))).as_quat()
-    got = np.moveaxis(cm.compose(cm.gather(a), cm.gather(b)), 0, -1).reshape(-1, 4)
+    got = np.moveaxis(qk.compose(qk.gather(a), qk.gather(b)), 0, -1).reshape(-1, 4)
     assert np.all(rot.angle_between(got, want) < 1e-7)
     np.testing.assert_allclose(rot.compose_unit(a, b).reshape(-1, 4), got, atol=1e-15)
     turned = Rotation.from_quat(a.reshape(-1, 4)).apply(v.reshape(-1, 3)).reshape(30, 2, 3)
-    np.testing.assert_allclose(np.moveaxis(cm.rotate(cm.gather(a), cm.gather(v)), 0, -1), turned, atol=1e-12)
+    np.testing.assert_allclose(np.moveaxis(qk.rotate(qk.gather(a), qk.gather(v)), 0, -1), turned, atol=1e-12)
     np.testing.assert_allclose(rot.rotate(a, v), turned, atol=1e-12)
 
 
 def test_normalize_in_place_and_zero_is_identity():
     q = np.array([[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]).T.copy()  # (4, 3)
-    out = cm.normalize(q, out=q)
+    out = qk.normalize(q, out=q)
     assert out is q
     np.testing.assert_allclose(q.T, [[0, 0, 0, 1], [0, 0, 0, 1], [0.5, 0.5, 0.5, 0.5]])
     np.testing.assert_array_equal(rot.normalize(np.zeros(4)), rot.IDENTITY)  # the interleaved wrapper
@@ -53,12 +53,12 @@ def test_normalize_in_place_and_zero_is_identity():
 def test_slerp_and_continuity_match_the_interleaved_functions():
     a, b = _quats(50, 3, 3), _quats(50, 3, 4)
     t = np.random.default_rng(1).uniform(size=(50, 3))
-    got = np.moveaxis(cm.slerp(cm.gather(a), cm.gather(-b), t), 0, -1)
+    got = np.moveaxis(qk.slerp(qk.gather(a), qk.gather(-b), t), 0, -1)
     np.testing.assert_allclose(got, rot.slerp_unit(a, -b, t), atol=1e-15)
     seq = _quats(40, 2, 5)
     seq[::3] *= -1.0  # sign flips to undo
-    c = cm.gather(seq)
-    assert cm.make_continuous(c) is c
+    c = qk.gather(seq)
+    assert qk.make_continuous(c) is c
     np.testing.assert_allclose(np.moveaxis(c, 0, -1), rot.make_continuous(seq), atol=0)
     assert np.all(np.sum(c[:, 1:] * c[:, :-1], axis=0) >= 0)
 
@@ -67,15 +67,15 @@ def test_from_axis_angle_is_the_rotation_vector():
     axis = np.random.default_rng(2).normal(size=(20, 3))
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
     angle = np.linspace(-3, 3, 20)
-    got = cm.from_axis_angle(axis.T, angle).T
+    got = qk.from_axis_angle(axis.T, angle).T
     assert np.all(rot.angle_between(got, Rotation.from_rotvec(axis * angle[:, None]).as_quat()) < 1e-7)
 
 
 @pytest.mark.parametrize("n", [1, 2, 37])
 def test_left_cumprod_may_write_over_its_right_factor(n):
-    q, right = cm.gather(_quats(n, 2, 6)), cm.gather(_quats(n, 2, 7))
-    want = quat.left_cumprod(q, right.copy())
-    got = quat.left_cumprod(q, right, block=4, out=right)
+    q, right = qk.gather(_quats(n, 2, 6)), qk.gather(_quats(n, 2, 7))
+    want = qk.left_cumprod(q, right.copy())
+    got = qk.left_cumprod(q, right, block=4, out=right)
     assert got is right
     np.testing.assert_allclose(got, want, atol=1e-15)
 
@@ -83,8 +83,8 @@ def test_left_cumprod_may_write_over_its_right_factor(n):
 def test_resample_rotations_slerps_each_output_between_its_frames():
     q = rot.make_continuous(_quats(30, 4, 8))
     q[:, 2] = q[0, 2]  # a joint that never turns: copied
-    pts = timing.sample_points(30, 47)
-    out = timing.resample_rotations(q, pts, chunk=3)
+    pts = clip_ops.sample_points(30, 47)
+    out = clip_ops.resample_rotations(q, pts, chunk=3)
     want = rot.slerp_unit(q[pts.i0], q[pts.i1], np.broadcast_to(pts.w[:, None], (47, 4)))
     np.testing.assert_allclose(out, rot.make_continuous(want), atol=1e-15)
     assert np.array_equal(out[:, 2], np.broadcast_to(q[0, 2], (47, 4)))
@@ -94,13 +94,13 @@ def test_slerp_weights_are_the_sine_ratios():
     omega = np.concatenate([np.geomspace(2e-6, 1.5707, 300), [0.0, 1e-9]])
     t = np.random.default_rng(3).uniform(size=omega.shape)
     dot = np.cos(omega)
-    w0, w1 = cm.slerp_weights(dot, t)
+    w0, w1 = qk.slerp_weights(dot, t)
     big = omega > 1e-6
     np.testing.assert_allclose(w1[big], np.sin(t * omega)[big] / np.sin(omega[big]), rtol=0, atol=2e-15)
     np.testing.assert_allclose(w0[big], np.sin((1 - t) * omega)[big] / np.sin(omega[big]), rtol=0, atol=2e-15)
     np.testing.assert_allclose(w0[~big], 1 - t[~big])
     np.testing.assert_allclose(w1[~big], t[~big])
-    n0, n1 = cm.slerp_weights(-dot, t)  # the short way: the same weights, w1 negated
+    n0, n1 = qk.slerp_weights(-dot, t)  # the short way: the same weights, w1 negated
     np.testing.assert_array_equal(n0, w0)
     np.testing.assert_array_equal(n1, -w1)
 
@@ -112,21 +112,21 @@ def test_scalar_slerp_and_broadcast_axis_angle():
     np.testing.assert_allclose(rot.slerp_unit(rot.IDENTITY, q1, 0.5), half, atol=1e-15)
     angles = np.array([0.1, 0.2, 0.3])  # one axis, several angles: the angles lead
     want = Rotation.from_rotvec(np.outer(angles, [0, 0, 1.0])).as_quat()
-    np.testing.assert_allclose(quat.from_axis_angle(np.array([0, 0, 1.0]), angles), want, atol=1e-15)
-    np.testing.assert_allclose(cm.from_axis_angle(np.array([0, 0, 1.0]), angles).T, want, atol=1e-15)
+    np.testing.assert_allclose(rot.from_axis_angle(np.array([0, 0, 1.0]), angles), want, atol=1e-15)
+    np.testing.assert_allclose(qk.from_axis_angle(np.array([0, 0, 1.0]), angles).T, want, atol=1e-15)
 
 
 def test_gather_of_a_non_contiguous_array_is_the_same():
     x = np.asfortranarray(np.arange(9 * 6 * 4, dtype=float).reshape(9, 6, 4))
     joints = np.array([5, 0, 3])
-    np.testing.assert_array_equal(cm.gather(x, joints, block=4), cm.gather(np.ascontiguousarray(x), joints))
-    np.testing.assert_array_equal(cm.gather(x), np.moveaxis(x, -1, 0))
+    np.testing.assert_array_equal(qk.gather(x, joints, block=4), qk.gather(np.ascontiguousarray(x), joints))
+    np.testing.assert_array_equal(qk.gather(x), np.moveaxis(x, -1, 0))
 
 
 def test_axis_frames_stay_precise_when_the_axes_hug_the_pole():
     """Axes within 1e-8 rad of the pole, spread mostly along one direction: e1 is that direction
     (the axes are projected before they are summed; summing first left rounding noise)."""
-    from usdemo.method import features
+    from usdemo.estimators.variance_bbox import axes
     rng = np.random.default_rng(0)
     f = 2000
     turn = Rotation.from_euler("xyz", [0.7, 0.4, 1.1]).as_matrix()
@@ -137,5 +137,5 @@ def test_axis_frames_stay_precise_when_the_axes_hug_the_pole():
     ax /= np.linalg.norm(ax, axis=-1, keepdims=True)
     v = np.zeros((f, 1, 3))
     v[..., 2] = 1.0
-    frames = features.axis_frames(cm.gather(v @ turn.T), cm.gather(ax @ turn.T), np.ones((f - 1, 1), bool))
+    frames = axes.axis_frames(qk.gather(v @ turn.T), qk.gather(ax @ turn.T), np.ones((f - 1, 1), bool))
     assert abs((frames[0, 0] @ turn)[0]) > 0.999

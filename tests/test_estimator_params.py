@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from usdemo import Clip, Skeleton, UsdemoError
-from usdemo.estimator_params import Param, require_frames, require_same_joints, resolve_params
+from usdemo.params import Param, require_frames, require_same_joints, resolve_params
 
 TABLE = {
     "mode": Param("a", "", choices=("a", "b")),
@@ -54,9 +54,9 @@ def test_frame_and_joint_checks():
 
 
 def test_check_component_and_intensity():
-    from usdemo.emotion import EmotionComponent
+    from usdemo.component import EmotionComponent
     from usdemo.errors import PluginError
-    from usdemo.estimator_params import check_component, check_intensity
+    from usdemo.params import check_component, check_intensity
 
     c = EmotionComponent(estimator="est", estimator_version="2", joints=("a",), values={"x": [1.0]})
     check_component("est", c)

@@ -10,8 +10,9 @@ import pytest
 from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
 from usdemo.errors import InputError, UsdemoWarning
-from usdemo.joint_map import (JointMap, load_joint_map, loose_key, match_joints, match_pair,
-                              match_target, subset_clip, to_up_axis)
+from usdemo.clip_ops import subset as subset_clip
+from usdemo.clip_ops import to_up_axis
+from usdemo.joint_map import JointMap, load_joint_map, loose_key, match_joints, match_pair, match_target
 from usdemo.samples import neutral_walk, tired_walk
 
 

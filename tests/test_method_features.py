@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usdemo import component_major as cm
+from usdemo.rotations import _kernels as qk
 from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
-from usdemo.method import component, directions, features, quat, timing
+from usdemo import clip_ops
+from usdemo.estimators.variance_bbox import axes as axes_of
+from usdemo.estimators.variance_bbox import component
+from usdemo.motion import directions, swing
 
 
 def _clip(joints, parents, offsets, rotvecs, fps=30.0, root_t=None):
@@ -75,7 +78,7 @@ def test_features_of_a_hinge_are_the_angle_steps_about_the_hinge_axis():
     rv = np.zeros((50, 2, 3))
     rv[:, 1, 2] = a
     clip = _clip(["root", "leg"], [-1, 0], [[0, 0, 0], [0, -40, 0]], rv)
-    f = features.features(clip)
+    f = swing.features(clip)
     np.testing.assert_allclose(f.theta[:, 1], np.abs(np.diff(a)), atol=1e-12)
     ok = f.defined[:, 1]
     # axis = v_f x v_f+1 = sign(da) * Z
@@ -86,7 +89,7 @@ def test_features_of_a_hinge_are_the_angle_steps_about_the_hinge_axis():
 
 def test_small_angles_keep_their_precision():
     v = np.array([[[0.0, 1.0, 0.0]], [[0.0, math.cos(1e-9), math.sin(1e-9)]]])
-    theta, axis, defined = features.features_of_vectors(v)
+    theta, axis, defined = swing.features_of_vectors(v)
     assert theta[0, 0] == pytest.approx(1e-9, rel=1e-6)
     assert defined[0, 0]
     np.testing.assert_allclose(axis[0, 0], [1, 0, 0])
@@ -96,15 +99,15 @@ def test_folding_puts_a_back_and_forth_swing_in_one_hemisphere():
     axes = np.array([[[0, 0, 1.0]], [[0, 0, -1.0]], [[0.1, 0, 0.995]], [[-0.1, 0, -0.995]]])
     axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
     v = np.tile(np.array([[0.0, 1.0, 0.0]]), (5, 1, 1))
-    axes, v = cm.gather(axes), cm.gather(v)  # (3, frames, joints)
-    frames = features.axis_frames(v, axes, np.ones((4, 1), bool))
+    axes, v = qk.gather(axes), qk.gather(v)  # (3, frames, joints)
+    frames = axes_of.axis_frames(v, axes, np.ones((4, 1), bool))
     np.testing.assert_allclose(frames[0, 2], [0, 1, 0])  # pole = the bone
-    sign, lat, lon = features.lat_lon(axes, frames)
+    sign, lat, lon = axes_of.lat_lon(axes, frames)
     assert set(sign[:, 0].tolist()) == {1.0, -1.0}
     assert np.all(np.abs(lon) <= np.pi / 2 + 1e-12)
     # an axis and its negative get the same coordinates once folded
     assert lon[0, 0] == pytest.approx(lon[1, 0]) and lon[2, 0] == pytest.approx(lon[3, 0])
-    back = features.from_lat_lon(lat, lon, frames)
+    back = axes_of.from_lat_lon(lat, lon, frames)
     np.testing.assert_allclose(back, sign * axes, atol=1e-12)
 
 
@@ -134,12 +137,12 @@ def test_left_cumprod_equals_the_sequential_product():
         ref[0] = q[0]
         for i in range(1, n):
             ref[i] = (Rotation.from_quat(q[i]) * Rotation.from_quat(ref[i - 1])).as_quat()
-        scan = np.moveaxis(quat.left_cumprod(cm.gather(q)), 0, -1)  # component-major in and out
+        scan = np.moveaxis(qk.left_cumprod(qk.gather(q)), 0, -1)  # component-major in and out
         assert np.all(rot.angle_between(scan, ref) < 1e-7)
         right = Rotation.random(n * 2, random_state=5).as_quat().reshape(n, 2, 4)
         want = rot.compose_unit(ref, right)
         for block in (1, 5, 1024):  # the join runs in blocks of output frames: any size is exact
-            got = np.moveaxis(quat.left_cumprod(cm.gather(q), cm.gather(right), block=block), 0, -1)
+            got = np.moveaxis(qk.left_cumprod(qk.gather(q), qk.gather(right), block=block), 0, -1)
             assert np.all(rot.angle_between(got, want) < 1e-7)
             np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)
 
@@ -147,21 +150,21 @@ def test_left_cumprod_equals_the_sequential_product():
 def test_twist_half_angles_are_those_of_the_composed_twist():
     """atan2(vec(R) . d, w(R)) of R = T_f^-1 T_f+1 is the half angle of W_f = T_f^-1 S_f^-1 T_f+1
     (S_f the shortest swing from v_f to v_f+1), including zero-angle and half-turn swings."""
-    from usdemo.method import synthesis
+    from usdemo.estimators.variance_bbox import synthesis
     rng = np.random.default_rng(8)
     n, k = 400, 3
     d = rng.normal(size=(k, 3))
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
     t = rot.make_continuous(Rotation.random(n * k, random_state=9).as_quat().reshape(n, k, 4))
     t[10:20] = t[9]  # no motion: no swing, no twist
-    half_turn = Rotation.from_rotvec(np.pi * features._perpendicular(d)).as_quat()
+    half_turn = Rotation.from_rotvec(np.pi * axes_of._perpendicular(d)).as_quat()
     t[31] = rot.compose_unit(t[30], half_turn)  # a half-turn swing between frames 30 and 31
-    v = features.joint_vectors(t, d)
-    theta, axis, defined = features.features_of_vectors(v)
-    s_inv = quat.from_axis_angle(axis, -np.where(defined, theta, 0.0))
+    v = swing.joint_vectors(t, d)
+    theta, axis, defined = swing.features_of_vectors(v)
+    s_inv = rot.from_axis_angle(axis, -np.where(defined, theta, 0.0))
     w = rot.compose_unit(rot.inverse(t[:-1]), rot.compose_unit(s_inv, t[1:]))
     want = np.arctan2(np.einsum("...i,...i->...", w[..., :3], d), w[..., 3])
-    tc = cm.gather(t)
+    tc = qk.gather(t)
     got = synthesis.twist_half_angles(tc[:, :-1], tc[:, 1:], d.T[:, None])
     np.testing.assert_allclose(got[defined], want[defined], atol=1e-9)
     np.testing.assert_allclose(got[10:19], 0.0, atol=1e-12)
@@ -181,8 +184,8 @@ def test_box_only_measure_equals_the_full_one(monkeypatch, block):
     rv[:, 3] = 0.0  # a joint that never moves: no box
     clip = _clip(["a", "b", "c", "d"], [-1, 0, 1, 2], [[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 1, 0]], rv)
     full = component.measure(clip, axis_min_ratio=0.1, box_trim=0.0)
-    monkeypatch.setattr(features, "BLOCK", block)
-    monkeypatch.setattr(features.blocks, "__defaults__", (block,))
+    monkeypatch.setattr(qk, "BLOCK", block)
+    monkeypatch.setattr(qk.blocks, "__defaults__", (block,))
     box_only = component.measure(clip, axis_min_ratio=0.1, box_trim=0.0, coordinates=False)
     assert box_only.lat is None and box_only.sign is None
     np.testing.assert_allclose(box_only.box, full.box, atol=1e-12)
@@ -207,9 +210,9 @@ def test_numpy_slerp_matches_scipy_and_extrapolates():
 
 
 def test_output_frames_is_eq9_with_intensity():
-    assert timing.output_frames(80, 1.5, 1.0) == 120
-    assert timing.output_frames(80, 1.5, 0.0) == 80
-    assert timing.output_frames(80, 1.5, 0.5) == round(80 * math.sqrt(1.5))
+    assert clip_ops.output_frames(80, 1.5, 1.0) == 120
+    assert clip_ops.output_frames(80, 1.5, 0.0) == 80
+    assert clip_ops.output_frames(80, 1.5, 0.5) == round(80 * math.sqrt(1.5))
 
 
 def test_retime_keeps_constant_translations_bit_for_bit():
@@ -218,7 +221,7 @@ def test_retime_keeps_constant_translations_bit_for_bit():
     rng = np.random.default_rng(0)
     clip = _clip(joints, parents, offsets, rng.normal(scale=0.2, size=(40, len(joints), 3)),
                  root_t=np.stack([np.linspace(0, 100, 40), np.full(40, 90.0), np.zeros(40)], 1))
-    out = timing.retime(clip, 57)
+    out = clip_ops.retime(clip, 57)
     assert out.n_frames == 57 and out.fps == clip.fps
     assert np.array_equal(out.translations[:, 1:], np.broadcast_to(clip.translations[0, 1:], (57, 8, 3)))
     np.testing.assert_allclose(out.translations[[0, -1], 0], clip.translations[[0, -1], 0])
@@ -229,7 +232,7 @@ def test_each_joint_is_rebuilt_alone_whatever_its_group_holds():
     """A group mixing joints whose axes are scaled (beta, gamma != 1) with joints whose are not
     gives each joint what it gets when rebuilt alone (per joint, eq. 6-8 and the rebuild)."""
     from usdemo import samples
-    from usdemo.method import synthesis
+    from usdemo.estimators.variance_bbox import synthesis
     run = samples.neutral_run()
     idx = np.arange(1, 9)
     a = np.linspace(0.8, 1.3, len(idx))
@@ -242,5 +245,5 @@ def test_each_joint_is_rebuilt_alone_whatever_its_group_holds():
         alone = synthesis.modified_rotations(run, idx[k:k + 1], a[k:k + 1], b[k:k + 1], c[k:k + 1],
                                              offset[k:k + 1], **kw)
         np.testing.assert_allclose(together[:, j], alone[:, j], atol=1e-14)
-    assert not np.allclose(together[:, 1:9], timing.resample_rotations(
-        run.rotations, timing.sample_points(run.n_frames, run.n_frames + 7))[:, 1:9], atol=1e-3)
+    assert not np.allclose(together[:, 1:9], clip_ops.resample_rotations(
+        run.rotations, clip_ops.sample_points(run.n_frames, run.n_frames + 7))[:, 1:9], atol=1e-3)

@@ -10,7 +10,8 @@ import pytest
 
 from usdemo import rotations as rot
 from usdemo.clip import Clip, Skeleton
-from usdemo.metrics import alignment, common, distance, plausibility, style, timing  # noqa: F401
+from usdemo.metrics import alignment, distance, plausibility, style, timing  # noqa: F401
+from usdemo.motion import gait, heading, landmarks
 
 # name, parent, offset (metres, Y up, facing +Z: left is +X)
 BIPED = [
@@ -77,14 +78,14 @@ def biped(n=90, fps=30.0, swing_deg=25.0, period=1.0, lean_deg=0.0, speed=0.0, s
 
 
 def test_landmarks_found_by_name_and_structure():
-    b = common.body(biped())
+    b = landmarks.body(biped())
     names = biped().joints
     assert names[b.pelvis] == "Hips" and names[b.head] == "Head"
     assert (names[b.hip_l], names[b.hip_r]) == ("UpperLeg_L", "UpperLeg_R")
     assert {names[f] for f in b.feet} == {"Foot_L", "Toes_L", "Foot_R", "Toes_R"}
     assert b.sided
-    assert common.side_of("LHipJoint") == "L" and common.side_of("LowerBack") is None
-    assert common.side_of("RightFoot") == "R" and common.side_of("mixamorig:LeftArm") == "L"
+    assert landmarks.side_of("LHipJoint") == "L" and landmarks.side_of("LowerBack") is None
+    assert landmarks.side_of("RightFoot") == "R" and landmarks.side_of("mixamorig:LeftArm") == "L"
 
 
 def test_unnamed_sides_take_the_facing_from_the_travel():
@@ -92,7 +93,7 @@ def test_unnamed_sides_take_the_facing_from_the_travel():
     renamed = c.replace(skeleton=c.skeleton.__class__(
         joints=tuple(f"j{i}" for i in range(c.n_joints)), parents=c.skeleton.parents,
         rest_translations=c.skeleton.rest_translations, rest_rotations=c.skeleton.rest_rotations))
-    assert not common.body(renamed).sided
+    assert not landmarks.body(renamed).sided
     assert math.degrees(style.mean_trunk_lean(renamed)) == pytest.approx(10.0, abs=1e-6)
 
 
@@ -158,12 +159,12 @@ def test_sigma_matches_the_swing():
 
 
 def test_style_stats_take_the_methods_eq_1_2_and_agree_with_the_single_metrics():
-    from usdemo.method import features
+    from usdemo.motion import swing
     c = biped(n=60, lean_deg=5.0)
     theta, r = style.joint_rotation_features(c)
     leg, child = c.skeleton.index("UpperLeg_L"), c.skeleton.index("LowerLeg_L")
     d = np.array(BIPED[child][2]) / np.linalg.norm(BIPED[child][2])
-    ref_theta, ref_axis, ok = features.features_of_vectors(features.joint_vectors(c.rotations[:, [leg]], d[None]))
+    ref_theta, ref_axis, ok = swing.features_of_vectors(swing.joint_vectors(c.rotations[:, [leg]], d[None]))
     np.testing.assert_allclose(theta[:, leg], ref_theta[:, 0], atol=1e-12)
     np.testing.assert_allclose(r[ok[:, 0], leg], ref_axis[ok[:, 0], 0], atol=1e-12)
     assert np.isnan(theta[:, c.skeleton.index("Head")]).all()  # no bone child: no vector
@@ -235,8 +236,8 @@ def test_dtw_aligns_a_time_stretched_copy():
     al = alignment.align(slow, c)
     assert al.position_error < 0.01  # metres; within interpolation of a sampled motion
     # without warping (frames paired by index after resampling to the same length) it is far worse
-    naive = np.linalg.norm(common.heading_frame_positions(slow)[:90]
-                           - common.heading_frame_positions(c), axis=-1).mean()
+    naive = np.linalg.norm(heading.heading_frame_positions(slow)[:90]
+                           - heading.heading_frame_positions(c), axis=-1).mean()
     assert naive > 10 * al.position_error
     # the path is monotone and spans both clips
     assert tuple(al.path[0]) == (0, 0) and tuple(al.path[-1]) == (134, 89)
@@ -286,8 +287,8 @@ def _z_up(clip: Clip) -> Clip:
 def test_metrics_do_not_depend_on_the_up_axis():
     y = biped(lean_deg=9.0, speed=1.1, yaw_deg=30.0)
     z = _z_up(y)
-    assert common.body(z).sided and common.body(z).hip_l == common.body(y).hip_l
-    assert np.allclose(common.heading_frame_positions(z), common.heading_frame_positions(y), atol=1e-9)
+    assert landmarks.body(z).sided and landmarks.body(z).hip_l == landmarks.body(y).hip_l
+    assert np.allclose(heading.heading_frame_positions(z), heading.heading_frame_positions(y), atol=1e-9)
     assert style.mean_trunk_lean(z) == pytest.approx(style.mean_trunk_lean(y), abs=1e-9)
     assert distance.style_distance(y, z).d < 1e-6
     assert timing.gait_period(z) == pytest.approx(timing.gait_period(y))
@@ -300,7 +301,7 @@ def test_local_maxima_is_find_peaks_without_scipy_signal():
     rng = np.random.default_rng(7)
     for n in range(0, 30):
         for x in (rng.normal(size=n), rng.integers(0, 3, n).astype(float)):  # plateaus in the second
-            np.testing.assert_array_equal(timing.local_maxima(x), find_peaks(x)[0])
+            np.testing.assert_array_equal(gait.local_maxima(x), find_peaks(x)[0])
     code = "import sys, usdemo.metrics; print('scipy.signal' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"  # ~0.4 s of imports for one function
@@ -310,7 +311,7 @@ def test_world_positions_follow_the_usd_skeleton_placement():
     """A USD Skeleton under a transform (glTF rigs stood up by -90 deg about X) is measured as the stage shows it."""
     import numpy as np
     from usdemo import Clip, Skeleton
-    from usdemo.metrics.common import world_m
+    from usdemo.motion.landmarks import world_m
     skel = Skeleton(("root", "tip"), [-1, 0], [[0, 0, 0], [0, 0, 1.0]], [[0, 0, 0, 1.0]] * 2)
     t = np.broadcast_to(skel.rest_translations, (3, 2, 3))
     q = np.tile([0, 0, 0, 1.0], (3, 2, 1))

@@ -12,7 +12,7 @@ import usdemo
 from usdemo import rotations as rot
 from usdemo import testing
 from usdemo.cli import main
-from usdemo.component_file import load_component, save_component
+from usdemo.component.file import load_component, save_component
 from usdemo.errors import InputError, UsdemoError
 from usdemo.plugins import get_host
 

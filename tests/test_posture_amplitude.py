@@ -6,16 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from usdemo import api
+from usdemo import api, clip_ops
 from usdemo import rotations as rot
-from usdemo.builtin import posture_amplitude as pa
+from usdemo.estimators.posture_amplitude import plugin as pa
 from usdemo.clip import Clip
 from usdemo.errors import PluginError, UsdemoError
-from usdemo.method import quat
-from usdemo.method import timing as retiming
 from usdemo.metrics import plausibility, style
 from usdemo.plugins import get_host
-from usdemo.styletransfer import deviation, footik, footlock, frames, timing
+from usdemo.estimators.posture_amplitude import deviation, footik, footlock, frames, timing
 from usdemo.testing import humanoid_clips
 
 PLAIN = {"timing": "none", "foot_lock": "off", "foot_ik": False, "posture_weight": 1.0, "amplitude_weight": 1.0}
@@ -101,7 +99,7 @@ def test_amplitude_gain_along_the_principal_axis(clips):
     m = rot.mean_rotation(b.rotations[:, j])
     d = deviation.deviations(b.rotations[:, [j]], m[None])[:, 0]
     q = np.array(b.rotations)
-    q[:, j] = rot.compose_unit(m, quat.exp(2.0 * d))
+    q[:, j] = rot.compose_unit(m, rot.exp(2.0 * d))
     e = _with_rotations(b, q)
     c = api.extract(b, e, estimator=pa.NAME)
     gains = c.value("gains")[j]
@@ -141,7 +139,7 @@ def test_timing_uses_cycle_periods_not_clip_lengths(clips):
     assert ratio == pytest.approx(1.0, abs=0.03)
     c = api.extract(two, three, estimator=pa.NAME)
     assert c.extra["eq9_ratio"] == pytest.approx(1.5, rel=0.05)
-    slow = retiming.retime(b, int(round(b.n_frames * 1.25)))
+    slow = clip_ops.retime(b, int(round(b.n_frames * 1.25)))
     ratio, _ = timing.speed_ratio(b, slow, 3.0)
     assert ratio == pytest.approx(1.25, rel=0.03)
     c = api.extract(b, slow, estimator=pa.NAME)

@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 import usdemo
 from usdemo import rotations as rot
-from usdemo.builtin import variance_bbox as vb
+from usdemo.estimators.variance_bbox import plugin as vb
 from usdemo.clip import Clip, Skeleton
 from usdemo.errors import PluginError, UsdemoError
 from usdemo.plugins import get_host

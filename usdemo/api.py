@@ -50,6 +50,6 @@ def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *
     return out
 
 
-# Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component_file).
-from .component_file import load_component, save_component  # noqa: E402
+# Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component.file).
+from .component.file import load_component, save_component  # noqa: E402
 from .emotion_transfer import apply, extract, transfer  # noqa: E402

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 
-from . import rotations as rot
 from .errors import UsdemoError
 
 UP_AXES = ("Y", "Z")
@@ -281,49 +280,20 @@ class Clip:
     def resample(self, n_frames: int, fps: float | None = None) -> "Clip":
         """The same motion over ``n_frames`` frames spanning the same first-to-last interval.
 
-        Rotations are slerped, translations and scales interpolated linearly. ``fps`` defaults
-        to the current one (so the duration changes with the frame count: the motion is
-        retimed); pass ``fps`` to keep the duration instead.
+        Rotations are slerped, translations and scales interpolated linearly
+        (:func:`usdemo.clip_ops.retime`). ``fps`` defaults to the current one (so the duration
+        changes with the frame count: the motion is retimed); pass ``fps`` to keep the duration
+        instead.
         """
-        n_frames = int(n_frames)
-        if n_frames < 1:
-            raise UsdemoError(f"cannot resample to {n_frames} frames")
-        src = np.linspace(0.0, self.n_frames - 1, n_frames)
-        return self.sample_at(src, fps=self.fps if fps is None else fps)
+        from .clip_ops import retime
+        return retime(self, n_frames, fps)
 
     def sample_at(self, frames: np.ndarray, fps: float | None = None) -> "Clip":
         """A clip whose frames are this clip evaluated at fractional frame positions ``frames`` (N,)."""
-        frames = np.clip(np.asarray(frames, dtype=np.float64), 0.0, self.n_frames - 1)
-        i0 = np.floor(frames).astype(np.int64)
-        i0 = np.minimum(i0, self.n_frames - 1)
-        i1 = np.minimum(i0 + 1, self.n_frames - 1)
-        w = (frames - i0)[:, None]
-        t = self.translations[i0] * (1 - w[..., None]) + self.translations[i1] * w[..., None]
-        q = rot.slerp(self.rotations[i0], self.rotations[i1], np.broadcast_to(w, (len(frames), self.n_joints)))
-        q = rot.make_continuous(q, axis=0)
-        s = None
-        if self.scales is not None:
-            s = self.scales[i0] * (1 - w[..., None]) + self.scales[i1] * w[..., None]
-        return self.replace(translations=t, rotations=q, scales=s,
-                            fps=self.fps if fps is None else fps)
+        from .clip_ops import points_at, resample_at
+        return resample_at(self, points_at(self.n_frames, frames), fps)
 
     def with_joints(self, names: Sequence[str]) -> "Clip":
         """Only the named joints (which must be closed under ancestry, i.e. keep each parent)."""
-        idx = [self.skeleton.index(n) for n in names]
-        order = sorted(idx)
-        remap = {old: new for new, old in enumerate(order)}
-        parents = []
-        for old in order:
-            p = int(self.skeleton.parents[old])
-            if p >= 0 and p not in remap:
-                raise UsdemoError(f"joint {self.joints[old]!r} kept without its parent {self.joints[p]!r}")
-            parents.append(remap[p] if p >= 0 else -1)
-        sk = self.skeleton
-        skel = Skeleton(
-            joints=tuple(sk.joints[i] for i in order), parents=np.array(parents),
-            rest_translations=sk.rest_translations[order], rest_rotations=sk.rest_rotations[order],
-            bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[order],
-            joint_paths=None if sk.joint_paths is None else tuple(sk.joint_paths[i] for i in order))
-        return self.replace(skeleton=skel, translations=self.translations[:, order],
-                            rotations=self.rotations[:, order],
-                            scales=None if self.scales is None else self.scales[:, order])
+        from .clip_ops import subset
+        return subset(self, sorted(self.skeleton.index(n) for n in names), reparent=False)

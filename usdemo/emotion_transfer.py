@@ -14,7 +14,7 @@ joints it can use directly:
 Joint names in a component are the neutral clip's, and so is its up axis (``extra["up_axis"]``):
 a root's rotation is a world orientation, so the emotional clip is brought into the neutral's up
 axis before estimating, and a target of the other axis is turned into it for ``apply`` and the
-result turned back (:func:`usdemo.joint_map.to_up_axis`). Intensity 0 returns the target itself
+result turned back (:func:`usdemo.clip_ops.to_up_axis`). Intensity 0 returns the target itself
 (exactly, whatever the estimator would do); joints without a component are reported in one
 :class:`~usdemo.errors.UsdemoWarning`.
 """
@@ -25,7 +25,7 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -33,53 +33,17 @@ import numpy as np
 
 from .atomic import sha256_file
 from .clip import Clip
-from .emotion import EmotionComponent
+from .clip_ops import to_up_axis
+from .component.model import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
-from .estimator_params import check_intensity
-from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target, to_up_axis
+from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target
+from .params import check_intensity, parse_value
 from .plugins import get_host
 from .records import EstimatorSpec
 
 DEFAULT_ESTIMATOR = "variance-bbox"
 #: The method measures frame-to-frame rotations and their spread: two frames give one sample.
 MIN_FRAMES = 3
-
-_TRUE = {"true", "yes", "on"}
-_FALSE = {"false", "no", "off"}
-_INT = re.compile(r"^[+-]?\d+$")
-
-
-# -- parameters -------------------------------------------------------------------------------
-def parse_value(text: str) -> bool | int | float | str:
-    """``"3"`` -> 3, ``"1e-3"`` -> 0.001, ``"true"``/``"no"`` -> bool, anything else a string."""
-    t = text.strip()
-    low = t.lower()
-    if low in _TRUE:
-        return True
-    if low in _FALSE:
-        return False
-    if _INT.match(t):
-        return int(t)
-    try:
-        v = float(t)
-    except ValueError:
-        return text
-    return v
-
-
-def parse_params(items: Iterable[str] | None) -> dict[str, Any]:
-    """``["KEY=VALUE", ...]`` (from ``--param``) -> dict with numbers and bools parsed."""
-    out: dict[str, Any] = {}
-    for item in items or ():
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
-        if key in out:
-            raise UsdemoError(f"--param {key} is given twice")
-        out[key] = parse_value(value)
-    return out
-
 
 def _coerce(key: str, value: Any, default: Any, estimator: str) -> Any:
     def bad(expected: str) -> UsdemoError:
@@ -310,27 +274,3 @@ def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFA
     _check_length(target, "target")
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
     return apply(component, target, intensity=intensity, joint_map=jm), component
-
-
-def component_summary(component: EmotionComponent, *, path: str | os.PathLike | None = None,
-                      sha256: str | None = None, include_values: bool = False) -> dict[str, Any]:
-    """What an output layer records about the component it was made with (JSON-able).
-
-    ``path``: the component file, recorded with its SHA-256 (``sha256``, or read from ``path``);
-    ``include_values`` embeds the per-joint values instead (``transfer`` without ``--component-out``).
-    """
-    out: dict[str, Any] = {"estimator": component.estimator, "estimatorVersion": component.estimator_version,
-                           "frameRatio": component.frame_ratio,
-                           "sources": [dict(s) for s in component.sources]}
-    if component.fallbacks:
-        out["fallbacks"] = [dict(f) for f in component.fallbacks]
-    if path is not None:
-        out["path"] = os.fspath(path)
-        out["sha256"] = sha256 or sha256_file(path)
-    if include_values:
-        out["joints"] = list(component.joints)
-        out["values"] = {k: v.ravel().tolist() for k, v in component.values.items()}
-        shapes = {k: list(v.shape) for k, v in component.values.items() if v.ndim > 1}
-        if shapes:
-            out["shapes"] = shapes
-    return out

@@ -1,5 +1,4 @@
-"""Joint matching between clips of different files and skeletons (and :func:`to_up_axis`, which
-brings a clip into another's up axis).
+"""Joint matching between clips of different files and skeletons.
 
 The neutral (B), emotional (E) and target (T) clips may name their joints differently. A
 match pairs joints of a *source* name list with joints of a *destination* list, in four
@@ -41,14 +40,14 @@ import os
 import re
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import rotations as rot
 from .clip import Clip, Skeleton
-from .errors import InputError, UsdemoError, UsdemoWarning
+from .clip_ops import reduced_skeleton_parents, subset
+from .errors import InputError, UsdemoWarning
 
 ROLES = ("emotional", "target")
 _NAMESPACE = re.compile(r"^.*[:|/]")
@@ -241,107 +240,6 @@ def match_joints(src: Sequence[str], dst: Sequence[str], mapping: Mapping[str, s
                  how=tuple(pairs[s][1] for s in order), src_names=src, dst_names=dst)
 
 
-def reduced_skeleton_parents(parents: np.ndarray, keep: Sequence[int]) -> np.ndarray:
-    """Parents within ``keep`` (indices, ancestral order): each kept joint's nearest kept ancestor.
-
-    Returns (K,) indices into ``keep``, -1 where no ancestor is kept.
-    """
-    pos = {j: i for i, j in enumerate(keep)}
-    out = np.full(len(keep), -1, dtype=np.int64)
-    for i, j in enumerate(keep):
-        p = int(parents[j])
-        while p >= 0 and p not in pos:
-            p = int(parents[p])
-        out[i] = pos[p] if p >= 0 else -1
-    return out
-
-
-def subset_clip(clip: Clip, indices: Sequence[int], names: Sequence[str] | None = None) -> Clip:
-    """The clip restricted to joints ``indices`` (ancestral order kept), renamed to ``names``.
-
-    A kept joint whose parent is dropped is re-parented to its nearest kept ancestor, its local
-    transform recomputed from the world pose (rest pose and every frame), so the kept joints
-    move exactly as before in world space. Without dropped ancestors the arrays are copied
-    as they are (scales included).
-    """
-    indices = [int(i) for i in indices]
-    if sorted(indices) != indices or len(set(indices)) != len(indices):
-        raise UsdemoError("subset_clip needs increasing joint indices (ancestral order)")
-    sk = clip.skeleton
-    names = tuple(names) if names is not None else tuple(sk.joints[i] for i in indices)
-    new_parents = reduced_skeleton_parents(sk.parents, indices)
-    folded = [k for k, j in enumerate(indices)
-              if int(sk.parents[j]) >= 0 and (new_parents[k] < 0 or indices[new_parents[k]] != int(sk.parents[j]))]
-    t = clip.translations[:, indices]
-    q = clip.rotations[:, indices]
-    s = None if clip.scales is None else clip.scales[:, indices]
-    rest_t = sk.rest_translations[indices]
-    rest_q = sk.rest_rotations[indices]
-    if folded:
-        t, q, s = np.array(t), np.array(q), None if s is None else np.array(s)
-        rest_t, rest_q = np.array(rest_t), np.array(rest_q)
-        wpos, wq = clip.world()
-        rpos, rq = sk.rest_world()
-        world_s = clip.scales_or_ones()
-        for k in folded:
-            j = indices[k]
-            a = new_parents[k]
-            if a < 0:  # the new root carries its world transform
-                t[:, k], q[:, k] = wpos[:, j], wq[:, j]
-                rest_t[k], rest_q[k] = rpos[j], rq[j]
-                continue
-            ja = indices[a]
-            inv = rot.inverse(wq[:, ja])
-            t[:, k] = rot.rotate(inv, wpos[:, j] - wpos[:, ja]) / world_s[:, ja]
-            q[:, k] = rot.compose(inv, wq[:, j])
-            rest_t[k] = rot.rotate(rot.inverse(rq[ja]), rpos[j] - rpos[ja])
-            rest_q[k] = rot.compose(rot.inverse(rq[ja]), rq[j])
-        q = rot.make_continuous(q, axis=0)
-    skel = Skeleton(joints=names, parents=new_parents, rest_translations=rest_t, rest_rotations=rest_q,
-                    bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[indices])
-    meta = dict(clip.metadata)
-    if any(a != b for a, b in zip(names, (sk.joints[i] for i in indices))):
-        meta["renamed_joints"] = {n: sk.joints[i] for n, i in zip(names, indices) if n != sk.joints[i]}
-    return clip.replace(skeleton=skel, translations=t, rotations=q, scales=s, metadata=meta)
-
-
-#: the rotation (x, y, z, w) that re-expresses a Y-up world as Z-up (+90 deg about X: +Y -> +Z,
-#: +Z -> -Y) and back; the same change as usdemo.usd.overlay makes for an asset of the other axis
-_UP_CHANGE = {("Y", "Z"): np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)]),
-              ("Z", "Y"): np.array([-np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])}
-
-
-def to_up_axis(clip: Clip, up_axis: str) -> Clip:
-    """``clip`` with up axis ``up_axis`` ("Y" or "Z"): the same motion in a world turned by 90 deg
-    about X (Y-up -> Z-up: +Y becomes +Z, +Z becomes -Y), or the clip itself if it already is.
-
-    Only what is expressed in the world changes: each root's rotation and translation (every
-    frame and the rest pose) and the world-space bind transforms. Joint-local values below the
-    roots are untouched, so the features of every non-root joint are exactly the same.
-    """
-    up = str(up_axis).upper()
-    change = _UP_CHANGE.get((clip.up_axis, up))
-    if change is None:
-        if up not in ("Y", "Z"):
-            raise UsdemoError(f"up axis must be Y or Z, got {up_axis!r}")
-        return clip
-    sk = clip.skeleton
-    roots = np.flatnonzero(sk.parents < 0)
-    t, q = np.array(clip.translations), np.array(clip.rotations)
-    q[:, roots] = rot.compose(change, q[:, roots])
-    t[:, roots] = rot.rotate(change, t[:, roots])
-    rest_t, rest_q = np.array(sk.rest_translations), np.array(sk.rest_rotations)
-    rest_q[roots] = rot.compose(change, rest_q[roots])
-    rest_t[roots] = rot.rotate(change, rest_t[roots])
-    bind = None
-    if sk.bind_transforms is not None:  # world matrices, row vectors: p' = p M, then turned
-        turn = np.eye(4)
-        turn[:3, :3] = rot.to_matrix(change).T
-        bind = sk.bind_transforms @ turn
-    skel = replace(sk, rest_translations=rest_t, rest_rotations=rest_q, bind_transforms=bind)
-    return clip.replace(skeleton=skel, translations=t, rotations=rot.make_continuous(q, axis=0), up_axis=up)
-
-
 def describe_names(names: Iterable[str], limit: int = 12) -> str:
     """The first ``limit`` names comma-separated, then ``", ... (N in all)"`` if there are more."""
     names = list(names)
@@ -390,11 +288,11 @@ def match_pair(neutral: Clip, emotional: Clip, joint_map: JointMap | None = None
                          "the emotional one; the shared joints must form one hierarchy",
                          path=emotional.source.path)
     names = [m.src_names[s] for s in m.src]
-    n_sub = subset_clip(neutral, list(m.src)) if len(m.src) < neutral.n_joints else neutral
+    n_sub = subset(neutral, list(m.src)) if len(m.src) < neutral.n_joints else neutral
     if list(m.dst) == list(range(emotional.n_joints)) and names == list(emotional.joints):
         e_sub = emotional
     else:
-        e_sub = _reorder(subset_clip(emotional, e_sorted), e_order, names, n_par)
+        e_sub = _reorder(subset(emotional, e_sorted), e_order, names, n_par)
     return n_sub, e_sub, m
 
 

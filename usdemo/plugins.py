@@ -30,8 +30,8 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "bvh-reader": "usdemo.builtin.bvh_reader",
     "usdskel-writer": "usdemo.builtin.usdskel_writer",
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
-    "variance-bbox": "usdemo.builtin.variance_bbox",
-    "posture-amplitude": "usdemo.builtin.posture_amplitude",
+    "variance-bbox": "usdemo.estimators.variance_bbox.plugin",
+    "posture-amplitude": "usdemo.estimators.posture_amplitude.plugin",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),

@@ -7,7 +7,7 @@ its root's travel instead and centred on its first joint. Every panel of every c
 ``meters_per_unit``), with the ground line at height 0. In each panel the figure is centred on
 its pelvis's horizontal position, so a travelling clip stays in frame; the panel's caption gives
 the time. Left limbs are blue, right limbs red, the trunk black (sides by joint name; see
-:mod:`usdemo.metrics.common`).
+:mod:`usdemo.motion.landmarks`).
 
 matplotlib is an optional extra (``pip install 'usdemo[preview]'``); it is imported only when a
 picture is drawn, with the Agg backend (no display needed).
@@ -24,7 +24,7 @@ import numpy as np
 from .atomic import atomic_output
 from .clip import Clip
 from .errors import UsdemoError
-from .metrics import common
+from .motion import directions, heading, landmarks
 
 INSTALL_HINT = "pip install 'usdemo[preview]'"
 LEFT, RIGHT, CENTRE = "#1f5fbf", "#c8322d", "#222222"
@@ -68,18 +68,18 @@ class Projected:
 
 def project(clip: Clip, label: str = "", centred: bool = True) -> Projected:
     """Side view of ``clip``: forward (mean facing) and up coordinates of every joint, metres."""
-    pos, _ = common.world_m(clip)
-    up = common.up_vector(clip)
+    pos, _ = landmarks.world_m(clip)
+    up = directions.up_vector(clip)
     try:
-        b = common.body(clip)
+        b = landmarks.body(clip)
         pelvis = b.pelvis
-        fwd = common.facing(clip, pos).mean(axis=0)
+        fwd = heading.facing(clip, pos).mean(axis=0)
     except UsdemoError:  # not a biped (a prop, a 2-joint test rig): centre on a root, view along travel
         pelvis = 0
         fwd = pos[-1, 0] - pos[0, 0]
         fwd = fwd - (fwd @ up) * up
     n = np.linalg.norm(fwd)
-    fwd = fwd / n if n > 1e-9 else common.heading_forward(clip)
+    fwd = fwd / n if n > 1e-9 else heading.heading_forward(clip)
     x = pos @ fwd
     y = pos @ up
     root_x = x[:, pelvis].copy()
@@ -108,7 +108,7 @@ def _above(clip: Clip, j: int, pelvis: int) -> bool:
 
 
 def _colour(name: str) -> str:
-    side = common.side_of(name)
+    side = landmarks.side_of(name)
     return LEFT if side == "L" else RIGHT if side == "R" else CENTRE
 
 

@@ -1,7 +1,7 @@
 """The records plugins return from their hooks: frozen dataclasses, validated on creation.
 
 A reader turns a file into a :class:`~usdemo.clip.Clip`; a writer turns a Clip into a file;
-an estimator extracts an :class:`~usdemo.emotion.EmotionComponent` from a neutral/emotional
+an estimator extracts an :class:`~usdemo.component.EmotionComponent` from a neutral/emotional
 pair and applies one to a target clip.
 
 Standard option keys (plugins ignore those they do not understand):
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from pathlib import Path
 
     from .clip import Clip
-    from .emotion import EmotionComponent
+    from .component.model import EmotionComponent
 
 _NAME = re.compile(r"^[a-z0-9][a-z0-9._-]*$")
 

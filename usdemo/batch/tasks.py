@@ -138,7 +138,7 @@ def _read(inp: Input, reader: str | None, options: dict[str, Any], notes: list[s
 
 @functools.lru_cache(maxsize=32)
 def _load_component(path: str, mtime_ns: int, size: int) -> Any:
-    from ..component_file import load_component
+    from ..component.file import load_component
     return load_component(path)
 
 
@@ -176,7 +176,7 @@ def _capturing(notes: list[str]) -> Iterator[None]:
 
 def _extract(task: Task, item: ExtractItem) -> ItemResult:
     from ..api import extract
-    from ..component_file import save_component
+    from ..component.file import save_component
     t0 = time.perf_counter()
     notes: list[str] = []
     try:

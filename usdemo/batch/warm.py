@@ -6,7 +6,8 @@ for the imports (about a second on a loaded two-core machine). Importing it has 
 """
 from __future__ import annotations
 
-from .. import api, component_file, emotion_transfer  # noqa: F401
+from .. import api, emotion_transfer  # noqa: F401
+from ..component import file  # noqa: F401
 from ..plugins import get_host
 from . import tasks  # noqa: F401
 

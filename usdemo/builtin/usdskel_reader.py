@@ -7,9 +7,8 @@ from typing import Any
 
 from ..hookspecs import hookimpl
 from ..records import ReaderSpec
+from ..usd.formats import READ_EXTENSIONS
 
-#: the file extensions USD opens (``.usdz``: a package; its first file is the layer)
-EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 
 
 def _read(path: Path, options: Mapping[str, Any]):
@@ -19,6 +18,6 @@ def _read(path: Path, options: Mapping[str, Any]):
 
 @hookimpl
 def usdemo_readers():
-    return [ReaderSpec(name="usdskel", extensions=EXTENSIONS, read=_read,
+    return [ReaderSpec(name="usdskel", extensions=READ_EXTENSIONS, read=_read,
                        description="UsdSkel: the animation a Skeleton plays (option skeleton=PRIM_PATH "
                                    "when a stage has several)")]

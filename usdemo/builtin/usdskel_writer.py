@@ -12,9 +12,8 @@ from typing import Any
 from ..clip import Clip
 from ..hookspecs import hookimpl
 from ..records import WriterSpec
+from ..usd.formats import LAYER_EXTENSIONS
 
-#: the layer formats written: ``.usda`` text, ``.usdc`` and ``.usd`` crate
-EXTENSIONS = (".usda", ".usdc", ".usd")
 
 
 def write(clip: Clip, path: Path, options: Mapping[str, Any]) -> None:
@@ -24,5 +23,5 @@ def write(clip: Clip, path: Path, options: Mapping[str, Any]) -> None:
 
 @hookimpl
 def usdemo_writers():
-    return [WriterSpec(name="usdskel", extensions=EXTENSIONS, write=write,
+    return [WriterSpec(name="usdskel", extensions=LAYER_EXTENSIONS, write=write,
                        description="UsdSkel animation layer: SkelRoot, Skeleton, SkelAnimation")]

@@ -3,10 +3,9 @@
 ``euler_to_quat("ZXY", angles)`` is the rotation ``Rotation.from_euler("ZXY", angles,
 degrees=True)`` (uppercase = intrinsic: R = Rz(a0) Rx(a1) Ry(a2), acting on column vectors),
 as ``(x, y, z, w)`` quaternions. It is computed here as the Hamilton product of the elementary
-half-angle quaternions, in numpy, because scipy 1.17's ``from_euler`` costs about 1 us per
-rotation (1.2 s for a 20,000-frame, 60-joint clip, five times the whole text parse);
-this product does the same work in a few milliseconds. tests/test_bvh_reader.py checks
-it against scipy for every order. The sign of the result is not canonicalised (the reader
+half-angle quaternions, in numpy, because scipy's ``from_euler`` costs about a microsecond per
+rotation (benchmarks/README.md, bench_bvh). tests/test_bvh_reader.py checks it against scipy
+for every order. The sign of the result is not canonicalised (the reader
 makes each joint continuous over frames afterwards).
 """
 from __future__ import annotations
@@ -16,16 +15,6 @@ import numpy as np
 from .. import rotations as rot
 
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
-
-
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of (N, 4) xyzw quaternions."""
-    ax, ay, az, aw = a.T
-    bx, by, bz, bw = b.T
-    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
 def _distinct3(order: str, half: np.ndarray) -> np.ndarray:
@@ -74,5 +63,5 @@ def euler_to_quat(order: str, angles_deg: np.ndarray) -> np.ndarray:
         e = np.zeros((len(angles), 4))
         e[:, _AXIS[axis]] = s[:, i]
         e[:, 3] = c[:, i]
-        q = e if q is None else _mul(q, e)
+        q = e if q is None else rot.compose_unit(q, e)
     return q

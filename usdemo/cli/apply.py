@@ -4,9 +4,10 @@ from __future__ import annotations
 import argparse
 
 from .. import api
-from ..emotion_transfer import component_summary, effective_params
+from ..provenance import component_summary
+from ..emotion_transfer import effective_params
 from . import common
-from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
+from .common import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
     intensity_of, joint_map_of, params_of, read_clip_input
 
 

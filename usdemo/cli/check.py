@@ -12,7 +12,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from ..builtin.usdskel_reader import EXTENSIONS as USD_EXTENSIONS
+from ..usd.formats import READ_EXTENSIONS as USD_EXTENSIONS
 from ..errors import InputError
 from . import common
 

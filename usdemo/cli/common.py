@@ -15,6 +15,10 @@ A command that reads clips and writes one uses them like this::
         common.write_output(args, clip, inputs=[(args.input, "source")])
         return 0
 
+The commands that extract or apply an emotion component (``extract``, ``apply``, ``transfer``,
+``demo``) share the estimator options (``--estimator``, ``--param KEY=VALUE``, ``--joint-map``)
+and ``--intensity``, below.
+
 Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them as one line.
 """
 from __future__ import annotations
@@ -29,9 +33,16 @@ from typing import Any
 from .. import api
 from ..atomic import check_output_path
 from ..clip import Clip
-from ..errors import UsdemoError
+from ..component.file import USD_SUFFIXES, check_component_name, is_component_file
+from ..component.model import EmotionComponent
+from ..emotion_transfer import DEFAULT_ESTIMATOR
+from ..errors import InputError, OutputError, UsdemoError
+from ..joint_map import JointMap, load_joint_map
+from ..params import check_intensity, parse_params
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
+
+COMPONENT_SUFFIX = ".emotion.usda"
 
 UNITS = tuple(METERS_PER_UNIT)
 
@@ -114,7 +125,7 @@ def _check_over(args: argparse.Namespace, writer: str, asset: str | os.PathLike 
         raise UsdemoError(f"--over writes a USD override layer (.usda, .usdc, .usd); the output's writer "
                           f"is {writer!r}")
     if asset is not None:
-        from ..builtin.usdskel_reader import EXTENSIONS as ASSET_EXTENSIONS
+        from ..usd.formats import READ_EXTENSIONS as ASSET_EXTENSIONS
         if Path(asset).suffix.lower() not in ASSET_EXTENSIONS:
             raise UsdemoError(f"--over sits over a USD asset ({', '.join(ASSET_EXTENSIONS)}); this input is "
                               "not one", path=asset)
@@ -160,3 +171,66 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
             opts["skeleton"] = args.skeleton  # which of the asset's Skeletons the layer animates
     return api.write_clip(clip, out, getattr(args, "writer", None), force=getattr(args, "force", False),
                           inputs=[p for p, _ in inputs], **opts)
+
+
+# -- the estimator options ------------------------------------------------------------------
+def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
+                          joint_map: bool = True, estimator_help: str | None = None) -> None:
+    """--estimator NAME, --param KEY=VALUE (repeatable), --joint-map MAP.json."""
+    g = p.add_argument_group("emotion")
+    if estimator:
+        g.add_argument("--estimator", metavar="NAME", default=None,
+                       help=estimator_help or f"estimator plugin (default {DEFAULT_ESTIMATOR}; see 'usdemo plugins')")
+    g.add_argument("--param", metavar="KEY=VALUE", action="append", default=[],
+                   help="estimator parameter (repeatable); numbers and true/false are parsed; "
+                        "unknown keys are refused with the list of known ones")
+    if joint_map:
+        g.add_argument("--joint-map", metavar="MAP.json",
+                       help='JSON joint mapping: {"neutral name": "target name"} or '
+                            '{"emotional": {...}, "target": {...}} (keys are neutral names)')
+
+
+def add_intensity_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--intensity", metavar="S", default="1",
+                   help="how much of the emotion to add: 0 = the target unchanged, 1 = the full "
+                        "component, > 1 exaggerates (default 1)")
+
+
+def params_of(args: argparse.Namespace) -> dict[str, Any]:
+    return parse_params(getattr(args, "param", None))
+
+
+def joint_map_of(args: argparse.Namespace) -> JointMap | None:
+    path = getattr(args, "joint_map", None)
+    return load_joint_map(path) if path else None
+
+
+def intensity_of(args: argparse.Namespace) -> float:
+    return check_intensity(args.intensity)
+
+
+def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
+                           force: bool = False) -> Path:
+    """Refuse a component output early: not a USD suffix, equal to an input, or exists without --force."""
+    return check_output_path(check_component_name(path), inputs=inputs, force=force)
+
+
+def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
+    """Refuse a clip output named like a component file (``*.emotion.usda``): ``inspect`` and
+    ``apply`` would take it for one."""
+    name = Path(path).name.lower()
+    if any(name.endswith(".emotion" + s) for s in USD_SUFFIXES):
+        raise OutputError(f"{Path(path).name!r} is a component file name (*{COMPONENT_SUFFIX}); "
+                          f"name the animation layer otherwise{hint}")
+
+
+def read_clip_input(args: argparse.Namespace, path: str | os.PathLike, role: str) -> Clip:
+    """Read the ``role`` clip (neutral, emotional, target), refusing a component file clearly."""
+    if is_component_file(path):
+        raise InputError(f"is an emotion component, not a clip; the {role} must be an animation "
+                         "(a component is applied with 'usdemo apply COMPONENT TARGET')", path=path)
+    return read_input(args, path)
+
+
+def estimator_record(component: EmotionComponent) -> dict[str, str]:
+    return {"name": component.estimator, "version": component.estimator_version}

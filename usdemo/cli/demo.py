@@ -12,9 +12,10 @@ from pathlib import Path
 from .. import api, samples
 from ..atomic import check_output_path, sha256_file
 from ..clip import ClipSource
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
+from ..provenance import component_summary
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..provenance import make_provenance
-from .extract import add_estimator_options, add_intensity_option, check_component_output, \
+from .common import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
 
 SAMPLE_FILES = {"neutral_walk": "neutral_walk.usda", "tired_walk": "tired_walk.usda",

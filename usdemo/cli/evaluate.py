@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             seen[c.name] = c.source
             cases.append(c)
     if args.intensity is not None:
-        from ..emotion_transfer import check_intensity
+        from ..params import check_intensity
         s = check_intensity(args.intensity)
         cases = [dataclasses.replace(c, intensity=s) for c in cases]
     n = QUICK_CASES if args.quick else args.subset

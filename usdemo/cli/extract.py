@@ -1,93 +1,22 @@
 """``usdemo extract --neutral B --emotional E -o C.emotion.usda``: extract an emotion component.
 
-Also home of what ``extract``, ``apply``, ``transfer`` and ``demo`` share: the estimator
-options (``--estimator``, ``--param KEY=VALUE``, ``--joint-map``), ``--intensity``, and the
-``usdemo inspect`` view of component files (:data:`COMPONENT_INSPECTOR`).
+Also home of the ``usdemo inspect`` view of component files (:data:`COMPONENT_INSPECTOR`); the
+options ``extract``, ``apply``, ``transfer`` and ``demo`` share are :mod:`usdemo.cli.common`'s.
 """
 from __future__ import annotations
 
 import argparse
-import os
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from .. import api
-from ..atomic import check_output_path
-from ..clip import Clip
-from ..component_file import USD_SUFFIXES, check_component_name, is_component_file
-from ..emotion import EmotionComponent
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, check_params, parse_params
-from ..errors import InputError, OutputError
-from ..joint_map import JointMap, load_joint_map
+from ..component.file import USD_SUFFIXES, is_component_file
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..provenance import make_provenance
 from . import common
+from .common import COMPONENT_SUFFIX, add_estimator_options, check_component_output, joint_map_of, params_of, \
+    read_clip_input
 from .inspect import Inspector
-
-COMPONENT_SUFFIX = ".emotion.usda"
-
-
-# -- shared options -------------------------------------------------------------------------
-def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
-                          joint_map: bool = True, estimator_help: str | None = None) -> None:
-    """--estimator NAME, --param KEY=VALUE (repeatable), --joint-map MAP.json."""
-    g = p.add_argument_group("emotion")
-    if estimator:
-        g.add_argument("--estimator", metavar="NAME", default=None,
-                       help=estimator_help or f"estimator plugin (default {DEFAULT_ESTIMATOR}; see 'usdemo plugins')")
-    g.add_argument("--param", metavar="KEY=VALUE", action="append", default=[],
-                   help="estimator parameter (repeatable); numbers and true/false are parsed; "
-                        "unknown keys are refused with the list of known ones")
-    if joint_map:
-        g.add_argument("--joint-map", metavar="MAP.json",
-                       help='JSON joint mapping: {"neutral name": "target name"} or '
-                            '{"emotional": {...}, "target": {...}} (keys are neutral names)')
-
-
-def add_intensity_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--intensity", metavar="S", default="1",
-                   help="how much of the emotion to add: 0 = the target unchanged, 1 = the full "
-                        "component, > 1 exaggerates (default 1)")
-
-
-def params_of(args: argparse.Namespace) -> dict[str, Any]:
-    return parse_params(getattr(args, "param", None))
-
-
-def joint_map_of(args: argparse.Namespace) -> JointMap | None:
-    path = getattr(args, "joint_map", None)
-    return load_joint_map(path) if path else None
-
-
-def intensity_of(args: argparse.Namespace) -> float:
-    return check_intensity(args.intensity)
-
-
-def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
-                           force: bool = False) -> Path:
-    """Refuse a component output early: not a USD suffix, equal to an input, or exists without --force."""
-    return check_output_path(check_component_name(path), inputs=inputs, force=force)
-
-
-def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
-    """Refuse a clip output named like a component file (``*.emotion.usda``): ``inspect`` and
-    ``apply`` would take it for one."""
-    name = Path(path).name.lower()
-    if any(name.endswith(".emotion" + s) for s in USD_SUFFIXES):
-        raise OutputError(f"{Path(path).name!r} is a component file name (*{COMPONENT_SUFFIX}); "
-                          f"name the animation layer otherwise{hint}")
-
-
-def read_clip_input(args: argparse.Namespace, path: str | os.PathLike, role: str) -> Clip:
-    """Read the ``role`` clip (neutral, emotional, target), refusing a component file clearly."""
-    if is_component_file(path):
-        raise InputError(f"is an emotion component, not a clip; the {role} must be an animation "
-                         "(a component is applied with 'usdemo apply COMPONENT TARGET')", path=path)
-    return common.read_input(args, path)
-
-
-def estimator_record(component: EmotionComponent) -> dict[str, str]:
-    return {"name": component.estimator, "version": component.estimator_version}
 
 
 # -- the command ------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .. import rotations as rot
-from ..builtin.usdskel_reader import EXTENSIONS as USD_EXTENSIONS
+from ..usd.formats import READ_EXTENSIONS as USD_EXTENSIONS
 from ..clip import Clip
 from ..errors import InputError
 from . import common

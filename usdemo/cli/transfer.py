@@ -7,12 +7,13 @@ from pathlib import Path
 
 from .. import api
 from ..atomic import atomic_output, sha256_file
-from ..component_file import export_component
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
+from ..component.file import export_component
+from ..provenance import component_summary
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
-from .extract import add_estimator_options, add_intensity_option, check_clip_output_name, \
+from .common import add_estimator_options, add_intensity_option, check_clip_output_name, \
     check_component_output, estimator_record, intensity_of, joint_map_of, params_of, read_clip_input
 
 

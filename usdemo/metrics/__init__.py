@@ -5,7 +5,10 @@
 - :mod:`.alignment`: DTW on root-relative positions, joint position and rotation errors after it;
 - :mod:`.plausibility`: foot skating, ground penetration, bone length deviation, jerk;
 - :mod:`.distance`: the style distance d(X, G), the noise floor and the share of the gap closed;
-- :mod:`.common`: joint matching by name, metres, up axis, landmarks, heading frame.
+
+What they share with the estimators (landmarks, heading frames, joint-vector swings, gait
+period, foot contacts) is :mod:`usdemo.motion`; a metric never imports an estimator, so the
+judge cannot share code with what it judges (an import-linter contract in pyproject.toml).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Time alignment by dynamic time warping, and the errors measured after it.
 
 Features: root-relative joint positions in the heading frame, metres
-(:func:`usdemo.metrics.common.heading_frame_positions`), over the joints both clips share.
+(:func:`usdemo.motion.heading.heading_frame_positions`), over the joints both clips share.
 Cost of matching frame i of A with frame j of B: the mean joint distance
 
     C[i, j] = 1/K sum_k | a_i,k - b_j,k |                metres
@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import rotations as rot
 from ..clip import Clip
-from . import common
+from ..motion import heading, landmarks
 
 
 def cost_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -100,14 +100,14 @@ class Alignment:
 
 def align(a: Clip, b: Clip, names: list[str] | None = None) -> Alignment:
     """Align ``a`` to ``b`` by DTW and measure joint position and rotation errors along the path."""
-    names = names or common.common_joints(a, b)
-    pa = common.heading_frame_positions(a, names)
-    pb = common.heading_frame_positions(b, names)
+    names = names or landmarks.common_joints(a, b)
+    pa = heading.heading_frame_positions(a, names)
+    pb = heading.heading_frame_positions(b, names)
     path, _ = dtw(cost_matrix(pa, pb))
     ia, ib = path[:, 0], path[:, 1]
     pos_err = np.linalg.norm(pa[ia] - pb[ib], axis=-1)  # (L, K)
-    qa = a.rotations[:, common.indices(a, names)]
-    qb = b.rotations[:, common.indices(b, names)]
+    qa = a.rotations[:, landmarks.indices(a, names)]
+    qb = b.rotations[:, landmarks.indices(b, names)]
     rot_err = rot.angle_between(qa[ia], qb[ib])  # (L, K)
     return Alignment(path=path, joints=tuple(names), position_error=float(pos_err.mean()),
                      rotation_error=float(rot_err.mean()), per_joint_position=pos_err.mean(axis=0),

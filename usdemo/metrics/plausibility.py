@@ -4,9 +4,9 @@ All in metres and seconds (positions times ``meters_per_unit``; derivatives time
 Height h is the coordinate along the clip's up axis; the ground is the plane h = ``ground``
 (0 by default, the USD convention of a character standing on the origin plane).
 
-Foot skating. The foot joints are the ankle and toe of each leg (:class:`usdemo.metrics.common.Body`).
-A foot joint is in contact at frame t when it is within ``contact_height`` of its own lowest
-level in the clip (its 5th height percentile: the ankle of a flat foot sits above the ground, the
+Foot skating. The foot joints are the ankle and toe of each leg (:class:`usdemo.motion.landmarks.Body`).
+A foot joint is in contact (:func:`usdemo.motion.contacts.foot_contacts`) at frame t when it is
+within ``contact_height`` of its own lowest level in the clip (its 5th height percentile: the ankle of a flat foot sits above the ground, the
 toe barely):
 
     contact_t = h_t - P5(h) < contact_height            (default 0.03 m)
@@ -38,27 +38,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..clip import Clip
-from . import common
+from ..motion import directions, landmarks
+from ..motion.contacts import CONTACT_HEIGHT, foot_contacts
 
 
 def _horizontal(clip: Clip, v: np.ndarray) -> np.ndarray:
-    up = common.up_vector(clip)
+    up = directions.up_vector(clip)
     return v - (v @ up)[..., None] * up
 
 
-def foot_contacts(clip: Clip, contact_height: float = 0.03) -> np.ndarray:
-    """(F, K) bool contact of each foot joint (order of ``body(clip).feet``)."""
-    pos, _ = common.world_m(clip)
-    h = pos[:, list(common.body(clip).feet), common.up_index(clip)]
-    return (h - np.percentile(h, 5, axis=0)) < contact_height
-
-
-def foot_skating(clip: Clip, contact_height: float = 0.03) -> float:
+def foot_skating(clip: Clip, contact_height: float = CONTACT_HEIGHT) -> float:
     """Median horizontal speed (m/s) of foot joints while in contact, averaged over them (module docstring)."""
     if clip.n_frames < 2:
         return 0.0
-    pos, _ = common.world_m(clip)
-    feet = list(common.body(clip).feet)
+    pos, _ = landmarks.world_m(clip)
+    feet = list(landmarks.body(clip).feet)
     contact = foot_contacts(clip, contact_height)
     both = contact[1:] & contact[:-1]
     speed = np.linalg.norm(_horizontal(clip, np.diff(pos[:, feet], axis=0)), axis=-1) * clip.fps
@@ -68,8 +62,8 @@ def foot_skating(clip: Clip, contact_height: float = 0.03) -> float:
 
 def ground_penetration(clip: Clip, ground: float = 0.0) -> tuple[float, float]:
     """(mean, max) depth in metres of the lowest foot joint below the ground plane h = ground."""
-    pos, _ = common.world_m(clip)
-    h = pos[:, list(common.body(clip).feet), common.up_index(clip)].min(axis=1)
+    pos, _ = landmarks.world_m(clip)
+    h = pos[:, list(landmarks.body(clip).feet), landmarks.up_index(clip)].min(axis=1)
     depth = np.maximum(0.0, ground - h)
     return float(depth.mean()), float(depth.max())
 
@@ -80,14 +74,14 @@ def lowest_foot_height(clip: Clip, ground: float = 0.0) -> float:
     A captured walk keeps a foot near the ground at almost every frame (Bandai: about 0.02-0.05 m,
     the toe joint's height); a much larger value means the figure floats.
     """
-    pos, _ = common.world_m(clip)
-    h = pos[:, list(common.body(clip).feet), common.up_index(clip)].min(axis=1)
+    pos, _ = landmarks.world_m(clip)
+    h = pos[:, list(landmarks.body(clip).feet), landmarks.up_index(clip)].min(axis=1)
     return float(np.median(h - ground))
 
 
 def bone_lengths(clip: Clip) -> np.ndarray:
     """(F, J) world distance of each joint to its parent, metres (0 for roots)."""
-    pos, _ = common.world_m(clip)
+    pos, _ = landmarks.world_m(clip)
     par = clip.skeleton.parents
     out = np.zeros(pos.shape[:2])
     has = par >= 0
@@ -97,7 +91,7 @@ def bone_lengths(clip: Clip) -> np.ndarray:
 
 def _pelvis_and_above(clip: Clip) -> set[str]:
     """Names of the pelvis and its ancestors: their "bones" are travel, not limbs."""
-    j = common.body(clip).pelvis
+    j = landmarks.body(clip).pelvis
     out = set()
     while j >= 0:
         out.add(clip.joints[j])
@@ -107,12 +101,12 @@ def _pelvis_and_above(clip: Clip) -> set[str]:
 
 def bone_length_deviation(clip: Clip, reference: Clip | None = None) -> tuple[float, float]:
     """(metres, relative) mean |L - L*| over bones and frames; L* from ``reference`` (by name) or own medians."""
-    names = clip.joints if reference is None else common.common_joints(clip, reference)
-    lengths = bone_lengths(clip)[:, common.indices(clip, names)]
+    names = clip.joints if reference is None else landmarks.common_joints(clip, reference)
+    lengths = bone_lengths(clip)[:, landmarks.indices(clip, names)]
     if reference is None:
         ref = np.median(lengths, axis=0)
     else:
-        ref = np.median(bone_lengths(reference), axis=0)[common.indices(reference, names)]
+        ref = np.median(bone_lengths(reference), axis=0)[landmarks.indices(reference, names)]
     # bones from the pelvis up (a static BVH root to the travelling pelvis) are not body parts
     top = _pelvis_and_above(clip)
     keep = np.array([n not in top for n in names], dtype=bool)
@@ -129,7 +123,7 @@ def jerk(clip: Clip) -> float:
     """Mean magnitude of the third time derivative of world joint positions, m/s³ (0 if < 4 frames)."""
     if clip.n_frames < 4:
         return 0.0
-    pos, _ = common.world_m(clip)
+    pos, _ = landmarks.world_m(clip)
     return float(np.linalg.norm(np.diff(pos, n=3, axis=0), axis=-1).mean() * clip.fps ** 3)
 
 

@@ -32,7 +32,7 @@ Mean posture: the chordal mean (Markley) of each joint's local rotation over the
 the distance between two clips' mean postures is the geodesic angle, per joint, in radians.
 For the style posture (:func:`style_posture`) the pelvis's local rotation, which carries the
 direction of travel, is replaced by its world rotation with each frame's facing yaw removed,
-expressed in the canonical (left, up, forward) axes (:func:`usdemo.metrics.common.canonical_basis`),
+expressed in the canonical (left, up, forward) axes (:func:`usdemo.motion.heading.canonical_basis`),
 and the pelvis's ancestors (static BVH roots) are left out (NaN), so that two clips walking in
 different directions are not called different in style.
 
@@ -49,8 +49,8 @@ import numpy as np
 
 from .. import rotations as rot
 from ..clip import Clip
-from ..method import features
-from . import common
+from ..motion import directions, heading, landmarks, swing
+from ..motion.heading import heading_yaw
 
 #: theta below this share of a joint's sigma leaves its axis out of the box
 AXIS_MIN_SHARE = 0.05
@@ -78,25 +78,25 @@ def bone_children(clip: Clip) -> np.ndarray:
 def joint_vectors(clip: Clip) -> np.ndarray:
     """(F, J, 3) unit joint vectors in the parent frame; NaN for joints without one.
 
-    ``R_i o_c / |o_c|`` (module docstring), by :func:`usdemo.method.features.joint_vectors`.
+    ``R_i o_c / |o_c|`` (module docstring), by :func:`usdemo.motion.swing.joint_vectors`.
     """
     child = bone_children(clip)
     has = child >= 0
     v = np.full(clip.translations.shape, np.nan)
     if np.any(has):
         j = np.nonzero(has)[0]
-        v[:, j] = features.joint_vectors(clip.rotations[:, j], bone_offsets(clip)[child[j]])
+        v[:, j] = swing.joint_vectors(clip.rotations[:, j], bone_offsets(clip)[child[j]])
     return v
 
 
 def joint_rotation_features(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     """theta (F-1, J) radians and unit axes r (F-1, J, 3) of paper eq. 1-2 (NaN where undefined).
 
-    Computed by :func:`usdemo.method.features.features_of_vectors` (the method's own eq. 1-2);
+    Computed by :func:`usdemo.motion.swing.features_of_vectors` (the paper's eq. 1-2, as variance-bbox measures them);
     theta is NaN for joints without a vector, r also where |v_t x v_t+1| is below
-    :data:`usdemo.method.features.DEFINED` (theta ~ 0 or ~ pi: no axis).
+    :data:`usdemo.motion.swing.DEFINED` (theta ~ 0 or ~ pi: no axis).
     """
-    theta, axis, defined = features.features_of_vectors(joint_vectors(clip))
+    theta, axis, defined = swing.features_of_vectors(joint_vectors(clip))
     return theta, np.where(defined[..., None], axis, np.nan)
 
 
@@ -121,7 +121,7 @@ def sigma_per_second(clip: Clip) -> np.ndarray:
 def axis_box_widths(clip: Clip) -> np.ndarray:
     """(J, 2) latitude and longitude widths of the rotation-axis distribution, radians (NaN if none)."""
     theta, r = joint_rotation_features(clip)
-    return _box_widths(theta, r, common.up_vector(clip))
+    return _box_widths(theta, r, directions.up_vector(clip))
 
 
 def _box_widths(theta: np.ndarray, r: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -157,25 +157,13 @@ def mean_posture(clip: Clip) -> np.ndarray:
     return rot.mean_rotation(clip.rotations, axis=0)
 
 
-def heading_yaw(clip: Clip) -> np.ndarray:
-    """(F, 4) rotation about the up axis taking the reference forward (+Z, or +Y for Z up) to the facing."""
-    fwd = common.facing(clip)
-    up = common.up_vector(clip)
-    f0 = common.heading_forward(clip)
-    ang = np.arctan2(np.cross(f0, fwd) @ up, fwd @ f0)
-    q = np.zeros((len(ang), 4))
-    q[:, :3] = up * np.sin(ang / 2)[:, None]
-    q[:, 3] = np.cos(ang / 2)
-    return q
-
-
 def style_posture(clip: Clip) -> np.ndarray:
     """(J, 4) mean posture with the pelvis heading-free and its ancestors NaN (module docstring)."""
-    b = common.body(clip)
-    _, wq = common.world_m(clip)
+    b = landmarks.body(clip)
+    _, wq = landmarks.world_m(clip)
     q = np.array(clip.rotations)
     # canonical (left, up, forward) coordinates, so that Y-up and Z-up clips compare
-    to_canon = rot.from_matrix(common.canonical_basis(clip))
+    to_canon = rot.from_matrix(heading.canonical_basis(clip))
     rel = rot.compose(to_canon, rot.compose(rot.inverse(heading_yaw(clip)), wq[:, b.pelvis]))
     q[:, b.pelvis] = rot.make_continuous(rel, axis=0)
     out = rot.mean_rotation(q, axis=0)
@@ -188,9 +176,9 @@ def style_posture(clip: Clip) -> np.ndarray:
 
 def posture_distance(a: Clip, b: Clip, names: list[str] | None = None) -> np.ndarray:
     """(K,) geodesic angle (radians) between the style postures of the joints both clips share (NaN: skipped)."""
-    names = names or common.common_joints(a, b)
-    qa = style_posture(a)[common.indices(a, names)]
-    qb = style_posture(b)[common.indices(b, names)]
+    names = names or landmarks.common_joints(a, b)
+    qa = style_posture(a)[landmarks.indices(a, names)]
+    qb = style_posture(b)[landmarks.indices(b, names)]
     return _angle_nan(qa, qb)
 
 
@@ -203,11 +191,11 @@ def _angle_nan(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
 
 def trunk_lean(clip: Clip) -> np.ndarray:
     """(F,) signed forward lean of the trunk per frame, radians (positive: head ahead of pelvis)."""
-    pos, _ = common.world_m(clip)
-    b = common.body(clip)
+    pos, _ = landmarks.world_m(clip)
+    b = landmarks.body(clip)
     trunk = pos[:, b.head] - pos[:, b.pelvis]
-    fwd = common.facing(clip, pos)
-    up = common.up_vector(clip)
+    fwd = heading.facing(clip, pos)
+    up = directions.up_vector(clip)
     return np.arctan2(np.sum(trunk * fwd, axis=-1), trunk @ up)
 
 
@@ -243,6 +231,6 @@ def style_stats(clip: Clip) -> StyleStats:
         sf, box = np.full(clip.n_joints, np.nan), np.full((clip.n_joints, 2), np.nan)
     else:  # eq. 1-2 once for sigma and the box
         theta, r = joint_rotation_features(clip)
-        sf, box = _sigma(theta), _box_widths(theta, r, common.up_vector(clip))
+        sf, box = _sigma(theta), _box_widths(theta, r, directions.up_vector(clip))
     return StyleStats(joints=clip.joints, sigma_frame=sf, sigma_second=sf * clip.fps,
                       box=box, posture=style_posture(clip), lean=mean_trunk_lean(clip))

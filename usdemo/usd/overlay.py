@@ -51,10 +51,11 @@ from pxr import Sdf, Usd, UsdSkel, Vt
 
 from .. import rotations as rot
 from ..atomic import sha256_file
-from ..builtin.usdskel_reader import EXTENSIONS as ASSET_EXTENSIONS
-from ..builtin.usdskel_writer import EXTENSIONS
 from ..clip import Clip
+from ..clip_ops import roots_turned
 from ..errors import InputError, OutputError, UsdemoError
+from .formats import LAYER_EXTENSIONS as EXTENSIONS
+from .formats import READ_EXTENSIONS as ASSET_EXTENSIONS
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
 from .reader import authored_times, joint_names, sample_animation, stage_units, warner
@@ -62,9 +63,6 @@ from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
 
 ANIMATION_NAME = "Animation"
-#: rotation taking the first axis to the second, applied to root joints
-_AXIS_CHANGE = {("Y", "Z"): rot.from_euler("XYZ", np.array([90.0, 0.0, 0.0])),
-                ("Z", "Y"): rot.from_euler("XYZ", np.array([-90.0, 0.0, 0.0]))}
 
 
 # -- which skeleton, which joints ---------------------------------------------------------
@@ -118,13 +116,7 @@ def clip_in_asset_space(clip: Clip, meters_per_unit: float, up_axis: str
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The clip's (translations, rotations, scales), (F, J, 3/4/3), in the asset's unit and
     up axis (roots rotated when the axes differ)."""
-    t = clip.translations * (clip.meters_per_unit / meters_per_unit)
-    q = np.array(clip.rotations)
-    change = _AXIS_CHANGE.get((clip.up_axis, up_axis))
-    if change is not None:
-        roots = np.flatnonzero(clip.skeleton.parents < 0)
-        q[:, roots] = rot.compose(change, q[:, roots])
-        t[:, roots] = rot.rotate(change, t[:, roots])
+    t, q, _ = roots_turned(clip, up_axis, clip.translations * (clip.meters_per_unit / meters_per_unit))
     return t, q, clip.scales_or_ones()
 
 

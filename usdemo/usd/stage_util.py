@@ -32,6 +32,8 @@ def to_usd_value(v: Any) -> Any:
     """A JSON-like value as something a USD dictionary can hold and usda can write."""
     if isinstance(v, Mapping):
         return to_usd_dict(v)
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
     if isinstance(v, (list, tuple)):
         items = list(v)
         if all(isinstance(x, str) for x in items):

@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 from pxr import Sdf, Vt
 
-from ..builtin.usdskel_writer import EXTENSIONS
+from .formats import LAYER_EXTENSIONS as EXTENSIONS
+from .formats import TEXT_EXTENSIONS
 from ..clip import Clip
 from ..errors import OutputError
 from . import names as nm
@@ -47,7 +48,6 @@ from .stage_util import export_layer, matrix_array, to_usd_dict, trs_matrices
 SKELETON_NAME = "Skeleton"
 ANIMATION_NAME = "Animation"
 DEFAULT_ROOT_NAME = "Character"
-TEXT_EXTENSIONS = (".usda",)
 
 
 def root_name_for(clip: Clip, options: Mapping[str, Any]) -> str:

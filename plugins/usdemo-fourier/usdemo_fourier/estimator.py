@@ -39,10 +39,10 @@ import numpy as np
 
 from usdemo import rotations as rot
 from usdemo.clip import Clip
-from usdemo.emotion import EmotionComponent
+from usdemo.component import EmotionComponent
 from usdemo.errors import UsdemoError
 
-from . import series, tangent
+from . import series
 from .period import Cycle, detect_cycle
 
 NAME = "fourier"
@@ -111,7 +111,7 @@ def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
     """(J, 3) rotation vectors of mean_to * mean_from^-1, the short way round."""
     d = rot.compose_unit(mean_to, rot.inverse(mean_from))
     d = np.where(d[..., 3:] < 0, -d, d)
-    return tangent.log(d)
+    return rot.log(d, keep_sign=True)
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
@@ -210,9 +210,9 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
     at = series.aligned(ft.rot_coeffs, phi)[ti]
     ao = at + s * dc[ci]
     tangent_o = ft.rot_tangent[:, ti] + series.synthesize(ao, u_o) - series.synthesize(at, u_t)
-    mean_o = rot.compose_unit(tangent.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
+    mean_o = rot.compose_unit(rot.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
     q = np.array(target.rotations)
-    q[:, ti] = rot.compose_unit(mean_o[None], tangent.exp(tangent_o))
+    q[:, ti] = rot.compose_unit(mean_o[None], rot.exp(tangent_o))
     q = rot.make_continuous(rot.normalize(q), axis=0)
 
     t = np.array(target.translations)

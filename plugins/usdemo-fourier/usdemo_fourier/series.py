@@ -122,7 +122,7 @@ def fit(clip: Clip, cycle: Cycle, harmonics: int, cycles: int = 0) -> SeriesFit:
         # by the swing)
         window_tangent = tangent.relative(q[first:stop], mean)
         rc = rot_solve @ window_tangent.reshape(len(frames), -1)
-        mean = rot.normalize(rot.compose_unit(mean, tangent.exp(rc[0].reshape(j, 3))))
+        mean = rot.normalize(rot.compose_unit(mean, rot.exp(rc[0].reshape(j, 3))))
     rot_tangent = tangent.relative(q, mean, slice(first, stop))
     rc = rot_solve @ rot_tangent[first:stop].reshape(len(frames), -1)
     tc = _solver(np.hstack([ones, frames[:, None], b])) @ \

@@ -2,9 +2,10 @@
 
 Euler angles wrap at +-180 degrees and quaternions have a sign; a rotation vector (log map)
 of each frame's rotation *relative to the joint's mean rotation* has neither problem for the
-swings a joint makes about its mean. The log here takes the angle from ``atan2(|v|, w)``
-without forcing ``w >= 0``, so a continuous quaternion series gives a continuous vector series
-even past 180 degrees from the mean (up to 360).
+swings a joint makes about its mean. The log is :func:`usdemo.rotations.log` with
+``keep_sign=True`` (the angle from ``atan2(|v|, w)`` without forcing ``w >= 0``), so a
+continuous quaternion series gives a continuous vector series even past 180 degrees from the
+mean (up to 360); the exp is :func:`usdemo.rotations.exp`.
 
 Shapes: quaternions ``(..., 4)`` scalar-last (x, y, z, w), as everywhere in usdemo; rotation
 vectors ``(..., 3)`` in radians, axis times angle.
@@ -14,28 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from usdemo import rotations as rot
-
-
-def log(q: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of quaternions (..., 4); angle in [0, 2 pi], sign of w kept."""
-    q = np.asarray(q, dtype=np.float64)
-    v = q[..., :3]
-    w = q[..., 3]
-    s = np.linalg.norm(v, axis=-1)
-    angle = 2.0 * np.arctan2(s, w)
-    small = s < 1e-9
-    # near the identity angle/s -> 2/w; w is then +-1, never 0
-    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(small, 1.0, s))
-    return v * scale[..., None]
-
-
-def exp(r: np.ndarray) -> np.ndarray:
-    """Quaternions (..., 4) of rotation vectors (..., 3); angles past pi give w < 0 (continuity)."""
-    r = np.asarray(r, dtype=np.float64)
-    angle = np.linalg.norm(r, axis=-1)
-    # sin(a/2)/a, stable at a = 0: np.sinc(x) = sin(pi x)/(pi x)
-    k = 0.5 * np.sinc(angle / (2.0 * np.pi))
-    return np.concatenate([r * k[..., None], np.cos(0.5 * angle)[..., None]], axis=-1)
 
 
 def karcher_mean(q: np.ndarray, iterations: int = 3) -> np.ndarray:
@@ -48,7 +27,7 @@ def karcher_mean(q: np.ndarray, iterations: int = 3) -> np.ndarray:
     for _ in range(iterations):
         e = relative(q, mean)
         step = e.mean(axis=0)
-        mean = rot.normalize(rot.compose_unit(mean, exp(step)))
+        mean = rot.normalize(rot.compose_unit(mean, rot.exp(step)))
     return mean
 
 
@@ -63,4 +42,4 @@ def relative(q: np.ndarray, mean: np.ndarray, window: slice = slice(None)) -> np
     rel = rot.make_continuous(rel, axis=0)
     flip = rel[window, :, 3].sum(axis=0) < 0
     rel[:, flip] *= -1.0
-    return log(rel)
+    return rot.log(rel, keep_sign=True)

@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import rotations as rot
-from ..method import quat
+from ... import rotations as rot
 
 
 def mean_posture(q: np.ndarray) -> np.ndarray:
@@ -36,7 +35,7 @@ def mean_posture(q: np.ndarray) -> np.ndarray:
 
 def deviations(q: np.ndarray, mean: np.ndarray) -> np.ndarray:
     """(F, J, 3) rotation vectors log(M^-1 q_f), radians."""
-    return quat.log(rot.compose_unit(rot.inverse(mean)[None], q))
+    return rot.log(rot.compose_unit(rot.inverse(mean)[None], q))
 
 
 def second_moment(d: np.ndarray) -> np.ndarray:

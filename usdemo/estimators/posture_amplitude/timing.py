@@ -18,11 +18,10 @@ import math
 
 import numpy as np
 
-from .. import rotations as rot
-from ..clip import Clip
-from ..errors import UsdemoError
-from ..method import quat
-from ..metrics.timing import gait_period
+from ... import rotations as rot
+from ...clip import Clip
+from ...errors import UsdemoError
+from ...motion.gait import gait_period
 
 ENERGY_SHARE = 0.25
 
@@ -32,7 +31,7 @@ def energy_duration(clip: Clip, energy_share: float = ENERGY_SHARE) -> float:
     q = clip.rotations
     if clip.n_frames < 2:
         return clip.n_frames / clip.fps
-    step = np.linalg.norm(quat.log(rot.compose_unit(rot.inverse(q[:-1]), q[1:])), axis=-1).sum(axis=1) * clip.fps
+    step = np.linalg.norm(rot.log(rot.compose_unit(rot.inverse(q[:-1]), q[1:])), axis=-1).sum(axis=1) * clip.fps
     hi = float(np.percentile(step, 95))
     if not hi > 0:
         return clip.n_frames / clip.fps

@@ -1,6 +1,6 @@
-"""Shared helpers of the metrics: joint matching, units, up axis, body landmarks, heading.
+"""Body landmarks of a clip (pelvis, legs, feet, head), world positions in metres, joint matching.
 
-Conventions (every metric follows them):
+Conventions (the metrics and the estimators that use landmarks follow them):
 - Positions are in metres: clip positions times ``clip.meters_per_unit``.
 - "Height" is the coordinate along the clip's ``up_axis`` (Y or Z); the ground is the plane
   height 0 unless a metric is given another ground height.
@@ -22,7 +22,7 @@ import numpy as np
 from .. import rotations as rot
 from ..clip import Clip
 from ..errors import UsdemoError
-from ..method import directions
+from .directions import up_vector
 
 
 def side_of(name: str) -> str | None:
@@ -42,9 +42,6 @@ def side_of(name: str) -> str | None:
 def up_index(clip: Clip) -> int:
     """Index of the up coordinate: 1 for Y up, 2 for Z up."""
     return 1 if clip.up_axis == "Y" else 2
-
-
-up_vector = directions.up_vector  # (3,) unit vector of the clip's up axis
 
 
 class _PerClip:
@@ -97,8 +94,6 @@ def _place(pos: np.ndarray, q: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, n
     A USD asset may stand its skeleton up (glTF conversions rotate a Z-forward rig by -90 degrees
     about X) or scale it; metrics and pictures must see the character as the stage shows it.
     """
-    from scipy.spatial.transform import Rotation
-
     linear = m[:3, :3]
     pos = pos @ linear + m[3, :3]
     # the rotation part (column-vector convention is the transpose), scale and shear removed
@@ -106,7 +101,7 @@ def _place(pos: np.ndarray, q: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, n
     r = u @ vt
     if np.linalg.det(r) < 0:
         r = u @ np.diag([1.0, 1.0, -1.0]) @ vt
-    turn = Rotation.from_matrix(r).as_quat()
+    turn = rot.from_matrix(r)
     return pos, rot.compose_unit(np.broadcast_to(turn, q.shape), q)
 
 
@@ -181,7 +176,6 @@ def _find_body(clip: Clip) -> Body:
     low = [float(np.min(mean_h[s])) for s in subs]
     order = np.argsort(low)
     legs = [subs[int(order[0])], subs[int(order[1])]]
-    leg_set = set(legs[0]) | set(legs[1])
     rest = [j for s in subs if s not in legs for j in s]
     names = sk.joints
     head = None
@@ -242,69 +236,3 @@ def _zero_bone(clip: Clip, j: int) -> bool:
         return False
     length = np.linalg.norm(clip.translations[:, j], axis=-1).max() * clip.meters_per_unit
     return bool(length < 1e-4)
-
-
-def facing(clip: Clip, pos_m: np.ndarray | None = None) -> np.ndarray:
-    """(F, 3) horizontal unit facing direction per frame, ``cross(hip_l - hip_r, up)``.
-
-    For a Y-up clip facing +Z the left hip is on +X and the facing is +Z. Frames where the hips
-    are vertically aligned (degenerate) take the clip's mean facing.
-    """
-    b = body(clip)
-    if pos_m is None:
-        pos_m, _ = world_m(clip)
-    up = up_vector(clip)
-    lr = pos_m[:, b.hip_l] - pos_m[:, b.hip_r]
-    fwd = np.cross(lr, up)
-    fwd -= np.outer(fwd @ up, up)
-    n = np.linalg.norm(fwd, axis=-1, keepdims=True)
-    mean = fwd.sum(axis=0)
-    mean_n = np.linalg.norm(mean)
-    fallback = mean / mean_n if mean_n > 1e-9 else _any_horizontal(clip)
-    return np.where(n > 1e-9, fwd / np.where(n > 1e-9, n, 1.0), fallback)
-
-
-def heading_forward(clip: Clip) -> np.ndarray:
-    """(3,) the reference forward axis of the heading frame: +Z for Y up, +Y for Z up."""
-    v = np.zeros(3)
-    v[2 if clip.up_axis == "Y" else 1] = 1.0
-    return v
-
-
-_any_horizontal = heading_forward
-
-
-def canonical_basis(clip: Clip) -> np.ndarray:
-    """(3, 3) rows: the clip-space unit vectors of the canonical (left, up, forward) axes.
-
-    Forward is :func:`heading_forward`, up the up axis, left = up x forward: X, Y, Z for a Y-up
-    clip; -X, Z, Y for a Z-up clip. ``canonical_basis(clip) @ v`` gives v in canonical
-    coordinates, the same for a Y-up and a Z-up version of one motion.
-    """
-    up = up_vector(clip)
-    fwd = heading_forward(clip)
-    return np.stack([np.cross(up, fwd), up, fwd])
-
-
-def heading_frame_positions(clip: Clip, names: list[str] | None = None) -> np.ndarray:
-    """Root-relative joint positions in metres in each frame's heading frame, (F, K, 3).
-
-    Coordinates are (left, up, forward) whatever the clip's up axis: the pelvis's horizontal
-    position is subtracted (its height is kept, so a crouch is part of the pose) and every frame
-    is turned about the up axis so that the facing is the forward axis. Two clips that differ
-    only by where they stand, which way they face, or their up axis give the same array.
-    ``names`` selects and orders joints (default: all).
-    """
-    pos, _ = world_m(clip)
-    b = body(clip)
-    up = up_vector(clip)
-    fwd = facing(clip, pos)
-    left = np.cross(up, fwd)
-    rel = pos - pos[:, b.pelvis:b.pelvis + 1]
-    out = np.empty_like(rel)
-    out[..., 0] = np.einsum("fjk,fk->fj", rel, left)
-    out[..., 1] = pos @ up
-    out[..., 2] = np.einsum("fjk,fk->fj", rel, fwd)
-    if names is not None:
-        out = out[:, indices(clip, names)]
-    return out

@@ -8,7 +8,7 @@ Per joint i (arrays are (J,) unless stated):
 
 theta is taken per second (theta * fps), so two clips at different frame rates compare
 (identical to the paper when the rates are equal). dx, dy are the latitude and longitude
-widths of the box around the folded axes (:mod:`usdemo.method.features`) of the frames whose
+widths of the box around the folded axes (:mod:`.axes`) of the frames whose
 theta is at least ``axis_min_ratio`` times the joint's RMS theta: near theta = 0 the axis is
 mocap noise. ``box_trim`` > 0 replaces min/max by the trim and 1-trim quantiles (0 = the
 paper's bounding box).
@@ -27,11 +27,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import parallel
-from .. import rotations as rot
-from ..clip import Clip, constant_joints
-from .directions import bone_directions, world_oriented
-from .features import Features, axis_frames, blocks, features, folded_coordinates, lat_lon, longitude_slope
+from ... import parallel
+from ... import rotations as rot
+from ...clip import Clip, constant_joints
+from ...motion.directions import bone_directions, world_oriented
+from ...motion.swing import Features, features
+from ...rotations._kernels import blocks
+from .axes import axis_frames, folded_coordinates, lat_lon, longitude_slope
 
 #: a box needs at least this many measurable axes
 MIN_AXES = 3

@@ -7,7 +7,7 @@ shorter stance than T's). This pass fixes each leg on its own.
 Per leg (:func:`legs`: hip, knee, ankle and toe down the leg's chain):
 
 Targets. A contact segment is a run of frames where the ankle or the toe is in contact
-(:data:`CONTACT_HEIGHT` rule of :mod:`.footlock`). Inside a segment the foot is moved
+(the rule of :mod:`usdemo.motion.contacts`). Inside a segment the foot is moved
 horizontally by delta_f so that its pivot does not slide: the toe while it is in contact at both
 frames of a step (a flat foot, or heel off: the foot rolls over the toe), else the ankle (heel
 down, toe up):
@@ -30,12 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import rotations as rot
-from ..clip import Clip
-from ..kinematics import forward_kinematics
-from ..method import quat
-from ..metrics import common
-from .footlock import CONTACT_HEIGHT
+from ... import rotations as rot
+from ...clip import Clip
+from ...kinematics import forward_kinematics
+from ...motion import directions, landmarks
+from ...motion.contacts import contacts_of_heights
 
 RELEASE = 4
 
@@ -44,7 +43,7 @@ def _shortest_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(N, 4) rotations taking directions u (N, 3) to v (N, 3) by the shortest arc."""
     nu = np.linalg.norm(u, axis=-1)
     nv = np.linalg.norm(v, axis=-1)
-    q = np.concatenate([quat.cross(u, v), (nu * nv + np.sum(u * v, axis=-1))[:, None]], axis=-1)
+    q = np.concatenate([rot.cross(u, v), (nu * nv + np.sum(u * v, axis=-1))[:, None]], axis=-1)
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     # opposite directions cannot occur for the small corrections made here; guard anyway
     return np.where(n > 1e-12, q / np.where(n > 1e-12, n, 1.0), [0.0, 0.0, 0.0, 1.0])
@@ -78,9 +77,9 @@ def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe:
 
 def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
     """(hip, knee, ankle, toe) of each leg: the chain down from the leg's top joint
-    (:attr:`usdemo.metrics.common.Body.legs`), each joint's first child; toe = ankle if it has none.
+    (:attr:`usdemo.motion.landmarks.Body.legs`), each joint's first child; toe = ankle if it has none.
     Legs shorter than three joints are skipped."""
-    b = common.body(clip)
+    b = landmarks.body(clip)
     children = clip.skeleton.children()
     out = []
     for leg in b.legs:
@@ -101,8 +100,8 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     metres, the longest correction of an ankle (None: uncapped).
     """
     par = clip.skeleton.parents
-    up = common.up_vector(clip)
-    ui = common.up_index(clip)
+    up = directions.up_vector(clip)
+    ui = landmarks.up_index(clip)
     mpu = clip.meters_per_unit
     rotations = np.array(rotations)
     # one pass of FK serves every leg: re-aiming a leg moves only its own chain
@@ -110,7 +109,7 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     pos = pos * mpu
     for hip, knee, ankle, toe in legs(clip):
         hf = pos[:, [ankle, toe], ui]
-        c = (hf - np.percentile(hf, 5, axis=0)) < CONTACT_HEIGHT
+        c = contacts_of_heights(hf)
         delta = hold_targets(pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], up, release)
         if max_shift is not None:
             norm = np.linalg.norm(delta, axis=-1, keepdims=True)
@@ -123,13 +122,13 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
         l2 = np.linalg.norm(aa - kk, axis=-1)
         d = np.clip(np.linalg.norm(target - hh, axis=-1), np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6)
         u, v = hh - kk, aa - kk
-        cur = np.arctan2(np.linalg.norm(quat.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
+        cur = np.arctan2(np.linalg.norm(rot.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
         want = np.arccos(np.clip((l1 ** 2 + l2 ** 2 - d ** 2) / (2 * l1 * l2), -1.0, 1.0))
-        n = quat.cross(u, v)
+        n = rot.cross(u, v)
         nn = np.linalg.norm(n, axis=-1, keepdims=True)
         ok = nn[:, 0] > 1e-9
         n = np.where(ok[:, None], n / np.where(ok[:, None], nn, 1.0), [1.0, 0.0, 0.0])
-        r_knee = quat.from_axis_angle(n, np.where(ok, want - cur, 0.0))
+        r_knee = rot.from_axis_angle(n, np.where(ok, want - cur, 0.0))
         a_new = kk + rot.rotate(r_knee, v)
         r_hip = _shortest_arc(a_new - hh, target - hh)
         w_parent = wq[:, int(par[hip])] if par[hip] >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (len(wq), 1))

@@ -1,12 +1,10 @@
-"""Built-in estimator ``variance-bbox``: the Higashi et al. method (docs/method.md).
+"""The ``variance-bbox`` estimator's plugin glue: its parameters, record and hook (docs/method.md).
 
 estimate(neutral, emotional, params): per joint, alpha from the RMS of the per-frame rotation
 amounts (eq. 3-4), beta and gamma from the latitude/longitude widths of the rotation-axis box
-(eq. 5), the posture offsets of section 2.5 and the duration ratio of eq. 9.
+(eq. 5), the posture offsets of section 2.5 (:mod:`.component`) and the duration ratio of eq. 9.
 apply(component, target, intensity, params): eq. 6-8 on the target's features, the paper's
-frame-by-frame rebuild with the target's twist, then the retiming of eq. 9. Joints of the
-target that the component does not name pass through unchanged; component joints the target
-lacks are ignored (both lists go to the output's ``metadata["variance_bbox"]``).
+frame-by-frame rebuild with the target's twist, then the retiming of eq. 9 (:mod:`.synthesis`).
 
 Intensity s scales every factor multiplicatively: alpha^s, beta^s, gamma^s, ratio^s and the
 posture offset P^s (slerp from identity). s = 0 returns the target itself, s = 1 the paper's
@@ -18,18 +16,17 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
-from ..clip import Clip
-from ..emotion import EmotionComponent
-from ..estimator_params import (Param, check_component, check_intensity, defaults, require_frames,
-                                require_same_joints, stored_params)
-from ..estimator_params import resolve_params as _resolve
-from ..hookspecs import hookimpl
-from ..method import component as comp
-from ..method import synthesis, timing
-from ..method.directions import bone_directions, world_oriented
-from ..records import EstimatorSpec
+from ... import clip_ops
+from ...clip import Clip
+from ...component.model import EmotionComponent
+from ...hookspecs import hookimpl
+from ...motion.directions import bone_directions, world_oriented
+from ...params import (Param, check_component, check_intensity, defaults, require_frames, require_same_joints,
+                       stored_params)
+from ...params import resolve_params as _resolve
+from ...records import EstimatorSpec
+from . import component as comp
+from . import synthesis
 
 NAME = "variance-bbox"
 VERSION = "1"
@@ -78,7 +75,7 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     mask, _ = world_oriented(neutral)
     return EmotionComponent(
         estimator=NAME, estimator_version=VERSION, joints=neutral.joints, values=values,
-        frame_ratio=timing.duration_ratio(neutral, emotional), params=p, fallbacks=fallbacks,
+        frame_ratio=clip_ops.duration_ratio(neutral, emotional), params=p, fallbacks=fallbacks,
         extra={"joint_vector_rule": dict(zip(neutral.joints, how)),
                "world_oriented_joints": [n for n, m in zip(neutral.joints, mask) if m],
                "frames": {"neutral": neutral.n_frames, "emotional": emotional.n_frames},
@@ -94,44 +91,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         return target
     p = resolve_params(stored_params(PARAMS, component.params), params)
     _check_frames(target, "target")
-    pos = {n: i for i, n in enumerate(component.joints)}
-    idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
-    cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
-    offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
-    n_o = target.n_frames
-    if p["timing"] == "eq9":
-        n_o = timing.output_frames(target.n_frames, component.frame_ratio, s)
-    if len(idx):
-        a = component.value("alpha")[cidx] ** s
-        b = component.value("beta")[cidx] ** s
-        c = component.value("gamma")[cidx] ** s
-        if p["pose_offset"] == "none":
-            offset = np.tile(synthesis.IDENTITY, (len(idx), 1))
-        else:
-            offset = synthesis.scale_rotation(component.value(offset_name)[cidx], s)
-        q = synthesis.modified_rotations(target, idx, a, b, c, offset,
-                                         axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
-                                         drift_window=p["drift_window"], n_out=n_o)
-    elif n_o != target.n_frames:
-        q = timing.resample_rotations(target.rotations, timing.sample_points(target.n_frames, n_o))
-    else:
-        q = target.rotations
-    t, sc = target.translations, target.scales
-    if n_o != target.n_frames:
-        pts = timing.sample_points(target.n_frames, n_o)
-        t = timing.resample_linear(t, pts)
-        sc = None if sc is None else timing.resample_linear(sc, pts)
-    for array in (t, q, sc):  # new arrays, frozen: the Clip takes them without a copy
-        if array is not None and array.flags.owndata:
-            array.setflags(write=False)
-    in_target = set(target.joints)
-    meta = dict(target.metadata)
-    meta["variance_bbox"] = {
-        "intensity": s, "frames": {"target": target.n_frames, "output": n_o},
-        "passthrough_joints": [n for n in target.joints if n not in pos],
-        "ignored_component_joints": [n for n in component.joints if n not in in_target],
-        "params": dict(p)}
-    return target.replace(translations=t, rotations=q, scales=sc, metadata=meta)
+    return synthesis.apply_component(component, target, s, p)
 
 
 @hookimpl

@@ -9,7 +9,8 @@ estimator, the key and what was expected.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -19,10 +20,48 @@ from .clip import Clip
 from .errors import PluginError, UsdemoError
 
 if TYPE_CHECKING:
-    from .emotion import EmotionComponent
+    from .component.model import EmotionComponent
 
 TRUE_WORDS = ("true", "yes", "on", "1")
 FALSE_WORDS = ("false", "no", "off", "0")
+_TRUE = {"true", "yes", "on"}
+_FALSE = {"false", "no", "off"}
+_INT = re.compile(r"^[+-]?\d+$")
+
+
+# -- parameters -------------------------------------------------------------------------------
+def parse_value(text: str) -> bool | int | float | str:
+    """``"3"`` -> 3, ``"1e-3"`` -> 0.001, ``"true"``/``"no"`` -> bool, anything else a string."""
+    t = text.strip()
+    low = t.lower()
+    if low in _TRUE:
+        return True
+    if low in _FALSE:
+        return False
+    if _INT.match(t):
+        return int(t)
+    try:
+        v = float(t)
+    except ValueError:
+        return text
+    return v
+
+
+def parse_params(items: Iterable[str] | None) -> dict[str, Any]:
+    """``["KEY=VALUE", ...]`` (from ``--param``) -> dict with numbers and bools parsed."""
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise UsdemoError(f"--param {key} is given twice")
+        out[key] = parse_value(value)
+    return out
+
+
+
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ horizontal); v*_k: the velocity k should have while it is planted. Two modes:
 ``target``   w_k = 1 while k is in contact in T at both frames, v*_k = k's velocity in T: a foot
              moves as it did in T whenever T plants it (T's own skating is kept).
 
-Contact is :func:`usdemo.metrics.plausibility.foot_contacts`' rule (within 3 cm of the foot's
+Contact is :func:`usdemo.motion.contacts.foot_contacts`' rule (within 3 cm of the foot's
 own 5th height percentile). Between contacts (the flight of a run) the correction
 v_root,O - v_root,T is interpolated linearly from the neighbouring contact frames. The root
 position is the integral of v_root,O from T's first frame; its height is T's.
@@ -23,25 +23,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clip import Clip
-from ..kinematics import forward_kinematics
-from .. import rotations as rot
-from ..metrics import common
-from ..metrics.plausibility import foot_contacts
+from ...clip import Clip
+from ...kinematics import forward_kinematics
+from ... import rotations as rot
+from ...motion import directions, landmarks
+from ...motion.contacts import contacts_of_heights, foot_contacts
 
 MODES = ("planted", "target")
-CONTACT_HEIGHT = 0.03
 
 
 def root_joint(clip: Clip) -> int:
     """Index of the joint whose translation carries the travel: the pelvis or its nearest moving ancestor."""
-    j = common.body(clip).pelvis
+    j = landmarks.body(clip).pelvis
     while j >= 0:
         t = clip.translations[:, j]
         if np.any(t != t[:1]):
             return j
         j = int(clip.skeleton.parents[j])
-    return common.body(clip).pelvis
+    return landmarks.body(clip).pelvis
 
 
 def _pairs(contact: np.ndarray) -> np.ndarray:
@@ -83,19 +82,19 @@ def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted", smooth
     if mode not in MODES:
         raise ValueError(f"foot lock mode {mode!r}, expected one of {MODES}")
     r = root_joint(target)
-    feet = list(common.body(target).feet)
-    pos_t, _ = common.world_m(target)                          # metres
+    feet = list(landmarks.body(target).feet)
+    pos_t, _ = landmarks.world_m(target)                          # metres
     pos_o, wq_o = forward_kinematics(target.skeleton.parents, target.translations, rotations, target.scales)
     pos_o = pos_o * target.meters_per_unit
-    up = common.up_vector(target)
+    up = directions.up_vector(target)
     u_o = np.diff(pos_o[:, feet] - pos_o[:, r:r + 1], axis=0)  # (F-1, K, 3)
     v_root_t = np.diff(pos_t[:, r], axis=0)                    # (F-1, 3)
     if mode == "planted":
-        h = pos_o[:, feet, common.up_index(target)]
-        w = _pairs((h - np.percentile(h, 5, axis=0)) < CONTACT_HEIGHT)
+        h = pos_o[:, feet, landmarks.up_index(target)]
+        w = _pairs(contacts_of_heights(h))
         want = np.zeros_like(u_o)
     else:
-        w = _pairs(foot_contacts(target, CONTACT_HEIGHT))
+        w = _pairs(foot_contacts(target))
         want = np.diff(pos_t[:, feet], axis=0)
     corr_k = want - u_o - v_root_t[:, None]                    # v_root,O - v_root,T per foot
     corr_k -= (corr_k @ up)[..., None] * up

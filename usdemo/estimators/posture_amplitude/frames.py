@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..clip import Clip
-from ..errors import UsdemoError
-from .. import rotations as rot
-from ..metrics import common
-from ..metrics.style import heading_yaw
+from ...clip import Clip
+from ...errors import UsdemoError
+from ... import rotations as rot
+from ...motion import landmarks
+from ...motion.heading import heading_yaw
 
 
 @dataclass(frozen=True)
@@ -37,10 +37,10 @@ class PostureFrames:
     above: np.ndarray
 
 
-def biped(clip: Clip) -> common.Body | None:
+def biped(clip: Clip) -> landmarks.Body | None:
     """The clip's landmarks, or None for a skeleton without a pelvis and two legs (a chain, a prop)."""
     try:
-        return common.body(clip)
+        return landmarks.body(clip)
     except UsdemoError:
         return None
 
@@ -52,7 +52,7 @@ def posture_frames(clip: Clip) -> PostureFrames:
     if b is None:
         return PostureFrames(q=np.array(clip.rotations), pelvis=-1, heading=ident, parent_world=ident,
                              above=np.zeros(clip.n_joints, dtype=bool))
-    _, wq = common.world_m(clip)
+    _, wq = landmarks.world_m(clip)
     pelvis = b.pelvis
     parent = int(clip.skeleton.parents[pelvis])
     parent_world = np.array(wq[:, parent]) if parent >= 0 else ident

@@ -1,12 +1,12 @@
-"""Quaternion and vector kernels on component-major arrays.
+"""Quaternion and vector kernels on component-major arrays (private to usdemo).
 
 A component-major array holds its components along the FIRST axis: quaternions ``(4, ...)`` as
 x, y, z, w planes, vectors ``(3, ...)``. Each component is then one contiguous plane, so every
 elementwise step of a kernel runs over contiguous memory, which numpy vectorises; over a
-Clip's interleaved ``(..., 4)`` layout the same step reads every fourth number (a product of
-32k quaternion pairs: 0.39 ms component-major, 1.04 ms interleaved, measured). The method's hot
-paths keep their arrays component-major from the gather to the output; the ``(..., 4)``
-functions of :mod:`usdemo.rotations` are these kernels applied to ``np.moveaxis`` views.
+Clip's interleaved ``(..., 4)`` layout the same step reads every fourth number
+(benchmarks/README.md has the measurement). The estimators' hot paths keep their arrays
+component-major from the gather to the output; the ``(..., 4)`` functions of
+:mod:`usdemo.rotations` are these kernels applied to ``np.moveaxis`` views.
 
 Conventions are :mod:`usdemo.rotations`': scalar-last (x, y, z, w), ``compose(a, b)`` applies b
 first, column vectors. ``out`` arguments must not overlap the inputs.
@@ -15,8 +15,21 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the identity quaternion, component-major: ``IDENTITY[:, None]`` broadcasts over frames
+#: the identity quaternion (x, y, z, w), read-only; component-major, ``IDENTITY[:, None]``
+#: broadcasts over frames
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+IDENTITY.setflags(write=False)
+
+
+#: frames per block for elementwise work: one block's arrays (2048 frames x 16 joints x 4
+#: floats = 1 MB) stay in cache, which makes a chain of numpy operations faster than over whole
+#: clips; smaller blocks lose it again to the per-call overhead (benchmarks/bench_method.py)
+BLOCK = 2048
+
+
+def blocks(n: int, block: int = BLOCK) -> list[tuple[int, int]]:
+    """``(start, stop)`` ranges of at most ``block`` covering ``range(n)``."""
+    return [(s, min(n, s + block)) for s in range(0, n, block)]
 
 
 def sin_cos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -25,9 +38,8 @@ def sin_cos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Within 2 ulp of ``np.sin`` / ``np.cos`` (tests check 1e-15 over wide ranges, and x at odd
     multiples of pi, where u is ~1e16). numpy's float64 sine and cosine are scalar loops that
-    slow down with the argument; for the pair, one tangent costs the same at |x| < 0.05 rad,
-    half at |x| ~ pi (BVH Euler angles) and a third at |x| ~ 30 (measured on 1M values). A
-    lone sine of a small angle is cheaper with ``np.sin``.
+    slow down with the argument, so for the pair one tangent is cheaper except at small angles
+    (benchmarks/README.md); a lone sine of a small angle is cheaper with ``np.sin``.
     """
     u = np.tan(0.5 * np.asarray(x, dtype=np.float64))
     u2 = u * u
@@ -78,7 +90,7 @@ def _columns(n_joints: int, joints: np.ndarray | None, k: int) -> np.ndarray:
 def gather(x: np.ndarray, joints: np.ndarray | None = None, block: int = 2048) -> np.ndarray:
     """The component-major copy (k, F, K) of a per-frame array x (F, J, k), of the joints
     ``joints`` (K,) or all of them; a block of frames at a time, one component plane at a time
-    (a column gather from the rows seen flat: 2x faster than gathering joints and transposing)."""
+    (a column gather from the rows seen flat, faster than gathering joints and transposing)."""
     x = np.asarray(x)
     f, n_joints, k = x.shape
     cols = _columns(n_joints, joints, k)
@@ -99,7 +111,7 @@ def gather(x: np.ndarray, joints: np.ndarray | None = None, block: int = 2048) -
 def scatter(out: np.ndarray, joints: np.ndarray, x: np.ndarray, block: int = 2048) -> None:
     """``out[:, joints] = x`` back in the interleaved layout: out (N, J, k), x (k, N, K)
     component-major, joints (K,) indices; a block of frames at a time, and, when out is
-    C-contiguous, one component plane at a time through flat rows (2.5x faster)."""
+    C-contiguous, one component plane at a time through flat rows."""
     n, n_joints, k = out.shape
     if not out.flags.c_contiguous:
         for s in range(0, n, block):
@@ -173,7 +185,7 @@ def normalize(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """:func:`usdemo.rotations.slerp_unit` component-major: unit q0, q1 (4, ...), t (...) in [0, 1]."""
+    """:func:`usdemo.rotations.slerp_unit`, component-major: unit q0, q1 (4, ...), t (...) in [0, 1]."""
     w0, w1 = slerp_weights(dot(q0, q1), t)
     out = q0 * w0
     out += q1 * w1
@@ -200,4 +212,60 @@ def from_axis_angle(axis: np.ndarray, angle: np.ndarray, out: np.ndarray | None 
         out = np.empty((4,) + shape)
     np.multiply(axis, s, out=out[:3])
     out[3] = c
+    return out
+
+
+def left_cumprod(q: np.ndarray, right: np.ndarray | None = None, *, block: int = 1024,
+                 out: np.ndarray | None = None) -> np.ndarray:
+    """Inclusive left-multiplying prefix product along axis 1 of component-major unit
+    quaternions q (4, N, ...): ``out[:, k] = q[:, k] q[:, k-1] ... q[:, 0]``, times
+    ``right[:, k]`` on the right when given (``right``: the shape of q). ``out``: a float64
+    array of q's shape to write into (a view will do, and ``right`` itself: each block of it is
+    read before it is written), returned.
+
+    A blocked scan: the N steps are cut into N/k blocks of k = N^(1/3); one pass scans inside
+    every block at once (k vectorised steps over blocks x joints), a second scans the N/k block
+    totals (recursively), and one product joins them, ``block`` output frames at a time (arrays
+    that stay in cache), with ``right`` in the same pass: about 2 full-size products and a few
+    dozen Python-level steps for N = 20,000 instead of N steps of one frame each (a cube-root
+    block keeps both scans short; benchmarks/README.md, bench_method). One normalisation at the end (each
+    output is a product of some 50 unit quaternions, its norm off by a few ulp).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    n = q.shape[1]
+    if out is None:
+        out = np.empty(q.shape)
+    if n <= 1:
+        if right is None:
+            out[...] = q
+        else:
+            normalize(compose(q, right), out=out)
+        return out
+    k = max(1, int(np.ceil(n ** (1.0 / 3.0))))
+    nb = -(-n // k)
+    pad = nb * k - n
+    rest = q.shape[2:]
+    # (4, k, nb, ...): position in block first, so every step of the inner scan is contiguous;
+    # frame b * k + i at [:, i, b], the padding after the last frame the identity
+    inner = np.empty((4, k, nb) + rest)
+    by_frame = inner.swapaxes(1, 2)  # (4, nb, k, ...): frame b * k + i at [:, b, i]
+    full = n // k
+    by_frame[:, :full] = q[:, :full * k].reshape((4, full, k) + rest)
+    if pad:
+        by_frame[:, full, :k - pad] = q[:, full * k:]
+        by_frame[:, full, k - pad:] = IDENTITY.reshape((4,) + (1,) * (1 + len(rest)))
+    for i in range(1, k):  # scan within every block at once, in place
+        inner[:, i] = compose(inner[:, i], inner[:, i - 1])
+    carry = np.empty((4, nb) + rest)  # product of all steps before block b: a scan of block totals
+    carry[:, 0] = IDENTITY.reshape((4,) + (1,) * len(rest))
+    if nb > 1:
+        left_cumprod(inner[:, -1, :-1], out=carry[:, 1:])
+    rows = max(1, block // k)  # block rows of k frames each
+    for b0 in range(0, nb, rows):
+        b1 = min(nb, b0 + rows)
+        f0, f1 = b0 * k, min(n, b1 * k)
+        part = compose(by_frame[:, b0:b1], carry[:, b0:b1, None]).reshape((4, -1) + rest)[:, :f1 - f0]
+        if right is not None:
+            part = compose(part, right[:, f0:f1])
+        normalize(part, out=out[:, f0:f1])
     return out

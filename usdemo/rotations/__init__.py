@@ -1,4 +1,4 @@
-"""Quaternion helpers on top of ``scipy.spatial.transform.Rotation``.
+"""Rotations as unit quaternions: the public, interleaved ``(..., 4)`` API of usdemo.
 
 Conventions (the whole package uses them):
 - quaternions are scalar-last ``(x, y, z, w)`` arrays of shape ``(..., 4)``, as scipy and
@@ -6,7 +6,10 @@ Conventions (the whole package uses them):
 - rotations act on column vectors, ``v' = R v``; ``compose(a, b)`` is ``a * b`` (apply b first);
 - Euler orders are scipy's: uppercase = intrinsic, so BVH ``Zrotation Xrotation Yrotation`` is
   ``from_euler("ZXY", [z, x, y], degrees=True)``.
-All functions are vectorised over leading axes; none loops over frames in Python.
+All functions are vectorised over leading axes; none loops over frames in Python. They are
+numpy; scipy's ``Rotation`` is used only for Euler angles and matrix-to-quaternion conversion.
+The same kernels over component-major ``(4, ...)`` arrays, for hot paths that keep their arrays
+in that layout, are in :mod:`usdemo.rotations._kernels` (private: its signatures may change).
 """
 from __future__ import annotations
 
@@ -17,11 +20,13 @@ import numpy as np
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
-from . import component_major as cm
-from .component_major import continuity_signs, slerp_weights
-from .component_major import sin_cos  # noqa: F401  (re-exported: the name callers use)
+from . import _kernels as qk
+from ._kernels import IDENTITY, continuity_signs, sin_cos, slerp_weights
 
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+__all__ = ["IDENTITY", "angle_between", "as_rotation", "compose", "compose_unit", "cross", "exp",
+           "from_axis_angle", "from_euler", "from_matrix", "inverse", "log", "make_continuous",
+           "mean_rotation", "normalize", "power", "rotate", "sin_cos", "slerp", "slerp_unit", "to_euler",
+           "to_matrix"]
 
 
 def _flat(q: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -45,9 +50,7 @@ def as_rotation(q: np.ndarray) -> "Rotation":
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Quaternion product ``a * b`` (apply ``b`` first), broadcast over leading axes."""
-    # The Hamilton product in numpy: scipy 1.17's Rotation.__mul__ costs ~0.4 us per pair,
-    # which made forward kinematics of a 20,000-frame clip take a second. Inputs are
-    # normalised first, as Rotation.from_quat does, so the result is the same.
+    # inputs are normalised first, as scipy's Rotation.from_quat does
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     na = np.sqrt(np.einsum("...i,...i->...", a, a))[..., None]
     nb = np.sqrt(np.einsum("...i,...i->...", b, b))[..., None]
@@ -63,7 +66,7 @@ def compose_unit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     a, b = np.asarray(a), np.asarray(b)
     out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
-    cm.compose(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0), out=np.moveaxis(out, -1, 0))
+    qk.compose(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0), out=np.moveaxis(out, -1, 0))
     return out
 
 
@@ -78,14 +81,13 @@ def inverse(q: np.ndarray) -> np.ndarray:
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4), broadcast over leading axes.
 
-    Closed form ``v + w t + u x t`` with ``u = q.xyz``, ``t = 2 u x v``
-    (:func:`usdemo.component_major.rotate`): the same result as ``Rotation.apply`` (to
-    rounding), without building a Rotation object per call, which dominated forward kinematics.
+    Closed form ``v + w t + u x t`` with ``u = q.xyz``, ``t = 2 u x v``: the same result as
+    scipy's ``Rotation.apply`` (to rounding).
     """
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     out = np.empty(np.broadcast_shapes(q.shape[:-1], v.shape[:-1]) + (3,))
-    cm.rotate(np.moveaxis(q, -1, 0), np.moveaxis(v, -1, 0), out=np.moveaxis(out, -1, 0))
+    qk.rotate(np.moveaxis(q, -1, 0), np.moveaxis(v, -1, 0), out=np.moveaxis(out, -1, 0))
     return out
 
 
@@ -106,7 +108,7 @@ def normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions; a zero quaternion becomes the identity."""
     q = np.asarray(q, dtype=np.float64)
     out = np.empty(q.shape)
-    cm.normalize(np.moveaxis(q, -1, 0), out=np.moveaxis(out, -1, 0))
+    qk.normalize(np.moveaxis(q, -1, 0), out=np.moveaxis(out, -1, 0))
     return out
 
 
@@ -135,13 +137,19 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
 
     Takes the short way (q1 is sign-aligned to q0); t outside [0, 1] extrapolates along the same
     great circle. Inputs are normalised first; the result is in q0's hemisphere (continuous with
-    the inputs). Plain numpy (about 7x faster than composing scipy Rotations at 20,000 frames x
-    60 joints).
+    the inputs).
     """
     q0 = normalize(q0)
     out = slerp_unit(q0, normalize(q1), t)
     # extrapolating past half a turn leaves q0's hemisphere: flip back (the same rotation)
     return np.where(np.einsum("...i,...i->...", out, q0)[..., None] < 0, -out, out)
+
+
+def power(q: np.ndarray, s: float | np.ndarray) -> np.ndarray:
+    """q^s for unit quaternions q (..., 4) and exponents s (scalar or (...,)): the slerp from
+    the identity, extrapolating for s > 1 (s = 0: identity, 1: q, -1: q's inverse)."""
+    q = np.asarray(q, dtype=np.float64)
+    return slerp(np.broadcast_to(IDENTITY, q.shape), q, np.broadcast_to(np.asarray(s, dtype=np.float64), q.shape[:-1]))
 
 
 def slerp_unit(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -173,7 +181,7 @@ def mean_rotation(q: np.ndarray, axis: int = 0) -> np.ndarray:
     rest = q.shape[1:-1]
     flat = q.reshape(n, -1, 4)
     # Markley's method: principal eigenvector of sum q q^T, vectorised over the other axes;
-    # matmul (4x einsum's speed) over blocks of frames (operands in cache: 1.4x faster again)
+    # matmul over blocks of frames keeps the operands in cache
     m = np.zeros((flat.shape[1], 4, 4))
     for s in range(0, n, 2048):
         part = flat[s:s + 2048]
@@ -187,9 +195,8 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
     """3x3 rotation matrices (..., 3, 3), column-vector convention; q is normalised first, and
     a zero quaternion is a ValueError (as in scipy).
 
-    The standard closed form in numpy (what scipy's ``as_matrix`` computes): writing a layer
-    needs it for the rest pose, and importing scipy.spatial for that costs 0.17 s of every
-    ``usdemo convert``.
+    The standard closed form (what scipy's ``as_matrix`` computes), in numpy so that writing a
+    layer does not import scipy.spatial.
     """
     q = np.asarray(q, dtype=np.float64)
     if not np.all(np.einsum("...i,...i->...", q, q) > 0):
@@ -208,3 +215,47 @@ def from_matrix(m: np.ndarray) -> np.ndarray:
     m = np.asarray(m, float)
     shape = m.shape[:-2]
     return _scipy_rotation().from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
+
+
+def log(q: np.ndarray, *, keep_sign: bool = False) -> np.ndarray:
+    """Rotation vectors (..., 3) of unit quaternions (..., 4) (the log map).
+
+    The angle is in [0, pi]: q and -q give the same vector. ``keep_sign``: the sign of w is
+    kept instead, so that the angle is in [0, 2 pi] and a quaternion series continuous over
+    frames gives a continuous vector series even past half a turn (:func:`exp` inverts both).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if not keep_sign:
+        q = np.where(q[..., 3:] < 0, -q, q)
+    s = np.sqrt(np.einsum("...i,...i->...", q[..., :3], q[..., :3]))
+    angle = 2.0 * np.arctan2(s, q[..., 3])
+    # angle / s -> 2 / w as s -> 0 (w is then +-1)
+    small = s <= 1e-12
+    near = 2.0 / np.where(small, q[..., 3], 1.0) if keep_sign else 2.0
+    scale = np.where(small, near, angle / np.where(small, 1.0, s))
+    return q[..., :3] * scale[..., None]
+
+
+def exp(rv: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation vectors (..., 3) (the exp map, inverse of :func:`log`)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    angle = np.sqrt(np.einsum("...i,...i->...", rv, rv))
+    half = 0.5 * angle
+    scale = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
+    return np.concatenate([rv * scale[..., None], np.cos(half)[..., None]], axis=-1)
+
+
+def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) of rotations by ``angle`` (...,) radians about unit ``axis`` (..., 3)."""
+    axis = np.asarray(axis, dtype=np.float64)
+    angle = np.asarray(angle, dtype=np.float64)
+    shape = np.broadcast_shapes(axis.shape[:-1], angle.shape)
+    axis = np.moveaxis(np.broadcast_to(axis, shape + (3,)), -1, 0)
+    return np.moveaxis(qk.from_axis_angle(axis, angle), 0, -1)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for (..., 3) vectors, broadcast (numpy's np.cross, without its axis shuffling)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    return np.moveaxis(qk.cross(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)), 0, -1)

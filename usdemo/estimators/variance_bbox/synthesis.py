@@ -1,7 +1,7 @@
 """Adding the component to a target, paper eq. (6)-(8), and rebuilding the poses (section 2.5).
 
 For each modified joint of the target T, with T's own features and axis frames
-(:mod:`usdemo.method.features`) and intensity s:
+(:mod:`usdemo.motion.swing`, :mod:`.axes`) and intensity s:
 
     (6) theta_O = a theta_T                  a = alpha^s
     (7) phi_O   = b (phi_T - cx) + cx         b = beta^s,  cx: latitude of the centre of T's box
@@ -24,12 +24,12 @@ replaced by O's and the twist kept from the target:
 
 P: the posture offset (E0 B0^-1 or mean(E) mean(B)^-1, parent frame), raised to s by slerp.
 The recursion unrolls to O_n = (S^O_n-1 ... S^O_0) O_0 (W_0 ... W_n-1): the left factor is a
-prefix product (a blocked scan of ~80 vectorised steps for 20,000 frames,
-:func:`usdemo.method.quat.left_cumprod`), the right one a cumulative sum of twist angles about
+prefix product (a blocked scan of a few dozen vectorised steps for 20,000 frames,
+:func:`usdemo.rotations._kernels.left_cumprod`), the right one a cumulative sum of twist angles about
 the fixed d (the half angles from a swing-twist decomposition, :func:`twist_half_angles`).
 No loop over frames x joints: joints go 16 at a time (in threads only when ``USDEMO_THREADS``
 is set, :mod:`usdemo.parallel`), elementwise work runs over blocks of 2048 frames (arrays in
-cache), and the arrays are component-major, (4, F, K) (:mod:`usdemo.component_major`).
+cache), and the arrays are component-major, (4, F, K) (:mod:`usdemo.rotations._kernels`).
 
 Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
 supposed to oscillate about the posture offset D_0; its moving average over the window (in
@@ -37,24 +37,21 @@ rotation-vector space, an approximation for deviations well below pi) is pulled 
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
-from .. import component_major as cm
-from .. import parallel
-from .. import rotations as rot
-from ..clip import Clip, constant_joints
-from . import quat, timing
+from ...rotations import _kernels as qk
+from ... import parallel
+from ... import rotations as rot
+from ...clip import Clip, constant_joints
+from ...component.model import EmotionComponent
+from ... import clip_ops
 from .component import CHUNK, measure
-from .directions import bone_directions
-from .features import blocks, from_lat_lon
-
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def scale_rotation(q: np.ndarray, s: float) -> np.ndarray:
-    """q^s for unit quaternions (..., 4): slerp from identity, extrapolating for s > 1."""
-    return rot.slerp(np.broadcast_to(IDENTITY, q.shape), q, np.full(q.shape[:-1], float(s)))
-
+from ...motion.directions import bone_directions
+from ...rotations._kernels import blocks
+from .axes import from_lat_lon
 
 def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                        offset: np.ndarray, *, axis_min_ratio: float, box_trim: float,
@@ -65,7 +62,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     a = b = c = 1 and no offset (below 1e-12 rad) is copied too: the rebuild would give it
     back up to round-off. ``n_out`` (default: the target's frame count): O is resampled to it
     (eq. 9) group by group, right after each group is rebuilt, as
-    :func:`usdemo.method.timing.resample_rotations` would resample the whole.
+    :func:`usdemo.clip_ops.resample_rotations` would resample the whole.
     """
     idx = np.asarray(idx, dtype=np.int64)
     a, b, c = (np.asarray(x, dtype=np.float64) for x in (a, b, c))
@@ -73,7 +70,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     active = ~((a == 1.0) & (b == 1.0) & (c == 1.0) & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
     idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
     n_frames = target.n_frames
-    pts = None if n_out is None or n_out == n_frames else timing.sample_points(n_frames, n_out)
+    pts = None if n_out is None or n_out == n_frames else clip_ops.sample_points(n_frames, n_out)
     others = np.setdiff1d(np.arange(target.n_joints), idx)
     if pts is None:
         out = np.array(target.rotations, order="C")  # C order: written through flat rows
@@ -82,10 +79,10 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         q = target.rotations
         still = constant_joints(q)
         still[idx] = False  # End Sites: filled, not gathered
-        timing.hold_first(out, q, still)  # the joints not held are all written below
+        clip_ops.hold_first(out, q, still)  # the joints not held are all written below
         moving = np.setdiff1d(others, np.flatnonzero(still))
         if len(moving):
-            out[:, moving] = timing.resample_rotations(q[:, moving], pts)
+            out[:, moving] = clip_ops.resample_rotations(q[:, moving], pts)
     if not len(idx):
         return out
     window = max(1, int(round(drift_window * target.fps))) if drift_window > 0 else 0
@@ -95,18 +92,18 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
 
     def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
         cols = idx[part]
-        q_t = cm.gather(target.rotations, cols)
+        q_t = qk.gather(target.rotations, cols)
         s_o, right = _steps(target, cols, q_t, a[part], b[part], c[part], offset[part], dirs,
                             axis_min_ratio=axis_min_ratio, box_trim=box_trim)
         o = right  # O_0 R_n is read frame by frame as O_n is written over it
-        cm.normalize(right[:, :1], out=o[:, :1])
-        quat.left_cumprod(s_o, right[:, 1:], out=o[:, 1:])  # normalised
+        qk.normalize(right[:, :1], out=o[:, :1])
+        qk.left_cumprod(s_o, right[:, 1:], out=o[:, 1:])  # normalised
         if window:
             o = contain_drift(o, q_t, offset[part], window)
-        cm.make_continuous(o)
+        qk.make_continuous(o)
         if pts is not None:
-            o = timing.slerp_into(np.empty((4, pts.n_frames, len(cols))), o, pts)
-        cm.scatter(out, cols, o)
+            o = clip_ops.slerp_into(np.empty((4, pts.n_frames, len(cols))), o, pts)
+        qk.scatter(out, cols, o)
 
     parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
     parallel.map_in_threads(rebuild, parts, n_frames=n_frames, small_ops=True)
@@ -149,15 +146,15 @@ def _steps(target: Clip, idx: np.ndarray, q_t: np.ndarray, a: np.ndarray, b: np.
                 r_o = np.where(unchanged, axis[:, s:e] * sign, r_o)
         else:
             r_o = axis[:, s:e] * sign
-        cm.from_axis_angle(r_o, a * sign * th, out=s_o[:, s:e])
+        qk.from_axis_angle(r_o, a * sign * th, out=s_o[:, s:e])
         half_twist[s:e] = twist_half_angles(q_t[:, s:e], q_t[:, s + 1:e + 1], d_cm)
     half = np.empty((n + 1, len(idx)))  # half the twist accumulated up to each frame
     half[0] = 0.0
     np.cumsum(half_twist, axis=0, out=half[1:])
 
     # R_n = (d sin h, cos h), so O_0 R_n = cos h O_0 + sin h O_0 (d, 0)
-    o0 = cm.compose(offset.T, q_t[:, 0])  # (4, K)
-    o0d = cm.compose(o0, np.concatenate([d.T, np.zeros((1, len(idx)))]))
+    o0 = qk.compose(offset.T, q_t[:, 0])  # (4, K)
+    o0d = qk.compose(o0, np.concatenate([d.T, np.zeros((1, len(idx)))]))
     right = np.empty((4, n + 1, len(idx)))
     for s, e in blocks(n + 1):
         sin_h, cos_h = rot.sin_cos(half[s:e])
@@ -178,8 +175,8 @@ def twist_half_angles(t0: np.ndarray, t1: np.ndarray, d: np.ndarray) -> np.ndarr
     """
     v0, w0 = t0[:3], t0[3]
     v1, w1 = t1[:3], t1[3]
-    along = w0 * cm.dot(v1, d) - w1 * cm.dot(v0, d) - cm.dot(v0, cm.cross(v1, d))
-    return np.arctan2(along, cm.dot(t0, t1))
+    along = w0 * qk.dot(v1, d) - w1 * qk.dot(v0, d) - qk.dot(v0, qk.cross(v1, d))
+    return np.arctan2(along, qk.dot(t0, t1))
 
 
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
@@ -189,6 +186,52 @@ def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: in
     """
     from scipy.ndimage import uniform_filter1d  # imported on use: it costs start-up time of every command
     o, q_t = np.moveaxis(o, 0, -1), np.moveaxis(q_t, 0, -1)
-    low = uniform_filter1d(quat.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
-    corr = rot.compose_unit(offset, rot.inverse(quat.exp(low)))
-    return cm.gather(rot.normalize(rot.compose_unit(corr, o)))
+    low = uniform_filter1d(rot.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
+    corr = rot.compose_unit(offset, rot.inverse(rot.exp(low)))
+    return qk.gather(rot.normalize(rot.compose_unit(corr, o)))
+
+
+def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapping[str, Any]) -> Clip:
+    """``target`` with the variance-bbox ``component`` added at intensity ``s`` (not 0), params ``p``.
+
+    Joints of the target the component does not name pass through unchanged; component joints
+    the target lacks are ignored (both lists go to the output's ``metadata["variance_bbox"]``).
+    """
+    pos = {n: i for i, n in enumerate(component.joints)}
+    idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
+    cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
+    offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
+    n_o = target.n_frames
+    if p["timing"] == "eq9":
+        n_o = clip_ops.output_frames(target.n_frames, component.frame_ratio, s)
+    if len(idx):
+        a = component.value("alpha")[cidx] ** s
+        b = component.value("beta")[cidx] ** s
+        c = component.value("gamma")[cidx] ** s
+        if p["pose_offset"] == "none":
+            offset = np.tile(rot.IDENTITY, (len(idx), 1))
+        else:
+            offset = rot.power(component.value(offset_name)[cidx], s)
+        q = modified_rotations(target, idx, a, b, c, offset,
+                                         axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
+                                         drift_window=p["drift_window"], n_out=n_o)
+    elif n_o != target.n_frames:
+        q = clip_ops.resample_rotations(target.rotations, clip_ops.sample_points(target.n_frames, n_o))
+    else:
+        q = target.rotations
+    t, sc = target.translations, target.scales
+    if n_o != target.n_frames:
+        pts = clip_ops.sample_points(target.n_frames, n_o)
+        t = clip_ops.resample_linear(t, pts)
+        sc = None if sc is None else clip_ops.resample_linear(sc, pts)
+    for array in (t, q, sc):  # new arrays, frozen: the Clip takes them without a copy
+        if array is not None and array.flags.owndata:
+            array.setflags(write=False)
+    in_target = set(target.joints)
+    meta = dict(target.metadata)
+    meta["variance_bbox"] = {
+        "intensity": s, "frames": {"target": target.n_frames, "output": n_o},
+        "passthrough_joints": [n for n in target.joints if n not in pos],
+        "ignored_component_joints": [n for n in component.joints if n not in in_target],
+        "params": dict(p)}
+    return target.replace(translations=t, rotations=q, scales=sc, metadata=meta)

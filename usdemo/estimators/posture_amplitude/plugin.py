@@ -1,0 +1,95 @@
+"""The ``posture-amplitude`` estimator's plugin glue: its parameters, record and hook.
+
+Beyond the paper (docs/method.md, "Beyond the paper: posture-amplitude"). It keeps the paper's
+idea (per-joint emotion components from one neutral/emotional pair, applied to any action,
+periodic or not) and replaces the measurements the Bandai captures showed to break:
+estimate is :mod:`.component` (change of mean posture, deviation amplitude, cycle timing),
+apply is :mod:`.synthesis` (no integration; planted feet kept planted).
+
+w_P = ``posture_weight``, w_A = ``amplitude_weight``: one pair of captures is a noisy estimate
+of an emotion, so the estimate is shrunk toward "no change"; the defaults were chosen on the
+shipped case files (docs/method.md gives the reason, benchmarks/README.md the ablation).
+s = 0 returns T; E = B gives P = identity, K = I and ratio 1, so O = T exactly.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ...clip import Clip
+from ...component.model import EmotionComponent
+from ...hookspecs import hookimpl
+from ...params import (Param, check_component, check_intensity, defaults, require_frames, require_same_joints,
+                       stored_params)
+from ...params import resolve_params as _resolve
+from ...records import EstimatorSpec
+from .component import estimate_component
+from .synthesis import apply_component
+
+NAME = "posture-amplitude"
+VERSION = "1"
+MIN_FRAMES = 3
+
+#: parameter -> Param(default, description, checks)
+PARAMS: dict[str, Param] = {
+    "posture": Param(True, "add the change of mean posture P = M_E M_B^-1"),
+    "posture_weight": Param(0.5, "share of P applied (an exponent: 0 = none, 1 = E's full offset)", minimum=0.0),
+    "amplitude": Param("principal", "'principal' = per-axis deviation gains in B's principal axes, "
+                                    "'isotropic' = one gain per joint, 'none' = keep T's amplitude",
+                       choices=("principal", "isotropic", "none")),
+    "amplitude_weight": Param(0.3, "share of the amplitude change applied (an exponent on K)", minimum=0.0),
+    "timing": Param("none", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
+                            "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing",
+                    choices=("period", "eq9", "none")),
+    "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
+                                  "T plants them, 'off' = the root keeps T's path",
+                       choices=("planted", "target", "off")),
+    "foot_smoothing": Param(0.5, "frames^2: weight of the root correction's smoothness against its contacts "
+                                 "(0 = exact contacts, linear between)", minimum=0.0),
+    "foot_ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
+    "foot_ik_max": Param(0.05, "metres: the IK moves an ankle at most this far", minimum=0.0),
+    "min_amplitude": Param(0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1",
+                           minimum=0.0, above=True),
+    "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
+}
+DEFAULT_PARAMS = defaults(PARAMS)
+
+
+def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Defaults overridden by each layer in turn, coerced and checked (a UsdemoError names the key)."""
+    return _resolve(NAME, PARAMS, *layers)
+
+
+def _check_frames(clip: Clip, role: str) -> None:
+    require_frames(NAME, clip, role, MIN_FRAMES)
+
+
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
+    """The component of ``emotional`` relative to ``neutral`` (same joints, same order)."""
+    p = resolve_params(params)
+    _check_frames(neutral, "neutral")
+    _check_frames(emotional, "emotional")
+    require_same_joints(NAME, neutral, emotional)
+    return estimate_component(NAME, VERSION, neutral, emotional, p)
+
+
+def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
+          params: Mapping[str, Any] | None = None) -> Clip:
+    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
+    check_component(NAME, component)
+    s = check_intensity(intensity)
+    if s == 0.0:
+        return target
+    p = resolve_params(stored_params(PARAMS, component.params), params)
+    _check_frames(target, "target")
+    return apply_component(component, target, s, p)
+
+
+@hookimpl
+def usdemo_estimators():
+    return [EstimatorSpec(
+        name=NAME,
+        description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
+                    "the gait-period ratio, planted feet kept planted",
+        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
+        check_params=resolve_params)]

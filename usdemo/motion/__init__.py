@@ -1,0 +1,12 @@
+"""Motion maths the estimators and the metrics share, below both (neither imports the other).
+
+- :mod:`.directions`  each joint's joint-vector direction (paper section 2.2), world-oriented joints
+- :mod:`.swing`       joint-vector swings, paper eq. (1)-(2)
+- :mod:`.landmarks`   pelvis, legs, feet, head; world positions in metres; joints matched by name
+- :mod:`.heading`     which way the body faces, poses in the heading frame
+- :mod:`.contacts`    when a foot is planted
+- :mod:`.gait`        the gait cycle period
+
+Resampling, the change of up axis and joint subsets are operations on a whole Clip:
+:mod:`usdemo.clip_ops`.
+"""
