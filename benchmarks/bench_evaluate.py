@@ -43,7 +43,7 @@ def one_case(estimator: str) -> None:
     from usdemo.metrics import alignment, common, distance, plausibility, style, timing
 
     case = next(c for c in load_cases(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml")
-                if c.style == "exhausted")
+                if c.name == "d2-walk-run-exhausted-1")
     t0 = time.perf_counter()
     b, e, t, g = (api.read_clip(p) for p in (case.B, case.E, case.T, case.G[0]))
     read = time.perf_counter() - t0
@@ -88,22 +88,26 @@ def one_case(estimator: str) -> None:
 
 def shipped(estimators: list[str] | None, quick: bool) -> None:
     from usdemo.evaluate import load_cases, run_cases, subset
+    from usdemo.evaluate.cases import relations_of
 
     rows = []
     total_cases = total_s = 0.0
     for f in CASE_FILES:
+        if f.suffix != ".toml":
+            continue
         cases = load_cases(f)
         if quick:
             cases = subset(cases, 4)
-        run = run_cases(cases, estimators)
-        n = len(run.results)
-        rows.append([f.name, n, len(run.methods), f"{run.seconds:.1f}", f"{run.seconds / max(n, 1):.2f}"])
-        total_cases += n
-        total_s += run.seconds
-    rows.append(["TOTAL", int(total_cases), "", f"{total_s:.1f}", f"{total_s / max(total_cases, 1):.2f}"])
-    print(f"\nTable 2: the shipped case files{' (--quick: 4 cases each)' if quick else ''}, methods = "
+        for rel in relations_of(cases):  # one run per relation: each reads its own clips
+            run = run_cases([c for c in cases if c.relation == rel], estimators)
+            n = len(run.results)
+            rows.append([f.name, rel, n, len(run.methods), f"{run.seconds:.1f}", f"{run.seconds / max(n, 1):.2f}"])
+            total_cases += n
+            total_s += run.seconds
+    rows.append(["TOTAL", "", int(total_cases), "", f"{total_s:.1f}", f"{total_s / max(total_cases, 1):.2f}"])
+    print(f"\nTable 2: the shipped case files per relation{' (--quick: 4 cases each)' if quick else ''}, methods = "
           "identity, timing-only and the estimators; reading included, no plots\n")
-    print(table(["case file", "cases", "methods", "seconds", "s/case"], rows))
+    print(table(["case file", "relation", "cases", "methods", "seconds", "s/case"], rows))
 
 
 def main() -> int:

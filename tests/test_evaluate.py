@@ -37,13 +37,15 @@ def synth(tmp_path):
     return root
 
 
-def _case_file(path: Path, root: Path, n: int = 2, extra: str = "") -> Path:
+def _case_file(path: Path, root: Path, n: int = 2, extra: str = "", relations: tuple[str, ...] = ("other",)) -> Path:
     body = [f'data_root = "{root.as_posix()}"\n']
     for k in range(n):
         body.append(f'''
 [[case]]
 name = "synthetic-{k}"
 group = "samples walk -> run"
+relation = "{relations[k % len(relations)]}"
+split = "{'tune' if k % 2 == 0 else 'held-out'}"
 style = "{'tired' if k % 2 == 0 else 'weary'}"
 B = "walk.usda"
 E = "tired_walk.usda"
@@ -64,7 +66,7 @@ def test_case_file_is_parsed_and_resolved(tmp_path, synth):
 
 def test_case_paths_are_relative_to_usdemo_data(tmp_path, synth, monkeypatch):
     f = tmp_path / "c.toml"
-    f.write_text('[[case]]\nname = "x"\nB = "walk.usda"\nE = "tired_walk.usda"\nT = "run.usda"\n'
+    f.write_text('[[case]]\nname = "x"\nrelation = "other"\nB = "walk.usda"\nE = "tired_walk.usda"\nT = "run.usda"\n'
                  'G = "tired_run_1.usda"\n', encoding="utf-8")
     monkeypatch.delenv("USDEMO_DATA", raising=False)
     with pytest.raises(InputError, match="USDEMO_DATA is not set") as err:
@@ -88,13 +90,42 @@ def test_case_paths_are_relative_to_usdemo_data(tmp_path, synth, monkeypatch):
      'params = { k = 1 }\n', 1, "table of tables"),
     ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
      'intensity = inf\n', 1, "intensity must be a finite number, got inf"),  # was a 'refused' row per estimator
+    ('\n[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     'relation = "cousin"\n', 2, "case 'x' has relation 'cousin'; expected relation = one of 'same', 'related', "
+     "'gesture', 'other'"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     'relation = ["same"]\n', 1, "has relation \\['same'\\]; expected"),
+    ('[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+     'split = "test"\n', 1, "case 'x' has split 'test'; expected one of 'tune', 'held-out'"),
 ])
 def test_case_file_errors_name_the_line(tmp_path, synth, text, line, message):
     f = tmp_path / "bad.toml"
-    f.write_text(f'data_root = "{synth.as_posix()}"\n' + text, encoding="utf-8")
+    # (the relation every case needs comes from [defaults], after the cases so lines do not move)
+    f.write_text(f'data_root = "{synth.as_posix()}"\n' + text + '\n[defaults]\nrelation = "other"\n',
+                 encoding="utf-8")
     with pytest.raises(InputError, match=message) as err:
         case_mod.load_cases(f)
     assert err.value.path == str(f) and err.value.line == line + 1
+
+
+def test_a_case_without_a_relation_names_its_line(tmp_path, synth):
+    f = tmp_path / "bad.toml"
+    f.write_text(f'data_root = "{synth.as_posix()}"\n\n[[case]]\nname = "x"\nB = "walk.usda"\nE = "walk.usda"\n'
+                 'T = "run.usda"\nG = "run.usda"\n', encoding="utf-8")
+    with pytest.raises(InputError, match="case 'x' has no relation; expected relation = one of") as err:
+        case_mod.load_cases(f)
+    assert err.value.line == 3
+    assert str(err.value).startswith(f"{f}:3: ")
+
+
+def test_relation_and_split_are_read_and_default(tmp_path, synth):
+    f = tmp_path / "c.toml"
+    f.write_text(f'data_root = "{synth.as_posix()}"\n[defaults]\nrelation = "same"\n'
+                 '[[case]]\nname = "a"\nB = "walk.usda"\nE = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n'
+                 '[[case]]\nname = "b"\nrelation = "gesture"\nsplit = "held-out"\nB = "walk.usda"\n'
+                 'E = "walk.usda"\nT = "run.usda"\nG = "run.usda"\n', encoding="utf-8")
+    a, b = case_mod.load_cases(f)
+    assert (a.relation, a.split) == ("same", "") and (b.relation, b.split) == ("gesture", "held-out")
 
 
 def test_invalid_toml_gives_line_and_column(tmp_path):
@@ -113,6 +144,19 @@ def test_subset_spreads_over_groups_and_styles():
     picked = case_mod.subset(cases, 4)
     assert [p.name for p in picked] == ["Ax0", "Bx0", "Ay0", "By0"]
     assert case_mod.subset(cases, 100) == cases
+
+
+def test_subset_covers_every_relation_first():
+    def c(rel, g, s, k):
+        return case_mod.Case(name=f"{rel}{g}{s}{k}", style=s, group=g, relation=rel, B=Path("b"), E=Path("e"),
+                             T=Path("t"), G=(Path("g"),))
+    # file order puts every 'other' case first: a plain head of the list would hold no other relation
+    cases = [c(rel, g, s, k) for rel in ("other", "same", "gesture", "related") for g in "AB" for s in "xy"
+             for k in range(2)]
+    picked = case_mod.subset(cases, 4)
+    assert [p.relation for p in picked] == ["other", "same", "gesture", "related"]
+    assert [p.name for p in case_mod.subset(cases, 8)][4:] == ["otherBx0", "sameBx0", "gestureBx0", "relatedBx0"]
+    assert case_mod.relations_of(cases) == ["same", "related", "gesture", "other"]
 
 
 def test_runner_rows_baselines_and_estimator(tmp_path, synth):
@@ -207,6 +251,36 @@ def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
                  "--no-plots", "--subset", "1"]) == 0
 
 
+def test_report_has_a_table_per_relation_and_split(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=3, relations=("same", "gesture"))
+    out = tmp_path / "rep"
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out), "--no-plots", "--no-dtw"]) == 0
+    printed = capsys.readouterr().out
+    md = (out / "report.md").read_text()
+    assert printed.split("\n\n3 cases in ")[0].strip() in md  # what is printed is the report's headline section
+    head = md.split("## Median share of the gap closed\n")[1].split("\n## ")[0]
+    assert "| method | all cases | same action | gesture | cases closer to G than T |" in head
+    assert "| method | same action: tune | gesture: held-out |" in head  # cases 0, 2 same/tune; 1 gesture/held-out
+    assert "### same action: 2 cases (tune 2)" in head and "### gesture: 1 case (held-out 1)" in head
+    with open(out / "results.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["method"] == "variance-bbox"]
+    by_rel = {rel: sorted(float(r["gap_closed"]) for r in rows if r["relation"] == rel) for rel in ("same", "gesture")}
+    same_median = f"{(by_rel['same'][0] + by_rel['same'][1]) / 2:.2f}"
+    assert f"| variance-bbox | {report._fmt(float(same_median))} |" in head.split("### same action")[1]
+    ceiling = head.split("### gesture")[1].split("(ceiling: a second take of G) | ")[1].split(" |")[0]
+    assert float(ceiling) > 0
+
+
+def test_filters_that_leave_no_case_fail_before_running(tmp_path, synth, capsys):
+    f = _case_file(tmp_path / "c.toml", synth, n=2)
+    assert main(["evaluate", str(f), "--relation", "same", "-o", str(tmp_path / "rep")]) == 1
+    assert f"no case of {f} is left after --relation same" in capsys.readouterr().err
+    assert not (tmp_path / "rep").exists()
+    with pytest.raises(SystemExit) as exc:  # an unknown relation is a usage error
+        main(["evaluate", str(f), "--relation", "bogus", "-o", str(tmp_path / "rep")])
+    assert exc.value.code == 2 and "invalid choice: 'bogus'" in capsys.readouterr().err
+
+
 def test_intensity_zero_gives_the_target(tmp_path, synth):
     f = _case_file(tmp_path / "c.toml", synth, n=1)
     out = tmp_path / "rep"
@@ -288,24 +362,75 @@ def test_markdown_median_notes_missing_values():
     assert math.isnan(report.median([float("nan"), "x"]))  # nothing finite to take a median of
 
 
+def test_shipped_case_files_are_what_make_cases_writes():
+    """The TOML files follow the generator's rules (no hand edits that drift from the docstring)."""
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, str(REPO / "benchmarks" / "cases" / "make_cases.py"), "--check"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
 def test_shipped_case_files_resolve(data_dir):
-    for name, count in (("bandai-dataset-2.toml", 48), ("bandai-dataset-1.toml", 84)):
+    expected = {  # per file: relation -> cases
+        "bandai-dataset-2.toml": {"same": 48, "related": 24, "gesture": 48, "other": 48},
+        "bandai-dataset-1.toml": {"related": 84, "gesture": 28, "other": 56},
+    }
+    for name, counts in expected.items():
         cases = case_mod.load_cases(REPO / "benchmarks" / "cases" / name)
-        assert len(cases) == count
+        assert {r: sum(c.relation == r for c in cases) for r in counts} == counts
+        assert len(cases) == sum(counts.values())
         assert all(p.is_file() for c in cases for p in c.paths())
+        # both splits in every group, and half the cases in each
+        for g in {c.group for c in cases}:
+            gc = [c for c in cases if c.group == g]
+            assert sum(c.split == "tune" for c in gc) == sum(c.split == "held-out" for c in gc) == len(gc) // 2
+        # G never holds E's own take, and no held-out input is a tuning input (dataset-2: by take)
+        assert all(c.E not in c.G for c in cases)
+        tune_inputs = {p for c in cases if c.split == "tune" for p in (c.B, c.E, c.T)}
+        held_inputs = {p for c in cases if c.split == "held-out" for p in (c.B, c.E, c.T)}
+        if name == "bandai-dataset-2.toml":
+            assert not tune_inputs & held_inputs
+        else:  # dataset-1 splits by style: the emotional inputs differ, the neutral ones are shared
+            assert not {p for p in tune_inputs & held_inputs if "_normal_" not in p.name}
+    same = [c for c in case_mod.load_cases(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml")
+            if c.relation == "same"]
+    assert all(c.B.name.split("_")[1] == c.T.name.split("_")[1] and c.B.name[-7:] != c.T.name[-7:] and len(c.G) == 3
+               for c in same)  # the same action, another take of it
 
 
 def test_quick_evaluation_on_real_data(data_dir, tmp_path, capsys):
-    """The CI run: a spread of shipped dataset-2 cases with the default estimator (seconds)."""
+    """The CI run: a spread of shipped dataset-2 cases, every relation, the default estimator (seconds)."""
     out = tmp_path / "rep"
     code = main(["evaluate", str(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml"), "--quick",
                  "--estimator", "variance-bbox", "-o", str(out), "--no-plots"])
-    assert code == 0, capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
     with open(out / "results.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len({r["case"] for r in rows}) == 4
+    assert {r["relation"] for r in rows} == set(case_mod.RELATIONS)
     for r in rows:
         assert r["error"] == ""
-        assert float(r["d_TG"]) > float(r["floor"]) > 0  # real takes differ, but less than walk from run
+        assert float(r["d_TG"]) > float(r["floor"]) > 0  # real takes differ, but less than T from G
         if r["method"] == "identity":
             assert float(r["gap_closed"]) == 0.0 and float(r["bone_dev_O_vs_T_m"]) < 1e-9
+    # one table per relation, each with its ceiling and noise floor, printed and in the report
+    for label in case_mod.RELATIONS.values():
+        assert f"### {label}: 1 case (tune 1)" in printed.out
+    section = printed.out.split("### same action")[1].split("###")[0]
+    assert "(ceiling: a second take of G)" in section and "(noise floor d(G,G'), a distance)" in section
+    assert "dataset-2 walk -> walk" in section
+
+
+def test_split_and_relation_filters_on_real_data(data_dir, tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["evaluate", str(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml"), "--split", "held-out",
+                 "--relation", "gesture", "--subset", "2", "--estimator", "variance-bbox", "-o", str(out),
+                 "--no-plots", "--no-dtw"]) == 0
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {(r["relation"], r["split"]) for r in rows} == {("gesture", "held-out")}
+    assert {r["group"] for r in rows} == {"dataset-2 wave-both-hands -> wave-both-hands",
+                                          "dataset-2 raise-up-both-hands -> raise-up-both-hands"}
+    assert "| method | gesture: held-out |" in (out / "report.md").read_text()

@@ -301,6 +301,7 @@ data_root = "{data_dir}"
 [[case]]
 name = "walk-run-exhausted"
 group = "walk -> run"
+relation = "other"
 style = "exhausted"
 B = "{D2.format('walk_normal_001')}"
 E = "{D2.format('walk_exhausted_001')}"

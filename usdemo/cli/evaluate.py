@@ -1,8 +1,11 @@
-"""``usdemo evaluate CASES.toml... [--estimator NAME ...] [-o DIR] [--subset N | --quick]``.
+"""``usdemo evaluate CASES.toml... [--estimator NAME ...] [-o DIR] [--subset N | --quick]
+[--relation REL ...] [--split tune|held-out]``.
 
 Runs every case of the case files through the baselines (identity, timing-only) and each
 estimator (default: all registered), writes DIR/report.md, DIR/results.csv and DIR/plots/, and
-prints the headline table (median share of the gap closed). An estimator that refuses a case
+prints the headline tables (median share of the gap closed per relation, per split and per
+group). ``--relation`` and ``--split`` keep only the cases of those relations / that split
+(before ``--subset``/``--quick``); ``--quick`` takes at least one case of every relation. An estimator that refuses a case
 (a UsdemoError, e.g. "not periodic") is listed in the report and warned about; exit code 1 if an
 estimator crashed on some case (any other exception; the report lists it) or on bad input.
 """
@@ -14,10 +17,11 @@ import sys
 from pathlib import Path
 
 from ..atomic import check_output_path
+from ..evaluate.cases import RELATIONS, SPLITS
 from ..errors import UsdemoError
 from ..provenance import command_line
 
-QUICK_CASES = 4
+QUICK_CASES = 4  # at least one per relation present
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +40,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     size.add_argument("--subset", type=int, metavar="N",
                       help="run only N cases, spread over groups and styles")
     size.add_argument("--quick", action="store_true",
-                      help=f"run {QUICK_CASES} cases spread over groups and styles (for CI)")
+                      help=f"run {QUICK_CASES} cases (at least one of every relation) spread over relations, "
+                           "groups and styles (for CI)")
+    p.add_argument("--relation", action="append", choices=list(RELATIONS), metavar="REL",
+                   help=f"keep only the cases of this relation (repeatable; one of {', '.join(RELATIONS)})")
+    p.add_argument("--split", choices=list(SPLITS),
+                   help="keep only the cases of this split (tune: where defaults are chosen; held-out: "
+                        "where they are reported)")
     p.add_argument("--intensity", type=float, metavar="S",
                    help="apply every component at this intensity instead of the cases' own (default 1)")
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
@@ -72,7 +82,15 @@ def run(args: argparse.Namespace) -> int:
         from ..emotion_transfer import check_intensity
         s = check_intensity(args.intensity)
         cases = [dataclasses.replace(c, intensity=s) for c in cases]
-    n = QUICK_CASES if args.quick else args.subset
+    if args.relation:
+        cases = [c for c in cases if c.relation in args.relation]
+    if args.split:
+        cases = [c for c in cases if c.split == args.split]
+    if not cases:
+        raise UsdemoError(f"no case of {', '.join(args.cases)} is left after "
+                          + " and ".join(x for x in (args.relation and f"--relation {' '.join(args.relation)}",
+                                                     args.split and f"--split {args.split}") if x))
+    n = max(QUICK_CASES, len(case_mod.relations_of(cases))) if args.quick else args.subset
     if n:
         cases = case_mod.subset(cases, n)
 

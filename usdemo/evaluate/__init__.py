@@ -6,8 +6,8 @@
 """
 from __future__ import annotations
 
-from .cases import Case, load_cases, subset
+from .cases import RELATIONS, SPLITS, Case, load_cases, subset
 from .runner import BASELINES, COLUMNS, Run, run_cases
 from .report import write_report
 
-__all__ = ["BASELINES", "COLUMNS", "Case", "Run", "load_cases", "run_cases", "subset", "write_report"]
+__all__ = ["BASELINES", "COLUMNS", "RELATIONS", "SPLITS", "Case", "Run", "load_cases", "run_cases", "subset", "write_report"]

@@ -26,9 +26,16 @@ Format::
     E = "bandai/dataset-2/dataset-2_walk_exhausted_001.bvh"
     T = "bandai/dataset-2/dataset-2_run_normal_001.bvh"
     G = ["bandai/dataset-2/dataset-2_run_exhausted_001.bvh", "..."]
+    relation = "other"                        # how B's action relates to T's (see RELATIONS)
+    split = "tune"                            # optional: "tune" or "held-out" (see SPLITS)
     intensity = 1.0                           # optional
     params = { "variance-bbox" = { } }        # optional: params per estimator name
     note = "free text"                        # optional
+
+``relation`` is required: each relation is its own table in the report, because how well an
+emotion carries depends on it. ``split`` lets an estimator's defaults be chosen on the ``tune``
+cases and reported on the ``held-out`` ones (``usdemo evaluate --split``); a case without one is
+in neither split.
 
 Errors name the file, and the line of the offending ``[[case]]`` table where tomllib does not
 give one.
@@ -47,7 +54,15 @@ from ..batch.jobfile import read_toml
 from ..errors import InputError
 
 ROLES = ("B", "E", "T", "G")
-_KNOWN = {"name", "style", "group", "note", "intensity", "params", *ROLES}
+#: relation of the source action (B, E) to the target action (T, G) -> its name in the report
+RELATIONS = {
+    "same": "same action",         # other takes of the action itself (walk -> walk)
+    "related": "related action",   # a variant of it (walk -> walk-turn-left, walk -> walk-back)
+    "gesture": "gesture",          # a gesture onto another take of it or onto one of its kind
+    "other": "other action",       # a different action (walk -> run)
+}
+SPLITS = ("tune", "held-out")
+_KNOWN = {"name", "style", "group", "relation", "split", "note", "intensity", "params", *ROLES}
 
 
 @dataclass(frozen=True)
@@ -61,6 +76,8 @@ class Case:
     E: Path
     T: Path
     G: tuple[Path, ...]
+    relation: str = "other"
+    split: str = ""    # "tune", "held-out" or "" (none)
     intensity: float = 1.0
     params: Mapping[str, Any] = field(default_factory=dict)
     note: str = ""
@@ -143,6 +160,15 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
             raise bad(f"case {name!r}: {role} file {q} does not exist")
         return q
 
+    relation = entry.get("relation")
+    if not isinstance(relation, str) or relation not in RELATIONS:
+        what = "has no relation" if relation is None else f"has relation {relation!r}"
+        raise bad(f"case {name!r} {what}; expected relation = one of {', '.join(map(repr, RELATIONS))} "
+                  "(how B's action relates to T's)")
+    split = entry.get("split", "")
+    if not isinstance(split, str) or split not in ("", *SPLITS):
+        raise bad(f"case {name!r} has split {split!r}; expected one of {', '.join(map(repr, SPLITS))} "
+                  "(or no split key)")
     g = entry["G"]
     takes = [g] if isinstance(g, str) else g
     if not isinstance(takes, list) or not takes:
@@ -156,23 +182,32 @@ def _case(p: Path, line: int | None, entry: dict[str, Any], root: Path, seen: di
                   '(params = { "variance-bbox" = { ... } })')
     return Case(name=name, style=str(entry.get("style", "")), group=str(entry.get("group", "")),
                 B=resolve(entry["B"], "B"), E=resolve(entry["E"], "E"), T=resolve(entry["T"], "T"),
-                G=tuple(resolve(t, "G") for t in takes), intensity=float(intensity), params=dict(params),
+                G=tuple(resolve(t, "G") for t in takes), relation=relation, split=split, intensity=float(intensity), params=dict(params),
                 note=str(entry.get("note", "")), source=f"{p}:{line}" if line else str(p))
 
 
+def _spread(cases: list[Case], keys: tuple[str, ...]) -> list[Case]:
+    """``cases`` reordered round-robin over the values of ``keys[0]`` (first seen first), each value's
+    cases spread the same way over ``keys[1:]``, then in file order."""
+    if not keys:
+        return list(cases)
+    parts: dict[str, list[Case]] = {}
+    for c in cases:
+        parts.setdefault(getattr(c, keys[0]), []).append(c)
+    queues = [_spread(p, keys[1:]) for p in parts.values()]
+    return [q[i] for i in range(max(map(len, queues), default=0)) for q in queues if i < len(q)]
+
+
 def subset(cases: list[Case], n: int) -> list[Case]:
-    """``n`` cases spread over groups and styles (round-robin: groups, then styles, then takes)."""
+    """``n`` cases spread over relations, then groups, then styles (round-robin), then takes.
+
+    The first ``r`` picked cover every one of the ``r`` relations present."""
     if n <= 0 or n >= len(cases):
         return list(cases)
-    groups: dict[str, dict[str, list[Case]]] = {}
-    for c in cases:
-        groups.setdefault(c.group, {}).setdefault(c.style, []).append(c)
-    # queue order: style 1 of every group, style 2 of every group, ...; then second takes
-    per_group = [list(styles.values()) for styles in groups.values()]
-    queues = [g[i] for i in range(max(len(g) for g in per_group)) for g in per_group if i < len(g)]
-    out: list[Case] = []
-    while len(out) < n:
-        for q in queues:
-            if q and len(out) < n:
-                out.append(q.pop(0))
-    return out
+    return _spread(cases, ("relation", "group", "style"))[:n]
+
+
+def relations_of(cases: list[Case]) -> list[str]:
+    """The relations present, in :data:`RELATIONS` order."""
+    present = {c.relation for c in cases}
+    return [r for r in RELATIONS if r in present]

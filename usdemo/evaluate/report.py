@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import __version__
 from ..atomic import atomic_output
+from .cases import RELATIONS, SPLITS
 from .runner import COLUMNS, CaseResult, Run
 
 
@@ -97,6 +98,22 @@ def _med_cell(rows: Sequence[dict[str, Any]], col: str) -> str:
     return s
 
 
+def _gap_table(rows: Sequence[dict[str, Any]], methods: Sequence[str],
+               columns: Sequence[tuple[str, Any]]) -> str:
+    """Median share of the gap closed per method and column (a label and a row predicate), then the
+    ceiling, the noise floor and d(T, G) of each column (from the identity rows: one per case)."""
+    def cells(pred, method, col):
+        return _med_cell([r for r in rows if r["method"] == method and pred(r)], col)
+    head = ["method", *(label for label, _ in columns), "cases closer to G than T"]
+    body = [[m, *(cells(pred, m, "gap_closed") for _, pred in columns),
+             _wins([r for r in rows if r["method"] == m and any(pred(r) for _, pred in columns)])]
+            for m in methods]
+    for label, col in (("(ceiling: a second take of G)", "ceiling"), ("(noise floor d(G,G'), a distance)", "floor"),
+                       ("(d(T,G), a distance)", "d_TG")):
+        body.append([label, *(cells(pred, "identity", col) for _, pred in columns), ""])
+    return _table(head, body)
+
+
 def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str | None = None,
                      case_file: str | None = None, plots: bool = False) -> str:
     rows = run.rows
@@ -120,15 +137,30 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
       "difference). The ceiling is what a second real take of G reaches (1 - floor / d(T, G)).\n")
 
     w("\n## Median share of the gap closed\n\n")
-    head = ["method", "all cases"] + groups + ["cases closer to G than T"]
-    body = [[m, _med_cell([r for r in rows if r["method"] == m], "gap_closed")]
-            + [_med_cell([r for r in rows if r["method"] == m and r["group"] == g], "gap_closed") for g in groups]
-            + [_wins([r for r in rows if r["method"] == m])]
-            for m in methods]
-    body.append(["(ceiling: a second take of G)", _med_cell([r for r in rows if r["method"] == "identity"], "ceiling")]
-                + [_med_cell([r for r in rows if r["method"] == "identity" and r["group"] == g], "ceiling")
-                   for g in groups] + [""])
-    w(_table(head, body) + "\n")
+    w("One column per relation of the source action (B, E) to the target action (T, G); below, one "
+      "table per relation with a column per group. The last rows are what a second real take of G "
+      "reaches (the ceiling) and, as distances, the take-to-take noise floor d(G, G') and the gap "
+      "d(T, G) itself.\n\n")
+    relations = [r for r in RELATIONS if any(x["relation"] == r for x in rows)]
+    w(_gap_table(rows, methods, [("all cases", lambda r: True)]
+                 + [(RELATIONS[rel], lambda r, rel=rel: r["relation"] == rel) for rel in relations]) + "\n")
+    splits = [s for s in SPLITS if any(x["split"] == s for x in rows)]
+    if splits:
+        w("\n### Per split\n\n")
+        w("Defaults are chosen on the tune cases and reported on the held-out ones "
+          "(benchmarks/cases/make_cases.py says which is which).\n\n")
+        cols = [(f"{RELATIONS[rel]}: {sp}", lambda r, rel=rel, sp=sp: r["relation"] == rel and r["split"] == sp)
+                for rel in relations for sp in splits
+                if any(x["relation"] == rel and x["split"] == sp for x in rows)]
+        w(_gap_table(rows, methods, cols) + "\n")
+    for rel in relations:
+        rr = [r for r in rows if r["relation"] == rel]
+        n = len({r["case"] for r in rr})
+        per_split = ", ".join(f"{sp} {len({r['case'] for r in rr if r['split'] == sp})}" for sp in splits
+                              if any(r["split"] == sp for r in rr))
+        w(f"\n### {RELATIONS[rel]}: {n} case{'' if n == 1 else 's'}" + (f" ({per_split})" if per_split else "") + "\n\n")
+        w(_gap_table(rr, methods, [("all", lambda r: True)]
+                     + [(g, lambda r, g=g: r["group"] == g) for g in _groups(rr, "group")]) + "\n")
 
     w("\n## Median share of the gap closed, per style\n\n")
     head = ["style", "cases"] + methods + ["ceiling"]
@@ -194,18 +226,19 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
     w(_table(head, body) + "\n")
 
     w("\n## Noise floor per group\n\n")
-    head = ["group", "cases", "d(T,G)", "floor d(G,G')", "ceiling"]
+    head = ["group", "relation", "cases", "d(T,G)", "floor d(G,G')", "ceiling"]
     body = []
     for g in groups:
         gr = [r for r in rows if r["group"] == g and r["method"] == "identity"]
-        body.append([g or "(none)", str(len(gr)), _med_cell(gr, "d_TG"), _med_cell(gr, "floor"),
+        rel = ", ".join(dict.fromkeys(RELATIONS[r["relation"]] for r in gr))
+        body.append([g or "(none)", rel, str(len(gr)), _med_cell(gr, "d_TG"), _med_cell(gr, "floor"),
                      _med_cell(gr, "ceiling")])
     w(_table(head, body) + "\n")
 
     w("\n## Every case\n\n")
-    head = ["case", "method", "gap closed", "d(O,G)", "d(T,G)", "floor", "skating O", "bone dev. O", "DTW pos.",
-            "s"]
-    body = [[r["case"], r["method"], r["gap_closed"], r["d_OG"], r["d_TG"], r["floor"], r["skating_O_mps"],
+    head = ["case", "relation", "split", "method", "gap closed", "d(O,G)", "d(T,G)", "floor", "skating O",
+            "bone dev. O", "DTW pos.", "s"]
+    body = [[r["case"], r["relation"], r["split"] or "–", r["method"], r["gap_closed"], r["d_OG"], r["d_TG"], r["floor"], r["skating_O_mps"],
              r["bone_dev_O_vs_T_m"], r["dtw_pos_err_m"], r["seconds"]] for r in rows]
     w(_table(head, body) + "\n")
 

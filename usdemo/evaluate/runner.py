@@ -53,7 +53,7 @@ LEAN_MOVED = math.radians(0.5)
 
 #: CSV / row columns, in order
 COLUMNS = (
-    "case", "group", "style", "method", "gap_closed", "d_OG", "d_TG", "floor", "ceiling",
+    "case", "group", "relation", "split", "style", "method", "gap_closed", "d_OG", "d_TG", "floor", "ceiling",
     "sigma_term", "box_term", "posture_term", "lean_term",
     "lean_O_deg", "lean_T_deg", "lean_G_deg",
     "dtw_pos_err_m", "dtw_rot_err_deg", "dtw_pos_err_floor_m", "dtw_rot_err_floor_deg",
@@ -185,7 +185,7 @@ def _reference(case: Case, b: Clip, e: Clip, t: Clip, cache: _Cache, dtw: bool) 
     moving = (np.nan_to_num(sig["B"]) >= distance.SIGMA_FLOOR) & (np.nan_to_num(sig["T"]) >= distance.SIGMA_FLOOR)
     g_over_t = _ratio(sig_g, sig["T"])
     lean_b, lean_e = cache.style(case.B).lean, cache.style(case.E).lean
-    row = dict(case=case.name, group=case.group, style=case.style, d_TG=d_tg, floor=floor,
+    row = dict(case=case.name, group=case.group, relation=case.relation, split=case.split, style=case.style, d_TG=d_tg, floor=floor,
                ceiling=distance.gap_closed(floor, d_tg) if math.isfinite(floor) else float("nan"),
                lean_T_deg=_deg(t_stats.lean), lean_G_deg=_deg(lean_g), period_T_s=timing.gait_period(t),
                period_G_s=float(np.mean(periods)) if periods else float("nan"),
@@ -270,6 +270,23 @@ class Run:
     read_warnings: list[str]
     seconds: float
     estimator_info: dict[str, str] = field(default_factory=dict)  # name -> "distribution version, vN"
+    clip: Callable[[Path], Clip] | None = field(default=None, repr=False)  # the run's cached reader
+
+    def outputs(self, case: Case) -> list[tuple[str, Clip]]:
+        """T, each estimator's O (those that accept the case) and G's first take, for pictures.
+
+        O is made again (one transfer per estimator) from the run's cached clips."""
+        read = self.clip or api.read_clip
+        b, e, t = read(case.B), read(case.E), read(case.T)
+        out = [("T", t)]
+        for name, method in methods_for(case, self.estimators)[len(BASELINES):]:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    out.append((name, method(b, e, t)))
+            except UsdemoError:
+                continue  # a refusal is in the report already
+        return out + [("G", read(case.G[0]))]
 
     @property
     def methods(self) -> list[str]:
@@ -307,7 +324,7 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
                 exc.message = f"case {case.name!r} ({case.source}): {exc.message}"
             raise
     return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
-               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names))
+               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names), clip=cache.clip)
 
 
 def _check_params(cases: Sequence[Case], names: Sequence[str]) -> None:
