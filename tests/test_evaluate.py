@@ -278,7 +278,15 @@ def test_filters_that_leave_no_case_fail_before_running(tmp_path, synth, capsys)
     assert not (tmp_path / "rep").exists()
     with pytest.raises(SystemExit) as exc:  # an unknown relation is a usage error
         main(["evaluate", str(f), "--relation", "bogus", "-o", str(tmp_path / "rep")])
-    assert exc.value.code == 2 and "invalid choice: 'bogus'" in capsys.readouterr().err
+    assert exc.value.code == 2 and "invalid relation 'bogus' (choose from same, related, gesture, other)" in \
+        capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", str(f), "--split", "test", "-o", str(tmp_path / "rep")])
+    assert exc.value.code == 2 and "invalid split 'test' (choose from tune, held-out)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--help"])
+    helptext = " ".join(capsys.readouterr().out.split())
+    assert f"relation (repeatable): {', '.join(case_mod.RELATIONS)}" in helptext
 
 
 def test_intensity_zero_gives_the_target(tmp_path, synth):

@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 from ..atomic import check_output_path
-from ..evaluate.cases import RELATIONS, SPLITS
 from ..errors import UsdemoError
 from ..provenance import command_line
 
@@ -42,11 +41,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     size.add_argument("--quick", action="store_true",
                       help=f"run {QUICK_CASES} cases (at least one of every relation) spread over relations, "
                            "groups and styles (for CI)")
-    p.add_argument("--relation", action="append", choices=list(RELATIONS), metavar="REL",
-                   help=f"keep only the cases of this relation (repeatable; one of {', '.join(RELATIONS)})")
-    p.add_argument("--split", choices=list(SPLITS),
-                   help="keep only the cases of this split (tune: where defaults are chosen; held-out: "
-                        "where they are reported)")
+    p.add_argument("--relation", action="append", type=_relation, metavar="REL",
+                   help="keep only the cases of this relation (repeatable): same, related, gesture, other")
+    p.add_argument("--split", type=_split, metavar="SPLIT",
+                   help="keep only the cases of this split: tune (where defaults are chosen) or held-out "
+                        "(where they are reported)")
     p.add_argument("--intensity", type=float, metavar="S",
                    help="apply every component at this intensity instead of the cases' own (default 1)")
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
@@ -54,6 +53,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace report files that exist")
     p.add_argument("-v", "--verbose", action="store_true", help="print each case as it runs")
     p.set_defaults(func=run)
+
+
+def _choice(kind: str, value: str, allowed) -> str:
+    if value not in allowed:
+        raise argparse.ArgumentTypeError(f"invalid {kind} {value!r} (choose from {', '.join(allowed)})")
+    return value
+
+
+# (the evaluate package is imported on use: building the parser must stay cheap)
+def _relation(value: str) -> str:
+    from ..evaluate.cases import RELATIONS
+    return _choice("relation", value, RELATIONS)
+
+
+def _split(value: str) -> str:
+    from ..evaluate.cases import SPLITS
+    return _choice("split", value, SPLITS)
 
 
 def run(args: argparse.Namespace) -> int:
