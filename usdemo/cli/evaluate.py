@@ -1,8 +1,11 @@
-"""``usdemo evaluate CASES.toml... [--estimator NAME ...] [-o DIR] [--subset N | --quick]``.
+"""``usdemo evaluate CASES.toml... [--estimator NAME ...] [-o DIR] [--subset N | --quick]
+[--relation REL ...] [--split tune|held-out]``.
 
 Runs every case of the case files through the baselines (identity, timing-only) and each
 estimator (default: all registered), writes DIR/report.md, DIR/results.csv and DIR/plots/, and
-prints the headline table (median share of the gap closed). An estimator that refuses a case
+prints the headline tables (median share of the gap closed per relation, per split and per
+group). ``--relation`` and ``--split`` keep only the cases of those relations / that split
+(before ``--subset``/``--quick``); ``--quick`` takes at least one case of every relation. An estimator that refuses a case
 (a UsdemoError, e.g. "not periodic") is listed in the report and warned about; exit code 1 if an
 estimator crashed on some case (any other exception; the report lists it) or on bad input.
 """
@@ -17,7 +20,7 @@ from ..atomic import check_output_path
 from ..errors import UsdemoError
 from ..provenance import command_line
 
-QUICK_CASES = 4
+QUICK_CASES = 4  # at least one per relation present
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +39,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     size.add_argument("--subset", type=int, metavar="N",
                       help="run only N cases, spread over groups and styles")
     size.add_argument("--quick", action="store_true",
-                      help=f"run {QUICK_CASES} cases spread over groups and styles (for CI)")
+                      help=f"run {QUICK_CASES} cases (at least one of every relation) spread over relations, "
+                           "groups and styles (for CI)")
+    p.add_argument("--relation", action="append", type=_relation, metavar="REL",
+                   help="keep only the cases of this relation (repeatable): same, related, gesture, other")
+    p.add_argument("--split", type=_split, metavar="SPLIT",
+                   help="keep only the cases of this split: tune (where defaults are chosen) or held-out "
+                        "(where they are reported)")
     p.add_argument("--intensity", type=float, metavar="S",
                    help="apply every component at this intensity instead of the cases' own (default 1)")
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
@@ -44,6 +53,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace report files that exist")
     p.add_argument("-v", "--verbose", action="store_true", help="print each case as it runs")
     p.set_defaults(func=run)
+
+
+def _choice(kind: str, value: str, allowed) -> str:
+    if value not in allowed:
+        raise argparse.ArgumentTypeError(f"invalid {kind} {value!r} (choose from {', '.join(allowed)})")
+    return value
+
+
+# (the evaluate package is imported on use: building the parser must stay cheap)
+def _relation(value: str) -> str:
+    from ..evaluate.cases import RELATIONS
+    return _choice("relation", value, RELATIONS)
+
+
+def _split(value: str) -> str:
+    from ..evaluate.cases import SPLITS
+    return _choice("split", value, SPLITS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,10 +95,18 @@ def run(args: argparse.Namespace) -> int:
             seen[c.name] = c.source
             cases.append(c)
     if args.intensity is not None:
-        from ..emotion_transfer import check_intensity
+        from ..params import check_intensity
         s = check_intensity(args.intensity)
         cases = [dataclasses.replace(c, intensity=s) for c in cases]
-    n = QUICK_CASES if args.quick else args.subset
+    if args.relation:
+        cases = [c for c in cases if c.relation in args.relation]
+    if args.split:
+        cases = [c for c in cases if c.split == args.split]
+    if not cases:
+        raise UsdemoError(f"no case of {', '.join(args.cases)} is left after "
+                          + " and ".join(x for x in (args.relation and f"--relation {' '.join(args.relation)}",
+                                                     args.split and f"--split {args.split}") if x))
+    n = max(QUICK_CASES, len(case_mod.relations_of(cases))) if args.quick else args.subset
     if n:
         cases = case_mod.subset(cases, n)
 
