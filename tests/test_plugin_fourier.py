@@ -12,7 +12,7 @@ import usdemo
 from usdemo import rotations as rot
 from usdemo import testing
 from usdemo.cli import main
-from usdemo.component_file import load_component, save_component
+from usdemo.component.file import load_component, save_component
 from usdemo.errors import InputError, UsdemoError
 from usdemo.plugins import get_host
 
@@ -301,6 +301,7 @@ data_root = "{data_dir}"
 [[case]]
 name = "walk-run-exhausted"
 group = "walk -> run"
+relation = "other"
 style = "exhausted"
 B = "{D2.format('walk_normal_001')}"
 E = "{D2.format('walk_exhausted_001')}"

@@ -24,6 +24,7 @@ import traceback
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 from .. import parallel
@@ -138,13 +139,22 @@ def _read(inp: Input, reader: str | None, options: dict[str, Any], notes: list[s
 
 @functools.lru_cache(maxsize=32)
 def _load_component(path: str, mtime_ns: int, size: int) -> Any:
-    from ..component_file import load_component
+    from ..component.file import load_component
     return load_component(path)
 
 
 def _component(path: str) -> Any:
     st = os.stat(path)
     return _load_component(path, st.st_mtime_ns, st.st_size)
+
+
+def _check_contained(item: Item) -> None:
+    """Just before writing: no directory between the output directory and the output has
+    become a symbolic link since the plan checked (the write would go where the link points)."""
+    from ..paths import contained_output
+    parts = PurePosixPath(item.id).parts
+    root = Path(item.output).parents[len(parts) - 1]
+    contained_output(root, item.id)
 
 
 def _provenance(task: Task, item: Item, sources: list[dict[str, str]], **extra: Any) -> dict[str, Any]:
@@ -176,7 +186,7 @@ def _capturing(notes: list[str]) -> Iterator[None]:
 
 def _extract(task: Task, item: ExtractItem) -> ItemResult:
     from ..api import extract
-    from ..component_file import save_component
+    from ..component.file import save_component
     t0 = time.perf_counter()
     notes: list[str] = []
     try:
@@ -189,6 +199,7 @@ def _extract(task: Task, item: ExtractItem) -> ItemResult:
                 {"role": "neutral", "path": item.neutral.rel, "sha256": item.neutral.sha256},
                 {"role": "emotional", "path": item.emotional.rel, "sha256": item.emotional.sha256}],
                 estimator=item.estimator, params=dict(sorted(item.params.items())) or None)
+            _check_contained(item)
             save_component(comp, item.output, force=True, inputs=[item.neutral.path, item.emotional.path],
                            provenance=prov)
         return ItemResult(item.id, "done", time.perf_counter() - t0, output_sha256=sha256_file(item.output),
@@ -229,6 +240,7 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
                     opts["over"] = it.over
                     if it.read_options.get("skeleton"):
                         opts["skeleton"] = it.read_options["skeleton"]
+                _check_contained(it)
                 write_clip(clip, it.output, it.writer, force=True,
                            inputs=[it.target.path, it.component_path], **opts)
             out.append(ItemResult(it.id, "done", share + time.perf_counter() - t1,

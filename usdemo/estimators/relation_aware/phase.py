@@ -31,6 +31,11 @@ import math
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from ...clip import Clip
+from ...errors import UsdemoError
+from ...motion.gait import autocorrelation, gait_period, local_maxima
+from ...motion.heading import heading_frame_positions
+
 #: a clip holds a cycle when its period is at most this share of its length (1.5 cycles seen)
 MAX_PERIOD_SHARE = 2.0 / 3.0
 
@@ -72,20 +77,17 @@ def progress(x: np.ndarray) -> np.ndarray:
     return c / c[-1] if c[-1] > 0 else np.linspace(0.0, 1.0, len(x))
 
 
-def period_near(clip, reference_s: float, *, min_corr: float = 0.3) -> float:
+def period_near(clip: Clip, reference_s: float, *, min_corr: float = 0.3) -> float:
     """The clip's cycle period (seconds) within a factor 2 of ``reference_s``, NaN if none.
 
-    The same autocorrelation as :func:`usdemo.metrics.timing.gait_period` (root-relative joint
+    The same autocorrelation as :func:`usdemo.motion.gait.gait_period` (root-relative joint
     velocities in the heading frame), its highest peak between reference / 2 and 2 reference
     (at most 2/3 of the clip). The unconstrained search can take a multiple of the period on a
     short take (a three-cycle turn's emotional take gave 3.46 s against its neutral's 1.12 s).
     """
-    from ...metrics import common
-    from ...metrics.timing import autocorrelation, local_maxima
-
     if not (math.isfinite(reference_s) and reference_s > 0) or clip.n_frames < 5:
         return math.nan
-    rho = autocorrelation(np.diff(common.heading_frame_positions(clip), axis=0))
+    rho = autocorrelation(np.diff(heading_frame_positions(clip), axis=0))
     f = len(rho)
     lo = max(1, int(np.floor(0.5 * reference_s * clip.fps)))
     hi = min(int(np.ceil(2.0 * reference_s * clip.fps)), int(np.floor(MAX_PERIOD_SHARE * f)))
@@ -100,3 +102,32 @@ def period_near(clip, reference_s: float, *, min_corr: float = 0.3) -> float:
     den = y0 - 2 * y1 + y2
     shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
     return float((p + np.clip(shift, -0.5, 0.5)) / clip.fps)
+
+
+#: a frame holds a full cycle when its projection's radius is at least this share of the clip's median
+GATE_SHARE = 0.5
+
+
+def gate(rho: np.ndarray) -> np.ndarray:
+    """(F,) in [0, 1]: the share of a cycle each frame holds (radius against GATE_SHARE x the median)."""
+    ref = GATE_SHARE * float(np.median(rho))
+    return np.clip(rho / ref, 0.0, 1.0) if ref > 0 else np.ones_like(rho)
+
+
+def phase_of(x: np.ndarray, kind: str, plane: np.ndarray, period_frames: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """(u (F,), gate (F,)) of flattened deviations x (F, D): a cycle's phase on ``plane`` with
+    :func:`gate`, or the progress of a one-off motion (gate 1)."""
+    if kind == "cycle":
+        u, rho = cycle_phase(x, plane, period_frames)
+        return u, gate(rho)
+    return progress(x), np.ones(len(x))
+
+
+def period_of(clip: Clip) -> float:
+    """The clip's gait period (:func:`usdemo.motion.gait.gait_period`), seconds; NaN when there is
+    none or the skeleton has no legs to find it from."""
+    try:
+        return gait_period(clip)
+    except UsdemoError:
+        return math.nan

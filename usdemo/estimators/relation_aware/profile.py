@@ -64,3 +64,15 @@ def best_shift(coef: np.ndarray, reference: np.ndarray) -> float:
     val = evaluate(coef, (grid[None] + shifts[:, None]).ravel(), "cycle").reshape(SHIFTS, len(grid), -1)
     score = np.einsum("sgd,gd->s", val, ref)
     return float(shifts[int(np.argmax(score))])
+
+
+def aligned_fit(x: np.ndarray, u: np.ndarray, kind: str, harmonics: int, weights: np.ndarray,
+                reference: np.ndarray) -> np.ndarray:
+    """Profile (N, D) of deviations x (F, D) at phases u, a cycle's phase first shifted (u is
+    changed in place) so that the profile best matches B's ``reference`` (:func:`best_shift`):
+    the projection on B's plane leaves an offset where the style changes the cycle's shape."""
+    coef = fit(x, u, kind, harmonics, weights)
+    if kind == "cycle":
+        u -= best_shift(coef, reference)
+        coef = fit(x, u, kind, harmonics, weights)
+    return coef
