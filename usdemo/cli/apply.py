@@ -43,7 +43,9 @@ def run(args: argparse.Namespace) -> int:
         over_asset=args.target,
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
-                          "component": component_summary(component, path=args.component)})
+                          "component": component_summary(component, path=args.component),
+                          "applied": common.estimator_report(result)})
+    common.print_estimator_report(common.estimator_report(result))
     print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
           f"({component.estimator}, intensity {intensity:g})")
     return 0

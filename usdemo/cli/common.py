@@ -234,3 +234,20 @@ def read_clip_input(args: argparse.Namespace, path: str | os.PathLike, role: str
 
 def estimator_record(component: EmotionComponent) -> dict[str, str]:
     return {"name": component.estimator, "version": component.estimator_version}
+
+
+def estimator_report(result: Any) -> dict | None:
+    """What the estimator measured while applying (``metadata["estimator_report"]`` of its output:
+    the relation-aware estimator's relation and weights), or None."""
+    rep = result.metadata.get("estimator_report") if hasattr(result, "metadata") else None
+    return dict(rep) if isinstance(rep, dict) else None
+
+
+def print_estimator_report(report: dict | None) -> None:
+    """One line per report: the relation of the neutral clip's action to the target's and the weights."""
+    if not report:
+        return
+    if "relation" in report:
+        w = ", ".join(f"{k} {v:.2f}" for k, v in report.get("weights", {}).items())
+        print(f"{report.get('estimator', 'estimator')}: relation {report['relation']:.2f} "
+              f"({report.get('label', '')}, distance {report.get('distance', float('nan')):.2f}); weights {w}")

@@ -71,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
             inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
             over_asset=args.target,
             provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
-                              "intensity": intensity, "component": summary})
+                              "intensity": intensity, "component": summary,
+                              "applied": common.estimator_report(result)})
+    common.print_estimator_report(common.estimator_report(result))
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
     print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "

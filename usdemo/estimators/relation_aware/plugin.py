@@ -7,7 +7,7 @@ shrunk toward posture-amplitude's cautious defaults for an unrelated one. The al
 :mod:`.component` (estimate) and :mod:`.synthesis` (apply); docs/method.md, "Beyond the paper:
 relation-aware", has the measurements behind each default.
 
-The output's ``metadata["relation_aware"]`` holds the measured relation, its label, the distance
+The output's ``metadata["estimator_report"]`` holds the measured relation, its label, the distance
 it came from and the weights used; ``usdemo transfer`` / ``apply`` print it and record it in the
 provenance. E = B gives T bit for bit; intensity 0 returns T.
 """
@@ -30,7 +30,7 @@ NAME = "relation-aware"
 VERSION = "1"
 MIN_FRAMES = 3
 #: the key of the output clip's metadata that reports the relation and the weights
-REPORT_KEY = "relation_aware"
+REPORT_KEY = "estimator_report"
 
 PARAMS: dict[str, Param] = {
     "d_half": Param(0.7, "style distance d(B, T) at which the relation is 0.5", minimum=0.0, above=True),

@@ -116,7 +116,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         if pf.pelvis >= 0 and p["foot_ik"]:
             rotations = rot.make_continuous(
                 footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
-    report = {"relation": round(rel, 6), "label": relation.label(rel), "distance": round(dist, 6),
+    report = {"estimator": "relation-aware", "relation": round(rel, 6), "label": relation.label(rel), "distance": round(dist, 6),
               "weights": {k_: round(v, 6) for k_, v in w.items()}, "intensity": s,
               "phase": component.extra.get("phase_kind"),
               "frames": {"target": target.n_frames, "output": src.n_frames}}
