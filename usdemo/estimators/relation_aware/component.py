@@ -10,7 +10,8 @@ the pelvis heading-free), split into swing and twist (:mod:`.tangent`):
   phase_plane (J, 2, 3)   B's cycle plane (:mod:`.phase`), to put E and any target on B's phase
   profile_neutral,        S_B, S_E (J, N, 3): the swing deviations as functions of that phase
   profile_emotional       (:mod:`.profile`; a cycle's harmonics, or a one-off's cosine terms)
-  bone_axis (J, 3)        the twist axes; trunk (J,) 1 for the pelvis up to the head (the lean)
+  bone_axis (J, 3)        the twist axes; reference (J, 4) the rotations swings are measured from;
+                          trunk (J,) 1 for the pelvis up to the head (the lean)
   relation_*              B's action signature (:mod:`.relation`)
   frame_ratio             P_E / P_B of the cycle periods (E's searched within a factor 2 of B's),
                           else of motion-energy durations
@@ -52,8 +53,9 @@ def estimate_component(neutral: Clip, emotional: Clip, p: Mapping[str, Any], nam
     fb, fe = frames.posture_frames(neutral), frames.posture_frames(emotional)
     keep = fb.above | fe.above  # the pelvis's ancestors (static roots): not posture
     axes = tangent.bone_axes(neutral)
-    sw_b, a_b = tangent.swing_twist(fb.q, axes)
-    sw_e, a_e = tangent.swing_twist(fe.q, axes)
+    ref = rot.mean_rotation(fb.q, axis=0)
+    sw_b, a_b = tangent.swing_twist(fb.q, axes, ref)
+    sw_e, a_e = tangent.swing_twist(fe.q, axes, ref)
     m_b, d_b = tangent.split(sw_b)
     m_e, d_e = tangent.split(sw_e)
     d_twist = tangent.wrap(tangent.mean_twist(a_e) - tangent.mean_twist(a_b))
@@ -97,7 +99,7 @@ def estimate_component(neutral: Clip, emotional: Clip, p: Mapping[str, Any], nam
                 "phase_plane": plane.reshape(2, j, 3).transpose(1, 0, 2),
                 "profile_neutral": s_b.reshape(-1, j, 3).transpose(1, 0, 2),
                 "profile_emotional": s_e.reshape(-1, j, 3).transpose(1, 0, 2),
-                "bone_axis": axes, "trunk": trunk(neutral), **relation.signature(neutral)},
+                "bone_axis": axes, "reference": ref, "trunk": trunk(neutral), **relation.signature(neutral)},
         frame_ratio=ratio, params=dict(p), fallbacks=fallbacks,
         extra={"timing_from": how, "phase_kind": kind,
                "period_neutral_s": period_b if cyclic else None,

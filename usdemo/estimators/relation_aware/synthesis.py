@@ -4,7 +4,7 @@
     T' = T resampled to round(ratio^(s w_timing) n_T) frames (same fps)
     per joint, on T''s swing (:mod:`.tangent`; M_T' its mean, e_f its deviations, a_f its twist):
       e_O,f = K^a e_f + s w_shape g_f (S_E(u_f) - K^a S_B(u_f))          a = s w_amplitude
-      O_f   = exp(e_O,f) P^(s w_P) M_T'  twist(a_f + s w_P dtwist)        w_P = w_lean on the trunk, else w_posture
+      O_f   = R exp(e_O,f) P^(s w_P) M_T'  twist(a_f + s w_P dtwist)        w_P = w_lean on the trunk, else w_posture
     then the root's path is corrected so that planted feet do not slide, and a two-bone leg IK holds
     what is left (posture-amplitude's footlock and footik).
 
@@ -94,7 +94,8 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
     rotations, translations = src.rotations, src.translations
     if np.any(active):
         axes = component.value("bone_axis")[cidx]
-        sw, a_t = tangent.swing_twist(pf.q[:, idx], axes)
+        ref = component.value("reference")[cidx]
+        sw, a_t = tangent.swing_twist(pf.q[:, idx], axes, ref)
         m_t, e_t = tangent.split(sw)
         e_o = np.einsum("jik,fjk->fji", k, e_t)
         if np.any(joint_shape):
@@ -104,7 +105,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
             delta = (s_e - np.einsum("jik,jnk->jni", k, s_b)).transpose(1, 0, 2).reshape(s_b.shape[1], -1)
             e_o += (shape * g[:, None] * profile.evaluate(delta, u, kind)).reshape(e_o.shape)
         q = np.array(pf.q)
-        q[:, idx] = rot.compose_unit(tangent.rebuild(e_o, rot.compose_unit(offset, m_t)),
+        q[:, idx] = rot.compose_unit(rot.compose_unit(ref[None], tangent.rebuild(e_o, rot.compose_unit(offset, m_t))),
                                      tangent.twist(a_t + twist_off, axes))
         rebuilt = np.zeros(src.n_joints, dtype=bool)
         rebuilt[idx[active]] = True

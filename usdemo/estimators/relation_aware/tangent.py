@@ -14,10 +14,15 @@ motion) would make the hinge wobble off its plane.
 
 Twist and swing. The statistics are taken on the SWING only: each rotation is split exactly as
 
-    q_f = s_f t_f      t_f = rotation by a_f about the bone axis o (the joint's own frame)
+    q_f = R s_f t_f    t_f = rotation by a_f about the bone axis o (the joint's own frame)
+
+R, the reference, is B's mean rotation of the joint, the same for B, E and every target, so that
+a hinge's axis is one axis in all of them, and s_f stays far from the half turn at which the
+split is singular (a Bandai hip is turned about 180 degrees from its parent: split from the
+identity, its twist flipped by pi between frames).
 
 (o: the joint-vector direction of :func:`usdemo.motion.directions.bone_directions`, for joints
-with children; a leaf has no twist). The bone points along q_f o = s_f o: the twist does not move it. Kept inside the
+with children; a leaf has no twist). The bone points along q_f o = R s_f o: the twist does not move it. Kept inside the
 deviations, T's twist would turn the bone as soon as the swing changes under it (a rotation
 about the MEAN bone direction moves a bone that is elsewhere), so an elbow that is a hinge in
 T, E and G wobbles off its plane in O. The estimator changes the swing and T's twist angle gets
@@ -53,9 +58,11 @@ def rebuild(e: np.ndarray, m: np.ndarray) -> np.ndarray:
     return rot.normalize(rot.compose_unit(rot.exp(e), m[None]))
 
 
-def swing_twist(q: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def swing_twist(q: np.ndarray, axes: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(s (F, J, 4) swings, a (F, J) twist angles, rad, continuous over frames) of rotations q
-    (F, J, 4) about bone axes (J, 3) (0: no twist)."""
+    (F, J, 4) about bone axes (J, 3) (0: no twist), measured from ``reference`` (J, 4):
+    q_f = reference s_f twist(a_f)."""
+    q = rot.compose_unit(rot.inverse(reference)[None], q)
     c = np.sum(q[..., :3] * axes, axis=-1)
     a = np.unwrap(2.0 * np.arctan2(c, q[..., 3]), axis=0)
     return rot.normalize(rot.compose_unit(q, twist(-a, axes))), a
