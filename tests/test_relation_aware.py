@@ -94,7 +94,7 @@ def test_cycle_phase_of_a_sinusoid_and_the_shift_back():
     plane = phase.cycle_plane(x, period)
     u, rho = phase.cycle_phase(x, plane, period)
     assert np.all(np.diff(u) >= 0)
-    assert (u[-1] - u[0]) == pytest.approx(len(f) / period - 1, abs=0.6)
+    assert (u[-1] - u[0]) == pytest.approx((len(f) - 1) / period, abs=0.2)
     assert np.median(np.diff(u)) == pytest.approx(1 / period, rel=0.05)
     # a copy a quarter cycle late is found a quarter cycle off by the profile shift
     coef = profile.fit(x, u, "cycle", 3)

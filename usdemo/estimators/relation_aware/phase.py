@@ -55,9 +55,10 @@ def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
     """(2, D) the principal plane of B's low-passed deviations x (F, D), oriented so that the
     phase it gives B increases."""
     y = lowpass(x, period_frames)
-    w, v = np.linalg.eigh(y.T @ y)
+    w, v = np.linalg.eigh(np.einsum("fi,fj->ij", y, y))
     plane = v[:, [-1, -2]].T.copy()
-    u = np.unwrap(np.arctan2(y @ plane[1], y @ plane[0]))
+    p = np.einsum("fd,kd->fk", y, plane)
+    u = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
     if u[-1] < u[0]:
         plane[1] = -plane[1]
     return plane
@@ -65,7 +66,7 @@ def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
 
 def cycle_phase(x: np.ndarray, plane: np.ndarray, period_frames: float) -> tuple[np.ndarray, np.ndarray]:
     """(u (F,) cycles, non-decreasing; rho (F,) radius of the projection) of deviations x (F, D)."""
-    y = lowpass(x, period_frames) @ plane.T
+    y = np.einsum("fd,kd->fk", lowpass(x, period_frames), plane)
     u = np.unwrap(np.arctan2(y[:, 1], y[:, 0])) / (2 * np.pi)
     return np.maximum.accumulate(u), np.hypot(y[:, 0], y[:, 1])
 

@@ -5,8 +5,9 @@ For deviations d_f (F, D) at phases u_f (:mod:`.phase`), the profile is S(u) = P
     cycle:     Phi(u) = [1, cos 2 pi u, sin 2 pi u, ..., cos 2 pi H u, sin 2 pi H u]   (Unuma's series)
     progress:  Phi(u) = [1, cos pi u, cos 2 pi u, ..., cos H pi u]                   (a cosine basis on [0, 1])
 
-c (N, D) = argmin sum_f w_f |Phi(u_f) c - d_f|^2, one weighted least-squares solve for every joint
-and axis (w_f: how much of the cycle frame f holds). The constant term is fitted (so that it does
+c (N, D) = argmin sum_f w_f |Phi(u_f) c - d_f|^2, one weighted least-squares solve (normal
+equations) for every joint and axis. Products are einsum loops, not BLAS calls: these are small
+(N <= 13) and BLAS's thread pool, woken for each, took 0.2 s per call on a loaded 2-core machine (w_f: how much of the cycle frame f holds). The constant term is fitted (so that it does
 not bias the others) and dropped from differences of profiles: the change of mean posture is the
 component's posture offset, not part of the profile.
 """
@@ -31,11 +32,13 @@ def fit(d: np.ndarray, u: np.ndarray, kind: str, harmonics: int, weights: np.nda
         ) -> np.ndarray:
     """(N, D) coefficients of the profile of deviations d (F, D) at phases u (F,)."""
     phi = basis(u, kind, harmonics)
-    if weights is not None:
-        sw = np.sqrt(np.maximum(weights, 0.0))[:, None]
-        phi, d = phi * sw, d * sw
-    coef, *_ = np.linalg.lstsq(phi, d, rcond=None)
-    return coef
+    wphi = phi if weights is None else phi * np.maximum(weights, 0.0)[:, None]
+    # the normal equations: an (N, N) solve instead of an SVD of the (F, N) basis per call (N <= 13);
+    # a ridge of 1e-9 of the mean diagonal keeps a basis the phases do not cover solvable (its
+    # coefficients come out 0)
+    a = np.einsum("fn,fm->nm", wphi, phi)
+    a[np.diag_indices_from(a)] += 1e-9 * max(float(np.trace(a)) / len(a), 1e-300)
+    return np.linalg.solve(a, np.einsum("fn,fd->nd", wphi, d))
 
 
 def evaluate(coef: np.ndarray, u: np.ndarray, kind: str) -> np.ndarray:
@@ -43,7 +46,7 @@ def evaluate(coef: np.ndarray, u: np.ndarray, kind: str) -> np.ndarray:
     n = coef.shape[0]
     harmonics = (n - 1) // 2 if kind == "cycle" else n - 1
     phi = basis(u, kind, harmonics)
-    return phi[:, 1:] @ coef[1:]
+    return np.einsum("fn,nd->fd", phi[:, 1:], coef[1:])
 
 
 #: phase shifts tried by :func:`best_shift`, cycles
