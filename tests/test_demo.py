@@ -77,11 +77,12 @@ def test_demo_into_a_file_or_below_one_is_one_line_error(tmp_path, capsys):
     """It was 'cannot write: [Errno 17] File exists' (or Errno 20) from the first sample write."""
     afile = tmp_path / "afile"
     afile.write_text("x")
-    for out in (afile, afile / "sub"):
-        assert main(["demo", "-o", str(out)]) == 1
-        err = capsys.readouterr().err
-        assert err.startswith(f"usdemo: error: output {out / 'neutral_walk.usda'}: ") and \
-            err.endswith(f"{afile} is a file, not a directory\n") and len(err.splitlines()) == 1, err
+    assert main(["demo", "-o", str(afile)]) == 1
+    err = capsys.readouterr().err
+    assert err == f"usdemo: error: output {afile} exists and is not a directory\n", err
+    assert main(["demo", "-o", str(afile / "sub")]) == 1
+    err = capsys.readouterr().err
+    assert err == f"usdemo: error: {afile / 'sub'}: {afile} is a file, not a directory\n", err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"] and afile.read_text() == "x"
 
 

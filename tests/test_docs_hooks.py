@@ -97,7 +97,7 @@ def test_the_first_party_plugins_follow_the_documented_shape():
         assert (ROOT / "plugins" / folder / "README.md").is_file()
         # public API only: the first-party plugins are templates
         allowed = {"usdemo", "usdemo.records", "usdemo.emotion", "usdemo.rotations", "usdemo.clip",
-                   "usdemo.errors", "usdemo.bvh"}
+                   "usdemo.errors", "usdemo.bvh", "usdemo.placement"}
         package = ROOT / "plugins" / folder / meta["tool"]["setuptools"]["packages"][0]
         for src in package.glob("*.py"):
             for mod in re.findall(r"^\s*(?:from|import) (usdemo[\w.]*)", src.read_text(), re.M):

@@ -271,7 +271,7 @@ def test_a_report_dir_below_a_file_is_refused_before_running(tmp_path, synth, ca
     # it ran every case, then failed to write with a NotADirectoryError traceback
     f = _case_file(tmp_path / "c.toml", synth, n=1)
     assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(f / "rep")]) == 1
-    assert capsys.readouterr().err.startswith(f"usdemo: error: output {f / 'rep'}: {f} exists and is not a directory")
+    assert capsys.readouterr().err == f"usdemo: error: {f / 'rep'}: {f} is a file, not a directory\n"
 
 
 def test_plot_file_names_never_collide():

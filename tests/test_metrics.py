@@ -317,7 +317,7 @@ def test_world_positions_follow_the_usd_skeleton_placement():
     plain = Clip(skel, t, q, fps=24, meters_per_unit=1.0)
     # row-vector matrix: rotate -90 deg about X (z -> y), scale 2, move up by 5
     m = np.array([[2, 0, 0, 0], [0, 0, -2, 0], [0, 2, 0, 0], [0, 5, 0, 1.0]])
-    placed = plain.replace(metadata={"usd_skeleton_to_world": m.tolist()})
+    placed = plain.replace(placement=m)
     np.testing.assert_allclose(world_m(plain)[0][0, 1], [0, 0, 1])
     np.testing.assert_allclose(world_m(placed)[0][0, 1], [0, 7, 0], atol=1e-12)
     np.testing.assert_allclose(world_m(placed)[0][0, 0], [0, 5, 0], atol=1e-12)

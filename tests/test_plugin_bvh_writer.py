@@ -269,7 +269,7 @@ def test_usdskel_to_bvh_keeps_the_world_motion(name, data_file, tmp_path):
     out, b = _round_trip(a, tmp_path)
     assert b.meters_per_unit == 0.01 and b.up_axis == "Y"
     order = [a.joints.index(n) for n in b.joints]
-    pa, _ = a.world()
+    pa, _ = a.placed_world()  # the Skeleton's world transform is baked into the roots
     pa = pa * a.meters_per_unit
     if a.up_axis == "Z":
         pa = rot.rotate(rot.from_euler("XYZ", np.array([-90.0, 0.0, 0.0])), pa)

@@ -76,9 +76,20 @@ def assert_matches_usdskel(clip, path):
     assert len(grid) == clip.n_frames
     anim_joints, comps, mats = usdskel_answers(path, clip.metadata["usd_skeleton"], grid)
     index = {p: i for i, p in enumerate(clip.skeleton.joint_paths)}
+    baked = clip.metadata["usd_placement"] == "baked into the root joints"
+    if baked:
+        # an animated Skeleton transform is in the roots' rotations and translations and its
+        # scale in every translation (test_placement_timeline checks the world positions); the
+        # other joints' rotations are UsdSkel's as they are
+        roots = {clip.skeleton.joint_paths[j] for j in np.flatnonzero(clip.skeleton.parents < 0)}
+        index = {p: i for p, i in index.items() if p not in roots}
     cols = [index[j] for j in anim_joints if j in index]
     keep = [k for k, j in enumerate(anim_joints) if j in index]
     tr, r, s = (np.stack([c[i] for c in comps])[:, keep] for i in range(3))
+    if baked:
+        dots = np.abs(np.sum(clip.rotations[:, cols] * r / np.linalg.norm(r, axis=-1, keepdims=True), axis=-1))
+        np.testing.assert_allclose(dots, 1.0, atol=1e-6)
+        return
     np.testing.assert_allclose(clip.translations[:, cols], tr, atol=1e-6, rtol=1e-6)
     dots = np.abs(np.sum(clip.rotations[:, cols] * r / np.linalg.norm(r, axis=-1, keepdims=True), axis=-1))
     np.testing.assert_allclose(dots, 1.0, atol=1e-6)
@@ -141,7 +152,9 @@ def test_brainstem_timing_is_decided_and_reported(data_file):
     assert t["rates_disagree"] and t["fractional_time_codes"]
     assert t["grid"] == "authored" and clip.n_frames == t["authored_times"] == 1309
     assert clip.fps == 37.5  # 0.98667 time codes per sample at 37 time codes per second
-    assert any("disagree" in w for w in warnings_seen)
+    # one sentence: what the viewer does with the numbers, and what usdemo keeps
+    assert any("so a viewer plays it at 0.649x speed; usdemo keeps the motion's own timing: 1309 frames "
+               "at 37.5 fps" in w for w in warnings_seen), warnings_seen
     assert clip.meters_per_unit == 1.0 and clip.up_axis == "Y"
 
 
@@ -182,7 +195,10 @@ def test_sparse_animation_fills_joints_from_rest(data_file):
 
 
 def test_z_up_human_keeps_axis_and_names(data_file):
-    clip = read_usdskel(data_file(f"{USDSKEL}/openusd/usdImaging__usdImagingGL__testUsdImagingGLSkeleton__skeleton.usda"))
+    seen: list[str] = []
+    clip = read_usdskel(data_file(f"{USDSKEL}/openusd/usdImaging__usdImagingGL__testUsdImagingGLSkeleton__skeleton.usda"),
+                        {"warn": seen.append})
+    assert seen == ["the Skeleton </SkelChar/Skeleton>'s world transform is animated; it is baked into the root joints"]
     assert clip.up_axis == "Z" and clip.n_joints == 66
     assert len(set(clip.joints)) == 66
     assert all(p.rsplit("/", 1)[-1] == n or "/" in p for n, p in zip(clip.joints, clip.skeleton.joint_paths))

@@ -19,11 +19,11 @@ def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any
     skeleton, warn) and any the reader documents.
     """
     p = Path(path)
-    spec = get_host().by_extension("reader", p, reader)
     if not p.exists():
         raise InputError("no such file", path=p)
-    if p.is_dir():
+    if p.is_dir():  # before the reader is chosen: a directory has no file type to name
         raise InputError("is a directory, expected a file", path=p)
+    spec = get_host().by_extension("reader", p, reader)
     try:
         return spec.read(p, options)
     except UsdemoError as exc:

@@ -9,7 +9,12 @@ Conventions, stated once for the whole package:
 - Transforms are joint-local: a joint's world transform is its parent's world transform
   times ``T(translation) R(rotation) S(scale)``; a point p of the joint's space maps to
   ``parent_world(t + R (s * p))``.
-- ``fps`` is frames (time codes) per second; frame ``f`` is at time ``f / fps`` seconds.
+- ``fps`` is frames per second. Frame ``f`` is at time code ``start_time_code + f *
+  time_codes_per_second / fps`` (one time code per frame unless the source's timeline says
+  otherwise), i.e. at ``start_time_code / time_codes_per_second + f / fps`` seconds.
+- Placement: joint transforms are in the skeleton's space; ``placement`` (a 4x4 row-vector
+  matrix, USD's convention ``p_world = p M[:3, :3] + M[3, :3]``) puts that space in the
+  stage's world (a UsdSkel Skeleton's local-to-world transform), ``None`` for the identity.
 No Euler angles live here: they never leave the BVH reader.
 """
 from __future__ import annotations
@@ -199,6 +204,13 @@ class Clip:
     meters_per_unit: size of the clip unit in metres (0.01 = cm).
     up_axis: "Y" or "Z".
     source: provenance of the data.
+    placement: optional (4, 4) skeleton-to-world matrix (row-vector, clip units), constant
+      over the clip; ``None`` is the identity. Writers author it (USD: on the SkelRoot) or
+      bake it into the root joints (BVH: :func:`usdemo.placement.bake_placement`).
+    start_time_code: the time code of frame 0 (a USD source's first sample, on its frame grid).
+    time_codes_per_second: the timeline's time codes per second; ``None`` means ``fps`` (one
+      time code per frame). A USD source whose samples are not one time code apart keeps its
+      own rate here, so its time codes survive a conversion.
     metadata: reader-specific extras (e.g. ``"bvh_channels"``, ``"original_names"``); plain
       JSON-able values only, so that writers and the component file can record them.
     """
@@ -212,6 +224,9 @@ class Clip:
     up_axis: str = "Y"
     source: ClipSource = field(default_factory=ClipSource)
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    placement: np.ndarray | None = None
+    start_time_code: float = 0.0
+    time_codes_per_second: float | None = None
 
     def __post_init__(self) -> None:
         j = self.skeleton.n_joints
@@ -237,6 +252,20 @@ class Clip:
         object.__setattr__(self, "fps", float(self.fps))
         object.__setattr__(self, "meters_per_unit", float(self.meters_per_unit))
         object.__setattr__(self, "metadata", dict(self.metadata))
+        if self.placement is not None:
+            m = _frozen_array(self.placement, np.float64, (4, 4), "placement")
+            if not np.allclose(m[:, 3], (0.0, 0.0, 0.0, 1.0), rtol=0, atol=1e-9):
+                raise UsdemoError("placement must be an affine 4x4 matrix (last column 0, 0, 0, 1)")
+            object.__setattr__(self, "placement", None if np.array_equal(m, np.eye(4)) else m)
+        start = float(self.start_time_code)
+        if not math.isfinite(start):
+            raise UsdemoError(f"start_time_code must be finite, got {self.start_time_code!r}")
+        object.__setattr__(self, "start_time_code", start)
+        if self.time_codes_per_second is not None:
+            tcps = float(self.time_codes_per_second)
+            if not (math.isfinite(tcps) and tcps > 0):
+                raise UsdemoError(f"time_codes_per_second must be positive, got {self.time_codes_per_second!r}")
+            object.__setattr__(self, "time_codes_per_second", tcps)
 
     # -- sizes ---------------------------------------------------------------------------
     @property
@@ -256,6 +285,15 @@ class Clip:
         """Seconds from the first to the last frame."""
         return (self.n_frames - 1) / self.fps
 
+    @property
+    def timeline_rate(self) -> float:
+        """Time codes per second of the clip's timeline (``time_codes_per_second`` or ``fps``)."""
+        return self.fps if self.time_codes_per_second is None else self.time_codes_per_second
+
+    def time_codes(self) -> np.ndarray:
+        """(F,) time code of each frame: ``start_time_code + f * timeline_rate / fps``."""
+        return self.start_time_code + np.arange(self.n_frames, dtype=np.float64) * (self.timeline_rate / self.fps)
+
     # -- derived -------------------------------------------------------------------------
     def scales_or_ones(self) -> np.ndarray:
         """(F, J, 3) scales, ones where none are stored."""
@@ -273,6 +311,15 @@ class Clip:
         from .kinematics import forward_kinematics
         return forward_kinematics(self.skeleton.parents, self.translations, self.rotations,
                                   self.scales)
+
+    def placed_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (F, J, 3) and rotations (F, J, 4) in the stage's world: :meth:`world`
+        put there by ``placement`` (rotations take its rotation part, scale and shear removed)."""
+        pos, q = self.world()
+        if self.placement is None:
+            return pos, q
+        from .placement import place
+        return place(pos, q, self.placement)
 
     def replace(self, **changes: Any) -> "Clip":
         """A copy with fields replaced (validated again)."""

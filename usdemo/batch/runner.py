@@ -30,6 +30,7 @@ from typing import Any, TextIO
 
 from ..atomic import check_output_path
 from ..errors import OutputError
+from ..output_paths import output_file
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
 from .manifest import Manifests, stale_temporaries_of
@@ -48,6 +49,7 @@ class BatchOptions:
     force: bool = False
     dry_run: bool = False
     report: str | None = None
+    mkdir: bool = False              # --report's missing directories are created
     stream: TextIO | None = None     # progress and messages (default stderr)
     tty: bool | None = None          # force the bar on/off (default: stream.isatty())
 
@@ -279,7 +281,7 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
     plan = build_plan(job)
     manifests = Manifests(plan.items)
     if opts.report:
-        _check_report_path(Path(opts.report), plan, manifests)
+        _check_report_path(Path(opts.report), plan, manifests, opts.mkdir)
     outcomes: dict[str, Outcome] = {}
     to_run: list[Item] = []
     for it in plan.items:
@@ -337,7 +339,7 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
     return _finish(plan, opts, list(outcomes.values()), t0, ex_name, workers, interrupted)
 
 
-def _check_report_path(path: Path, plan: Plan, manifests: Manifests) -> None:
+def _check_report_path(path: Path, plan: Plan, manifests: Manifests, mkdir: bool = False) -> None:
     """Refuse, before any work, a ``--report`` path that the end of the run could not or must not
     write: the job file, an input, an output or a manifest of the job, or a path below a file."""
     taken = [plan.job.path, *(i.path for it in plan.items for i in it.inputs),
@@ -349,9 +351,10 @@ def _check_report_path(path: Path, plan: Plan, manifests: Manifests) -> None:
     except OutputError:
         raise OutputError(f"--report {path} is a file of the job (its job file, an input, an output or a "
                           "manifest); choose another path") from None
-    parent = next((p for p in path.absolute().parents if p.exists()), None)
-    if parent is not None and not parent.is_dir():
-        raise OutputError(f"--report {path}: {parent} is a file, not a directory")
+    try:
+        output_file(path, force=True, mkdir=mkdir)  # a missing or unwritable directory
+    except OutputError as exc:
+        raise OutputError(f"--report {exc.message}", path=exc.path) from None
 
 
 def _finish(plan: Plan, opts: BatchOptions, outcomes: list[Outcome], t0: float, executor: str,

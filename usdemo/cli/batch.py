@@ -40,6 +40,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="redo every item, even those up to date, and replace existing outputs")
     p.add_argument("--dry-run", "-n", action="store_true", help="print what would be done and stop")
     p.add_argument("--report", metavar="FILE", help="write a JSON report of every item to FILE")
+    p.add_argument("--mkdir", action="store_true",
+                   help="create --report's missing parent directories (without it they must exist)")
     p.add_argument("--no-progress-bar", action="store_true",
                    help="plain progress lines even on a terminal")
     p.set_defaults(func=run)
@@ -51,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         from ..errors import UsdemoError
         raise UsdemoError("--scheduler needs --executor dask")
     opts = BatchOptions(executor=args.executor, workers=args.workers, scheduler=args.scheduler,
-                        force=args.force, dry_run=args.dry_run, report=args.report,
+                        force=args.force, dry_run=args.dry_run, report=args.report, mkdir=args.mkdir,
                         tty=False if args.no_progress_bar else None)
     result = run_batch(args.job, opts)
     if not args.dry_run:

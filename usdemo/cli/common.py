@@ -20,6 +20,7 @@ Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them a
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Iterable, Sequence
@@ -27,11 +28,11 @@ from pathlib import Path
 from typing import Any
 
 from .. import api
-from ..atomic import check_output_path
 from ..clip import Clip
 from ..errors import UsdemoError
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
+from .. import output_paths as paths
 
 UNITS = tuple(METERS_PER_UNIT)
 
@@ -68,6 +69,11 @@ def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: 
     g.add_argument("--writer", metavar="NAME",
                    help="writer to use instead of the one for the output's extension")
     g.add_argument("--force", action="store_true", help="replace the output if it exists")
+    paths.add_mkdir_option(g)
+    g.add_argument("--start-frame", metavar="N", type=float, default=None,
+                   help="time code of the output's first frame (default: the source's own, e.g. "
+                        "1001 stays 1001; 0 for BVH sources, which have no time codes); BVH outputs "
+                        "have no time codes and ignore it")
     if over:
         g.add_argument("--over", action="store_true",
                        help="write an override layer that sublayers the input USD asset and authors "
@@ -97,19 +103,23 @@ def check_output(args: argparse.Namespace, output: str | os.PathLike | None = No
                  inputs: Iterable[str | os.PathLike] = (),
                  over_asset: str | os.PathLike | None = None) -> Path:
     """Refuse the output early (equal to an input; exists without --force; no writer for it;
-    --over with a non-USD writer or a non-USD ``over_asset``), before any input is read.
-    Returns the output path."""
+    --over with a non-USD writer or a non-USD ``over_asset``; a missing or unwritable directory:
+    :func:`usdemo.output_paths.output_file`), before any input is read. Returns the output path."""
     out = Path(output if output is not None else args.output)
     from ..plugins import get_host
     spec = get_host().by_extension("writer", out, getattr(args, "writer", None))
     _check_over(args, spec.name, over_asset)
-    return check_output_path(out, inputs=inputs, force=getattr(args, "force", False))
+    return paths.output_file(out, inputs=inputs, force=getattr(args, "force", False),
+                             mkdir=getattr(args, "mkdir", False))
 
 
 def _check_over(args: argparse.Namespace, writer: str, asset: str | os.PathLike | None) -> None:
     """--over needs the USD writer (chosen by name or by the output's extension) and a USD asset."""
     if not getattr(args, "over", False):
         return
+    if getattr(args, "start_frame", None) is not None:
+        raise UsdemoError("--start-frame cannot be used with --over: an override layer plays on the "
+                          "asset's own time codes")
     if writer != "usdskel":
         raise UsdemoError(f"--over writes a USD override layer (.usda, .usdc, .usd); the output's writer "
                           f"is {writer!r}")
@@ -147,6 +157,11 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
     ``options`` go to the writer as they are.
     """
     out = Path(output if output is not None else args.output)
+    start = getattr(args, "start_frame", None)
+    if start is not None:
+        if not math.isfinite(start):
+            raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
+        clip = clip.replace(start_time_code=start)
     opts: dict[str, Any] = {"warn": warn, **options}
     opts["provenance"] = provenance(args, inputs, clips=[clip, *source_clips], **(provenance_extra or {}))
     if getattr(args, "over", False):

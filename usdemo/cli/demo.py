@@ -10,10 +10,11 @@ import argparse
 from pathlib import Path
 
 from .. import api, samples
-from ..atomic import check_output_path, sha256_file
+from ..atomic import sha256_file
 from ..clip import ClipSource
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
 from ..provenance import make_provenance
+from .. import output_paths as paths_module
 from .extract import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
 
@@ -32,6 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write into")
     p.add_argument("--force", action="store_true",
                    help="replace files of those five names in DIR, whoever wrote them")
+    paths_module.add_mkdir_option(p)
     add_intensity_option(p)
     add_estimator_options(p, joint_map=False)
     p.set_defaults(func=run)
@@ -42,10 +44,11 @@ def run(args: argparse.Namespace) -> int:
     paths = {name: out_dir / f for name, f in SAMPLE_FILES.items()}
     comp_path = out_dir / COMPONENT_FILE
     result_path = out_dir / RESULT_FILE
-    # refuse before writing anything (check_output_path: also a DIR that is a file or below one)
+    # refuse before writing anything (also a DIR that is a file or below one, or unwritable)
+    paths_module.output_dir(out_dir, mkdir=args.mkdir)
     for p in (*paths.values(), result_path):
-        check_output_path(p, force=args.force)
-    check_component_output(comp_path, force=args.force)
+        paths_module.output_file(p, force=args.force, mkdir=True)  # DIR itself is what -o names
+    check_component_output(comp_path, force=args.force, mkdir=True)
     intensity = intensity_of(args)
     params = params_of(args)
     estimator = args.estimator or DEFAULT_ESTIMATOR

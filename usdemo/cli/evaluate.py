@@ -11,11 +11,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from pathlib import Path
 
-from ..atomic import check_output_path
 from ..errors import UsdemoError
 from ..provenance import command_line
+from .. import output_paths as paths
 
 QUICK_CASES = 4
 
@@ -42,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
     p.add_argument("--no-dtw", action="store_true", help="skip the DTW alignment errors")
     p.add_argument("--force", action="store_true", help="replace report files that exist")
+    paths.add_mkdir_option(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print each case as it runs")
     p.set_defaults(func=run)
 
@@ -50,12 +50,9 @@ def run(args: argparse.Namespace) -> int:
     from ..evaluate import cases as case_mod
     from ..evaluate import report, runner
 
-    out = Path(args.output)
-    above = next((p for p in (out, *out.absolute().parents) if p.exists()), None)
-    if above is not None and not above.is_dir():  # refuse now, not after the (long) run
-        raise UsdemoError(f"output {out}: {above} exists and is not a directory")
-    for name in report.REPORT_FILES:  # refuse before the (long) run
-        check_output_path(out / name, force=args.force)
+    out = paths.output_dir(args.output, mkdir=args.mkdir)  # refuse now, not after the (long) run
+    for name in report.REPORT_FILES:
+        paths.output_file(out / name, force=args.force, mkdir=True)  # DIR itself is what -o names
     if not args.no_plots and (out / "plots").exists() and not args.force:
         raise UsdemoError(f"output {out / 'plots'} exists; pass --force to replace its plots")
     if args.subset is not None and args.subset < 1:

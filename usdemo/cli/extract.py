@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from .. import api
-from ..atomic import check_output_path
 from ..clip import Clip
 from ..component_file import USD_SUFFIXES, check_component_name, is_component_file
 from ..emotion import EmotionComponent
@@ -21,6 +20,7 @@ from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity, check_params,
 from ..errors import InputError, OutputError
 from ..joint_map import JointMap, load_joint_map
 from ..provenance import make_provenance
+from .. import output_paths as paths
 from . import common
 from .inspect import Inspector
 
@@ -64,9 +64,11 @@ def intensity_of(args: argparse.Namespace) -> float:
 
 
 def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
-                           force: bool = False) -> Path:
-    """Refuse a component output early: not a USD suffix, equal to an input, or exists without --force."""
-    return check_output_path(check_component_name(path), inputs=inputs, force=force)
+                           force: bool = False, mkdir: bool = False) -> Path:
+    """Refuse a component output early: not a USD suffix, or any of
+    :func:`usdemo.output_paths.output_file`'s refusals (an input, exists without --force, missing
+    or unwritable directory)."""
+    return paths.output_file(check_component_name(path), inputs=inputs, force=force, mkdir=mkdir)
 
 
 def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:
@@ -103,6 +105,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help=f"component file to write (*{COMPONENT_SUFFIX})")
     p.add_argument("--force", action="store_true", help="replace the output if it exists")
+    paths.add_mkdir_option(p)
     add_estimator_options(p)
     common.add_read_options(p)
     p.set_defaults(func=run)
@@ -110,7 +113,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional]
-    out = check_component_output(args.output, inputs=inputs, force=args.force)
+    out = check_component_output(args.output, inputs=inputs, force=args.force, mkdir=args.mkdir)
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)

@@ -114,13 +114,30 @@ def usd_stage_info(path: Path) -> dict[str, Any]:
     return layer_info(path)
 
 
+def placement_text(clip: Clip) -> str:
+    """How the clip's skeleton is placed in the world, in words."""
+    how = clip.metadata.get("usd_placement")
+    if clip.placement is not None:
+        return "by the Skeleton's world transform (written on the SkelRoot)"
+    if how == "baked into the root joints":
+        return "by an animated world transform, baked into the root joints"
+    return "none (the skeleton's space is the world)"
+
+
 def summarize_clip(path: Path, args: argparse.Namespace) -> dict[str, Any]:
-    clip = common.read_input(args, path)
+    warnings: list[str] = []
+    clip = common.read_input(args, path, warn=warnings.append)
+    codes = clip.time_codes()
     out: dict[str, Any] = {
         "kind": "clip", "path": str(path), "format": clip.source.format,
         "frames": clip.n_frames, "fps": clip.fps, "duration_s": clip.duration,
+        "first_time_code": float(codes[0]), "last_time_code": float(codes[-1]),
+        "time_codes_per_second": clip.timeline_rate,
         "meters_per_unit": clip.meters_per_unit, "up_axis": clip.up_axis,
         "n_joints": clip.n_joints, "height": sk_height(clip),
+        "placement": placement_text(clip),
+        "placement_matrix": None if clip.placement is None else clip.placement.tolist(),
+        "warnings": warnings,
         "joints": joint_summary(clip),
     }
     if path.suffix.lower() in USD_EXTENSIONS:
@@ -146,24 +163,30 @@ def _table(headers: list[str], rows: list[list[str]]) -> list[str]:
     return lines
 
 
-def render_clip(s: dict[str, Any]) -> str:
+def render_clip(s: dict[str, Any], verbose: bool = False) -> str:
+    """The clip summary for people; ``verbose`` adds the USD stage metadata and the timing facts."""
     lines = [f"{s['path']}  ({s.get('format') or 'clip'})",
-             f"  frames    {s['frames']} at {s['fps']:g} fps ({s['duration_s']:.3f} s)",
-             f"  units     metersPerUnit {s['meters_per_unit']:g}, up axis {s['up_axis']}",
-             f"  skeleton  {s['n_joints']} joints, rest height {s['height']:g}"]
-    usd = s.get("usd")
-    if usd:
+             f"  frames      {s['frames']} at {s['fps']:g} fps ({s['duration_s']:.3f} s)",
+             f"  time codes  {s['first_time_code']:g} .. {s['last_time_code']:g} "
+             f"({s['time_codes_per_second']:g} per second)",
+             f"  units       metersPerUnit {s['meters_per_unit']:g}, up axis {s['up_axis']}",
+             f"  skeleton    {s['n_joints']} joints, rest height {s['height']:g}",
+             f"  placement   {s['placement']}"]
+    usd = s.get("usd") or {}
+    prov = usd.get("usdemo")
+    if isinstance(prov, dict):
+        lines.append(f"  written by  usdemo {prov.get('version', '?')}: {prov.get('command', '')}")
+    for w in s.get("warnings") or ():
+        lines += textwrap.wrap(w, width=100, initial_indent="  warning     ", subsequent_indent=" " * 14)
+    if usd and verbose:
         def show(key: str) -> str:
             v = usd.get(key)
             return "unset" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
         lines.append(f"  USD stage timeCodesPerSecond {show('timeCodesPerSecond')}, framesPerSecond "
                      f"{show('framesPerSecond')}, start {show('startTimeCode')}, end {show('endTimeCode')}, "
                      f"defaultPrim {show('defaultPrim')}")
-        prov = usd.get("usdemo")
-        if isinstance(prov, dict):
-            lines.append(f"  written by usdemo {prov.get('version', '?')}: {prov.get('command', '')}")
     timing = (s.get("metadata") or {}).get("usd_timing")
-    if isinstance(timing, dict):
+    if isinstance(timing, dict) and verbose:
         text = ", ".join(f"{k} {_short(v)}" for k, v in timing.items())
         lines += textwrap.wrap(text, width=100, initial_indent="  timing    ", subsequent_indent=" " * 12)
     rows = []
@@ -191,7 +214,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "up axis, and per joint how far it rotates from the rest pose and whether it "
                     "translates; for a USD file also the stage's timing metadata.")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text (everything --verbose shows)")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="also show the USD stage metadata and every timing fact the reader recorded")
     common.add_read_options(p)
     p.set_defaults(func=run)
 
@@ -200,13 +225,21 @@ def run(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.exists():
         raise InputError("no such file", path=path)
+    if path.is_dir():
+        raise InputError("is a directory, expected a file", path=path)
     insp = select(path)
     summary = insp.summarize(path, args)
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:
-        print(insp.render(summary))
+        print(_render(insp, summary, args.verbose))
     return 0
+
+
+def _render(insp: Inspector, summary: dict[str, Any], verbose: bool) -> str:
+    if insp is CLIP_INSPECTOR:
+        return render_clip(summary, verbose)
+    return insp.render(summary)
 
 
 def _json_default(o: Any) -> Any:

@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..atomic import check_output_path
 from ..errors import UsdemoError
+from .. import output_paths as paths
 from . import common
 
 
@@ -30,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--label", action="append", metavar="TEXT",
                    help="caption of each input, in order (default: the file name)")
     p.add_argument("--force", action="store_true", help="replace outputs that exist")
+    paths.add_mkdir_option(p)
     common.add_read_options(p)
     p.set_defaults(func=run)
 
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     gif = out if suffix == ".gif" else (out.with_suffix(".gif") if args.gif else None)
     for o in (png, gif):  # refuse before reading anything
         if o is not None:
-            check_output_path(o, inputs=args.inputs, force=args.force)
+            paths.output_file(o, inputs=args.inputs, force=args.force, mkdir=args.mkdir)
     preview._pyplot()  # fail early, with the install hint, when matplotlib is missing
     clips = [common.read_input(args, p) for p in args.inputs]
     if png is not None:

@@ -41,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
     out = common.check_output(args, inputs=inputs, over_asset=args.target)
     comp_out = None
     if args.component_out:
-        comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force)
+        comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force,
+                                          mkdir=args.mkdir)
         if Path(comp_out).resolve() == Path(out).resolve():
             raise OutputError("--component-out and -o name the same file")
     intensity = intensity_of(args)

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rotations as rot
 from ..clip import Clip
 from ..errors import UsdemoError
 from ..method import directions
@@ -80,34 +79,13 @@ def world_m(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
 
 @_PerClip
 def _world_cached(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
-    pos, q = clip.world()
-    placement = clip.metadata.get("usd_skeleton_to_world")
-    if placement is not None:
-        pos, q = _place(pos, q, np.asarray(placement, dtype=np.float64))
+    # placed in the stage's world: a USD asset may stand its skeleton up (glTF conversions turn
+    # a Z-forward rig by -90 degrees about X) or scale it; metrics must see what the stage shows
+    pos, q = clip.placed_world()
     pos = pos * clip.meters_per_unit
     pos.setflags(write=False)
     q.setflags(write=False)
     return pos, q
-
-
-def _place(pos: np.ndarray, q: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Skeleton-space positions (F, J, 3) and rotations (F, J, 4) put in the stage's world by the
-    Skeleton prim's 4x4 matrix ``m`` (USD row-vector convention: p_world = p m[:3, :3] + m[3, :3]).
-
-    A USD asset may stand its skeleton up (glTF conversions rotate a Z-forward rig by -90 degrees
-    about X) or scale it; metrics and pictures must see the character as the stage shows it.
-    """
-    from scipy.spatial.transform import Rotation
-
-    linear = m[:3, :3]
-    pos = pos @ linear + m[3, :3]
-    # the rotation part (column-vector convention is the transpose), scale and shear removed
-    u, _, vt = np.linalg.svd(linear.T)
-    r = u @ vt
-    if np.linalg.det(r) < 0:
-        r = u @ np.diag([1.0, 1.0, -1.0]) @ vt
-    turn = Rotation.from_matrix(r).as_quat()
-    return pos, rot.compose_unit(np.broadcast_to(turn, q.shape), q)
 
 
 def common_joints(a: Clip, b: Clip) -> list[str]:

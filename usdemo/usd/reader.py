@@ -22,8 +22,15 @@ clip.metadata gets (all JSON-able):
   ``usd_skel_root``: prim paths; ``usd_skeletons``: every Skeleton on the stage;
   ``usd_timing``: the facts of :func:`usdemo.usd.timing.decide_grid` plus how each attribute
   was read; ``usd_rest_filled_joints``: joints the animation does not cover;
-  ``usd_skeleton_to_world``: the Skeleton prim's 4x4 world matrix (row-vector) at the first
-  frame, only when it is not the identity.
+  ``usd_placement``: how the Skeleton prim's world transform was kept (below).
+
+Placement and time codes: the Skeleton prim's local-to-world transform (its xformOps and its
+ancestors') becomes ``Clip.placement`` when it is the same at every frame; when it is animated,
+it is baked into the root joints frame by frame (:func:`usdemo.placement.bake_placement`), so
+the clip's joints are where the stage shows them either way. The clip keeps the source's
+timeline: ``start_time_code`` is the first frame's time code, put on the stage's frame grid
+(multiples of ``timeCodesPerSecond / framesPerSecond``) when it drifts off it by less than
+:data:`START_SNAP_FRAMES` of a frame, and ``time_codes_per_second`` is the stage's.
 """
 from __future__ import annotations
 
@@ -41,6 +48,7 @@ from .. import rotations as rot
 from ..atomic import sha256_file
 from ..clip import Clip, ClipSource, Skeleton
 from ..errors import InputError, UsdemoError, UsdemoWarning
+from ..placement import bake_placement
 from . import names
 from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose, stage_path_of
 from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
@@ -48,6 +56,9 @@ from .samples import sample_array
 from .timing import FrameGrid, decide_grid
 
 FORMAT = "usdskel"
+#: A first time code within this many stage frames of the frame grid is put on it (the Unity
+#: Elephant's 1.00000005 becomes 1).
+START_SNAP_FRAMES = 1e-4
 
 
 def warner(options: Mapping[str, Any]) -> Callable[[str], None]:
@@ -133,11 +144,35 @@ def to_skeleton_order(index: np.ndarray, anim_values: np.ndarray, rest: np.ndarr
     return out
 
 
-def _world_matrix(binding: SkelBinding, time: float) -> list[list[float]] | None:
-    m = np.array(UsdGeom.Xformable(binding.skeleton.GetPrim()).ComputeLocalToWorldTransform(time))
-    if np.allclose(m, np.eye(4), atol=1e-12):
-        return None
-    return m.tolist()
+def _transform_varies(prim: Usd.Prim) -> bool:
+    while prim and not prim.IsPseudoRoot():
+        xf = UsdGeom.Xformable(prim)
+        if xf and xf.TransformMightBeTimeVarying():
+            return True
+        prim = prim.GetParent()
+    return False
+
+
+def skeleton_to_world(binding: SkelBinding, times: np.ndarray) -> np.ndarray:
+    """The Skeleton prim's local-to-world matrices (row-vector): (4, 4) when it is the same at
+    every one of ``times`` (F,), else (F, 4, 4), one per time."""
+    prim = binding.skeleton.GetPrim()
+    xf = UsdGeom.Xformable(prim)
+    first = np.array(xf.ComputeLocalToWorldTransform(float(times[0])))
+    if len(times) < 2 or not _transform_varies(prim):
+        return first
+    per_frame = np.array([np.array(xf.ComputeLocalToWorldTransform(float(t))) for t in times])
+    if np.all(per_frame == first):
+        return first
+    return per_frame
+
+
+def start_time_code(grid: FrameGrid) -> float:
+    """The first frame's time code, on the stage's frame grid when within START_SNAP_FRAMES."""
+    first = float(grid.times[0])
+    frame_codes = grid.facts["time_codes_per_second"] / grid.facts["frames_per_second"]
+    snapped = round(first / frame_codes) * frame_codes
+    return float(snapped) if abs(first - snapped) <= START_SNAP_FRAMES * frame_codes else first
 
 
 def _producer(stage: Usd.Stage) -> str | None:
@@ -197,21 +232,33 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
         "usd_rest_filled_joints": [joints[j] for j in np.flatnonzero(index < 0)],
     }
     metadata.update(extra_metadata or {})
-    world = _world_matrix(binding, float(grid.times[0]))
-    if world is not None:
-        metadata["usd_skeleton_to_world"] = world
-    return Clip(skeleton=skeleton, translations=translations, rotations=rotations, scales=scales,
-                fps=grid.fps, meters_per_unit=mpu, up_axis=up, source=source, metadata=metadata)
+    world = skeleton_to_world(binding, grid.times)
+    constant = world.ndim == 2
+    metadata["usd_placement"] = ("identity" if constant and np.array_equal(world, np.eye(4))
+                                 else "placement" if constant else "baked into the root joints")
+    clip = Clip(skeleton=skeleton, translations=translations, rotations=rotations, scales=scales,
+                fps=grid.fps, meters_per_unit=mpu, up_axis=up, source=source, metadata=metadata,
+                placement=world if constant else None, start_time_code=start_time_code(grid),
+                time_codes_per_second=grid.facts["time_codes_per_second"])
+    if not constant:
+        clip, error = bake_placement(clip, world)
+        warn(f"the Skeleton <{binding.path}>'s world transform is animated; it is baked into the "
+             "root joints" + (f" (its shear or non-uniform scale is approximated, joints off by up to "
+                              f"{error:.3g} units)" if error > 0 else ""))
+    return clip
 
 
 def _timing_warnings(clip: Clip, warn: Callable[[str], None]) -> None:
     facts = clip.metadata["usd_timing"]
     if facts.get("rates_disagree"):
-        fallback = "" if facts.get("frames_per_second_authored") else " (unauthored: USD's fallback)"
-        warn(f"framesPerSecond {facts['frames_per_second']:g}{fallback} and timeCodesPerSecond "
-             f"{facts['time_codes_per_second']:g} disagree, so viewers play this stage at "
-             f"{facts['frames_per_second'] / facts['time_codes_per_second']:.3g}x speed; usdemo times "
-             f"frames by timeCodesPerSecond ({clip.n_frames} frames at {clip.fps:g} fps)")
+        fallback = "" if facts.get("frames_per_second_authored") else ", unauthored: USD's fallback"
+        codes = clip.time_codes()
+        warn(f"the motion is timed at {facts['time_codes_per_second']:g} time codes per second "
+             f"(timeCodesPerSecond) but the stage asks viewers for {facts['frames_per_second']:g} "
+             f"frames per second (framesPerSecond{fallback}), so a viewer plays it at "
+             f"{facts['frames_per_second'] / facts['time_codes_per_second']:.3g}x speed; usdemo keeps "
+             f"the motion's own timing: {clip.n_frames} frames at {clip.fps:g} fps ({clip.duration:.3g} s), "
+             f"time codes {codes[0]:g} .. {codes[-1]:g} as in the file")
     if facts.get("grid") == "regular" and facts.get("keys_between_frames"):
         warn(f"{facts['keys_between_frames']} key(s) fall between stage frames; the clip samples "
              f"what USD interpolates at each of its {clip.n_frames} frames")

@@ -2,9 +2,11 @@
 
 Layer written (``.usda`` text; ``.usdc`` and ``.usd`` crate)::
 
-    #usda 1.0 (defaultPrim, upAxis, metersPerUnit, timeCodesPerSecond = framesPerSecond = fps,
-               startTimeCode = 0, endTimeCode = F - 1, customLayerData {usdemo = provenance})
+    #usda 1.0 (defaultPrim, upAxis, metersPerUnit, timeCodesPerSecond = framesPerSecond =
+               the clip's timeline rate, startTimeCode/endTimeCode = the first/last frame's
+               time code, customLayerData {usdemo = provenance})
     def SkelRoot "<Name>"
+        matrix4d xformOp:transform             the clip's placement, when it has one
         def Skeleton "Skeleton" (apiSchemas = ["SkelBindingAPI"])
             uniform token[] joints            joint paths "Hips/Spine/..."
             uniform matrix4d[] bindTransforms  world rest (or the skeleton's bind) matrices
@@ -14,7 +16,11 @@ Layer written (``.usda`` text; ``.usdc`` and ``.usd`` crate)::
                 uniform token[] joints
                 float3[] translations, quatf[] rotations, half3[] scales
 
-Frame ``f`` is time code ``f``. An animated attribute gets one time sample per frame; one that
+Frame ``f`` is at the clip's time code ``start_time_code + f * timeline_rate / fps``
+(:meth:`usdemo.clip.Clip.time_codes`): a clip read from USD keeps its source's time codes, one
+read from BVH starts at 0 unless the command's ``--start-frame`` says otherwise. The clip's
+placement (its skeleton-to-world matrix) is the SkelRoot's transform, so the joints are where
+the source stage showed them. An animated attribute gets one time sample per frame; one that
 is the same at every frame (after conversion to its USD precision) gets a default value
 instead, except that a clip of several frames that holds one pose keeps its rotation samples
 (defaults alone would read back as a single frame). Values are in the clip's unit (metersPerUnit says which) and up axis.
@@ -36,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Vt
+from pxr import Gf, Sdf, Vt
 
 from ..builtin.usdskel_writer import EXTENSIONS
 from ..clip import Clip
@@ -80,7 +86,7 @@ def _attr(prim: Sdf.PrimSpec, name: str, type_name: Any, *, uniform: bool = Fals
 
 
 def _author_samples(layer: Sdf.Layer, attr: Sdf.AttributeSpec, data: np.ndarray, make: Any,
-                    *, samples: bool | None = None) -> None:
+                    times: np.ndarray, *, samples: bool | None = None) -> None:
     """Default value if ``data`` (F, J, k) is constant over frames, else one sample per frame
     (``samples`` True/False forces either)."""
     if samples is False or (samples is None and _constant(data)):
@@ -88,7 +94,7 @@ def _author_samples(layer: Sdf.Layer, attr: Sdf.AttributeSpec, data: np.ndarray,
         return
     path = attr.path
     for f in range(data.shape[0]):
-        layer.SetTimeSample(path, float(f), make(data[f]))
+        layer.SetTimeSample(path, float(times[f]), make(data[f]))
 
 
 def build_layer(clip: Clip, layer: Sdf.Layer, options: Mapping[str, Any]) -> None:
@@ -103,20 +109,27 @@ def build_layer(clip: Clip, layer: Sdf.Layer, options: Mapping[str, Any]) -> Non
     root = root_name_for(clip, options)
     provenance = options.get("provenance")
     n = clip.n_frames
+    times = clip.time_codes()
 
     with Sdf.ChangeBlock():
         layer.defaultPrim = root
         pseudo = layer.pseudoRoot
         pseudo.SetInfo("upAxis", clip.up_axis)
         pseudo.SetInfo("metersPerUnit", float(clip.meters_per_unit))
-        layer.timeCodesPerSecond = clip.fps
-        layer.framesPerSecond = clip.fps
-        layer.startTimeCode = 0.0
-        layer.endTimeCode = float(n - 1)
+        # framesPerSecond = timeCodesPerSecond: viewers play the layer in real time
+        layer.timeCodesPerSecond = clip.timeline_rate
+        layer.framesPerSecond = clip.timeline_rate
+        layer.startTimeCode = float(times[0])
+        layer.endTimeCode = float(times[-1])
         if provenance:
             layer.customLayerData = {"usdemo": to_usd_dict(provenance)}
 
         root_spec = Sdf.PrimSpec(layer.pseudoRoot, root, Sdf.SpecifierDef, "SkelRoot")
+        if clip.placement is not None:
+            _attr(root_spec, "xformOp:transform", Sdf.ValueTypeNames.Matrix4d).default = Gf.Matrix4d(
+                *np.asarray(clip.placement, dtype=np.float64).ravel().tolist())
+            _attr(root_spec, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, uniform=True).default = \
+                Vt.TokenArray(["xformOp:transform"])
         skel = Sdf.PrimSpec(root_spec, SKELETON_NAME, Sdf.SpecifierDef, "Skeleton")
         skel.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["SkelBindingAPI"]))
         if nm.needs_original_names(sk.joints, paths):
@@ -131,14 +144,14 @@ def build_layer(clip: Clip, layer: Sdf.Layer, options: Mapping[str, Any]) -> Non
 
         _attr(anim, "joints", Sdf.ValueTypeNames.TokenArray, uniform=True).default = tokens
         _author_samples(layer, _attr(anim, "translations", Sdf.ValueTypeNames.Float3Array),
-                        translations, Vt.Vec3fArray.FromNumpy)
+                        translations, Vt.Vec3fArray.FromNumpy, times)
         # a held pose of several frames keeps its rotation samples: defaults alone would read
         # back as one frame
         held = n > 1 and _constant(translations) and _constant(rotations) and _constant(scales)
         _author_samples(layer, _attr(anim, "rotations", Sdf.ValueTypeNames.QuatfArray),
-                        rotations, Vt.QuatfArray.FromNumpy, samples=True if held else None)
+                        rotations, Vt.QuatfArray.FromNumpy, times, samples=True if held else None)
         _author_samples(layer, _attr(anim, "scales", Sdf.ValueTypeNames.Half3Array),
-                        scales, Vt.Vec3hArray.FromNumpy)
+                        scales, Vt.Vec3hArray.FromNumpy, times)
 
 
 def write_usdskel(clip: Clip, path: str | os.PathLike, options: Mapping[str, Any] | None = None) -> None:

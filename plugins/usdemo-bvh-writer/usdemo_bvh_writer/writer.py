@@ -6,6 +6,12 @@ Decisions (BVH has no field for them, so they are fixed here and documented in R
   usdemo's BVH reader assumes by default), converted from the clip's ``meters_per_unit``; the
   ``units`` option ("cm", "m", "mm", "inch") picks another. Reading the file back with the
   same ``--units`` gives the clip's lengths back (in that unit).
+- Placement: BVH has no transform above its roots. A clip's placement (a USD Skeleton's
+  world transform, e.g. the ``Z_UP`` turn of a glTF conversion) is baked into the root
+  joints (:func:`usdemo.placement.bake_placement`), so the joints are where the source stage
+  showed them; a placement with shear or non-uniform scale is approximated, with a warning.
+- Time codes: BVH has none; frame 0 of the file is the clip's first frame (its
+  ``start_time_code`` is not written).
 - Up axis: BVH is Y-up by convention (and usdemo's reader always reports Y). A Z-up clip is
   turned Y-up by rotating each root -90 degrees about X (its rotation and translation), so
   that a viewer shows it standing; the motion is the same in world terms.
@@ -14,8 +20,9 @@ Decisions (BVH has no field for them, so they are fixed here and documented in R
   frames (no 180 -> -180 jumps), so curve editors show continuous channels.
 - Joint order: BVH lists joints depth first; a clip in another ancestral order comes back
   from the file in depth-first order. Several roots are written as several ROOT blocks.
-- Scale: BVH has no scale channels; a clip with non-unit scales is written without them and a
-  warning says so.
+- Scale: BVH has no scale channels; a clip with non-unit scales has them baked into the joint
+  translations (:func:`usdemo.placement.bake_scales`: every joint stays where UsdSkel puts it,
+  position channels are added where that animates a translation) and a warning says so.
 - Frame Time: ``1 / fps`` with every digit (``repr``), so fps survives the round trip.
 
 The MOTION block is formatted in bulk: one ``%`` operation per block of rows (no Python loop
@@ -34,6 +41,7 @@ from usdemo import rotations as rot
 from usdemo.bvh import UNITS  # metres per BVH length unit: the reader's ``units`` table
 from usdemo.clip import Clip
 from usdemo.errors import UsdemoError, UsdemoWarning
+from usdemo.placement import bake_placement, bake_scales
 
 from .layout import JointLayout, _kind, complete_rotation, depth_first, plan
 
@@ -136,13 +144,20 @@ def write_bvh(clip: Clip, path: Path, options: Mapping[str, Any]) -> None:
     """
     unit, precision = _options(options)
     fmt = f"%.{precision}g"
+    if clip.placement is not None:
+        clip, error = bake_placement(clip)
+        if error > 10.0 ** (-precision) * max(1.0, clip.skeleton.height()):
+            _warn(options, "the skeleton's placement has shear or non-uniform scale, which BVH "
+                           f"cannot hold: joints are off by up to {error:.3g} units")
+    if clip.scales is not None and not np.allclose(clip.scales, 1.0, rtol=0, atol=1e-6):
+        clip = bake_scales(clip)
+        _warn(options, "BVH has no scale channels: the joints' scales are baked into the joint "
+                       "translations (every joint keeps its position; the scale itself is not written)")
     scale = clip.meters_per_unit / unit
     t = np.array(clip.translations) * scale
     q = np.array(clip.rotations)
     if clip.up_axis == "Z":
         _y_up(clip, t, q)
-    if clip.scales is not None and not np.allclose(clip.scales, 1.0, rtol=0, atol=1e-6):
-        _warn(options, "BVH has no scale channels: the clip's joint scales are not written")
     height = clip.skeleton.height() * scale
     layouts = plan(clip, t, scale, tol=10.0 ** (-precision) * max(1.0, height))
     columns: list[np.ndarray] = []
