@@ -9,6 +9,7 @@ from typing import Any
 from .atomic import atomic_output
 from .clip import Clip
 from .errors import InputError, OutputError, UsdemoError
+from .paths import check_input_file
 from .plugins import get_host
 
 
@@ -19,10 +20,8 @@ def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any
     skeleton, warn) and any the reader documents.
     """
     p = Path(path)
-    if not p.exists():
-        raise InputError("no such file", path=p)
-    if p.is_dir():  # before the reader is chosen: a directory has no file type to name
-        raise InputError("is a directory, expected a file", path=p)
+    # before the reader is chosen: a directory has no file type to name ("is a directory")
+    check_input_file(p, "file", expected="a file to read")
     spec = get_host().by_extension("reader", p, reader)
     try:
         return spec.read(p, options)
@@ -50,6 +49,6 @@ def write_clip(clip: Clip, path: str | os.PathLike, writer: str | None = None, *
     return out
 
 
-# Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component_file).
-from .component_file import load_component, save_component  # noqa: E402
+# Emotion transfer (usdemo.emotion_transfer) and the component file (usdemo.component.file).
+from .component.file import load_component, save_component  # noqa: E402
 from .emotion_transfer import apply, extract, transfer  # noqa: E402

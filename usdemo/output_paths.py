@@ -4,6 +4,8 @@ A command calls :func:`output_file` (or :func:`output_dir` for a directory it fi
 its outputs first, so that a refused output costs nothing (``usdemo evaluate`` no longer runs its
 whole evaluation before finding it cannot write). The rules:
 
+- its text is one the OS takes (:func:`usdemo.paths.check_path_text`: no NUL, no name over
+  255 bytes);
 - an output may not be one of the inputs, may not be a directory (a file output), and is
   replaced only with ``--force`` (:func:`usdemo.atomic.check_output_path`);
 - usdemo creates only what ``-o`` names: the directories above it must exist, unless ``--mkdir``
@@ -26,6 +28,7 @@ from pathlib import Path
 
 from .atomic import check_output_path
 from .errors import OutputError
+from .paths import check_path_text
 
 MKDIR_HELP = "create the output's missing parent directories (without it they must exist)"
 
@@ -71,6 +74,7 @@ def _check_parents(out: Path, mkdir: bool) -> None:
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
                 force: bool = False, mkdir: bool = False) -> Path:
     """Check a file output (the rules in the module docstring); returns it as a Path."""
+    check_path_text(path, "output", OutputError)
     out = check_output_path(path, inputs=inputs, force=force)
     _check_parents(out, mkdir)
     return out
@@ -79,6 +83,7 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] 
 def output_dir(path: str | os.PathLike, *, mkdir: bool = False) -> Path:
     """Check a directory the command writes into (it may exist, or be created by the command:
     it is what ``-o`` names); returns it as a Path."""
+    check_path_text(path, "output", OutputError)
     out = Path(path)
     if out.exists():
         if not out.is_dir():

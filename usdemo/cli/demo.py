@@ -12,10 +12,11 @@ from pathlib import Path
 from .. import api, samples
 from ..atomic import sha256_file
 from ..clip import ClipSource
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params, component_summary
+from ..provenance import component_summary
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..provenance import make_provenance
 from .. import output_paths as paths_module
-from .extract import add_estimator_options, add_intensity_option, check_component_output, \
+from .common import add_estimator_options, add_intensity_option, check_component_output, \
     estimator_record, intensity_of, params_of
 
 SAMPLE_FILES = {"neutral_walk": "neutral_walk.usda", "tired_walk": "tired_walk.usda",
