@@ -52,18 +52,25 @@ def test_demo_writes_the_pipeline(tmp_path, capsys):
     assert s_tired["arm"] < 0.8 * s_run["arm"]     # and swings its arms less
 
 
-def test_demo_refuses_to_overwrite_and_is_deterministic(tmp_path, capsys):
+def test_12_demo_reruns_over_its_own_outputs_and_is_deterministic(tmp_path, capsys):
+    """Issue 15 item 12: the README's first command can be run twice."""
     out = tmp_path / "demo"
-    assert main(["demo", "-o", str(out), "--force"]) == 0  # --force on a new directory is fine
+    assert main(["demo", "-o", str(tmp_path / "new"), "--force"]) == 0  # --force on a new directory is fine
+    assert main(["demo", "-o", str(out)]) == 0
     first = {name: (out / name).read_bytes() for name in FILES}
+    capsys.readouterr()
+    assert main(["demo", "-o", str(out)]) == 0  # its own files (their provenance says so) are replaced
+    # the same command gives byte-identical files (no timestamps in the provenance)
+    assert {name: (out / name).read_bytes() for name in FILES} == first
+    # a file of one of those names that the demo did not write is still refused without --force
+    (out / "tired_run.usda").write_text("#usda 1.0\n")
     capsys.readouterr()
     assert main(["demo", "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("usdemo: error: ") and "--force" in err and len(err.strip().splitlines()) == 1
-    assert {name: (out / name).read_bytes() for name in FILES} == first
+    assert (out / "neutral_walk.usda").read_bytes() == first["neutral_walk.usda"]
     assert main(["demo", "-o", str(out), "--force"]) == 0
-    # the same command gives byte-identical files (no timestamps in the provenance)
-    assert {name: (out / name).read_bytes() for name in FILES} == first
+    assert (out / "tired_run.usda").read_bytes().startswith(b"#usda 1.0\n(\n    customLayerData")
 
 
 def test_demo_refuses_bad_intensity_before_writing(tmp_path, capsys):

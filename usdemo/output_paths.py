@@ -8,9 +8,10 @@ whole evaluation before finding it cannot write). The rules:
   255 bytes);
 - an output may not be one of the inputs, may not be a directory (a file output), and is
   replaced only with ``--force`` (:func:`usdemo.atomic.check_output_path`);
-- usdemo creates only what ``-o`` names: the directories above it must exist, unless ``--mkdir``
-  asks for them (then the command creates them before it writes). A typo in a directory name
-  is thus an error, not a new directory tree;
+- a file output's directory must exist, unless ``--mkdir`` asks for the missing ones (then
+  they are created when the file is written): a typo in a directory name is an error, not a
+  new directory tree. A directory output (``usdemo demo -o DIR``, ``evaluate -o DIR``) is
+  created with its parents, since it is what ``-o`` names; the command says so;
 - the directory the output goes into (or, with ``--mkdir``, the nearest existing one above it)
   must be writable, checked by creating and removing a temporary file there, which is what
   writing will do (``os.access`` says yes to root even on a directory marked immutable, and
@@ -80,9 +81,9 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] 
     return out
 
 
-def output_dir(path: str | os.PathLike, *, mkdir: bool = False) -> Path:
-    """Check a directory the command writes into (it may exist, or be created by the command:
-    it is what ``-o`` names); returns it as a Path."""
+def output_dir(path: str | os.PathLike) -> Path:
+    """Check a directory the command writes into (it may exist, or be created with its parents
+    by the command: it is what ``-o`` names); returns it as a Path."""
     check_path_text(path, "output", OutputError)
     out = Path(path)
     if out.exists():
@@ -90,6 +91,6 @@ def output_dir(path: str | os.PathLike, *, mkdir: bool = False) -> Path:
             raise OutputError(f"output {out} exists and is not a directory")
         check_writable_dir(out, out)
         return out
-    _check_parents(out, mkdir)
+    _check_parents(out, mkdir=True)
     return out
 

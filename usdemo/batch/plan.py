@@ -158,13 +158,17 @@ class _Planner:
             check_input_file(p, what)
         except UsdemoError as exc:
             raise self.job.error(f"{what} {raw!r} {exc.message}", key, f'"{raw}"') from None
-        return self.input_at(p.resolve())
+        return self.input_at(p)
 
     def input_at(self, p: Path) -> Input:
-        s = str(p)
-        if s not in self._sha:
-            self._sha[s] = sha256_file(p)
-        return Input(path=s, rel=_rel(p, self.root.resolve()), sha256=self._sha[s])
+        """The input ``p`` as given (a symbolic link stays a link): read and hashed at its real
+        path, named by its job-relative path as written (docs/batch.md: the names, ``{target}``
+        and the provenance are job-relative; the SHA-256 pins the content)."""
+        real = str(p.resolve())
+        if real not in self._sha:
+            self._sha[real] = sha256_file(real)
+        given = Path(os.path.abspath(p))
+        return Input(path=real, rel=_rel(given, Path(os.path.abspath(self.root))), sha256=self._sha[real])
 
     def reader_id(self, path: str, name: str | None, key: tuple, raw: str | None = None) -> str:
         try:
@@ -234,8 +238,8 @@ class _Planner:
                                         (emotional, "emotional", spec.emotional))]
         est_name, est = self.estimator(opts, key)
         jm_path, jm_sha = self.joint_map(opts, key)
-        fields = {"component": spec.name, "neutral": Path(neutral.path).stem,
-                  "emotional": Path(emotional.path).stem}
+        fields = {"component": spec.name, "neutral": Path(neutral.rel).stem,
+                  "emotional": Path(emotional.rel).stem}
         rel = render(spec.output, COMPONENT_FIELDS, fields)
         out = self.output(rel, spec.output_key)
         if out.suffix.lower() not in COMPONENT_SUFFIXES:
@@ -249,7 +253,7 @@ class _Planner:
               "joint_map": jm_sha, "output": _rel(out, self.out_root)}
         return ExtractItem(
             id=_rel(out, self.out_root), kind="extract", output=str(out),
-            label=f"extract {spec.name} <- {Path(neutral.path).name} + {Path(emotional.path).name}",
+            label=f"extract {spec.name} <- {Path(neutral.rel).name} + {Path(emotional.rel).name}",
             fingerprint=fp, inputs=[neutral, emotional] + ([self.input_at(Path(jm_path))] if jm_path else []),
             where=spec.output_key, component=spec.name, neutral=neutral, emotional=emotional, estimator=est_name,
             params=dict(opts.params), read_options=read_options(opts), reader=opts.reader,
@@ -267,7 +271,9 @@ class _Planner:
                 raise self.job.error(f"target {pattern!r} {what} (relative to {self.root})",
                                      spec.key + ("targets",), f'"{pattern}"')
             for h in hits:
-                p = Path(h).resolve()
+                # a symlinked target keeps its own name ({target}, provenance); overlapping
+                # patterns still give one item per path
+                p = Path(os.path.abspath(h))
                 out.setdefault(str(p), (p, pattern))
         return list(out.values())
 
@@ -299,7 +305,7 @@ class _Planner:
                     raise self.job.error(f"over: an override layer sits over a USD asset "
                                          f"({', '.join(OVER_SUFFIXES)}); {_rel(over_p, self.root.resolve())} "
                                          "is not one", key + ("over",))
-                over_i = self.input_at(over_p.resolve())
+                over_i = self.input_at(over_p)
                 over_path, over_sha = over_i.path, over_i.sha256
             for name in spec.components:
                 c = comps[name]
@@ -327,7 +333,7 @@ class _Planner:
                         inputs.append(c)
                     items.append(ApplyItem(
                         id=_rel(out, self.out_root), kind="apply", output=str(out),
-                        label=f"apply {name} x{x:g} -> {Path(target.path).name}", fingerprint=fp,
+                        label=f"apply {name} x{x:g} -> {Path(target.rel).name}", fingerprint=fp,
                         inputs=inputs, where=spec.output_key, component=name, component_path=comp_path,
                         component_rel=_rel(Path(comp_path), self.root.resolve()), target=target,
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
@@ -336,7 +342,7 @@ class _Planner:
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:
-        tdir = _rel(tpath.parent, self.root.resolve())
+        tdir = _rel(tpath.parent, Path(os.path.abspath(self.root)))
         fields = {"component": comp, "target": tpath.stem, "target_name": tpath.name,
                   "target_dir": tdir if not os.path.isabs(tdir) else tdir.lstrip("/"),
                   "target_ext": tpath.suffix.lstrip("."), "intensity": x}

@@ -2,7 +2,8 @@
 
 Each command module defines ``add_parser(subparsers)`` (which sets ``func`` to its ``run``) and
 ``run(args) -> int``. Exit codes: 0 success; 1 an error in input, options or output (printed as
-``usdemo: error: ...``, traceback only with ``--debug``); 2 bad usage (argparse); 130 interrupted
+``usdemo: error: ...``, traceback only with ``--debug``; any other exception is a bug and ends
+in the same one line, naming the command and the exception); 2 bad usage (argparse); 130 interrupted
 (Ctrl-C); 143 terminated (SIGTERM, handled as Ctrl-C: no temporary file is left); 141 output pipe
 closed.
 Commands that check (``usdemo check``) return 1 when the check fails.
@@ -20,7 +21,7 @@ import warnings
 from collections.abc import Sequence
 
 from .. import __version__
-from ..errors import UsdemoError
+from ..errors import UsdemoError, one_line
 
 #: Subcommand modules, in the order ``usdemo --help`` lists them.
 COMMANDS = ["plugins", "convert", "inspect", "check", "extract", "apply", "transfer", "demo", "batch", "evaluate", "preview"]
@@ -105,3 +106,16 @@ def _run(args: argparse.Namespace) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except Exception as exc:  # a bug (or a library's surprise): still one line and exit 1
+        if args.debug:
+            traceback.print_exc()
+        print(internal_error_line(args.command, exc, debug=args.debug), file=sys.stderr)
+        return 1
+
+
+def internal_error_line(command: str, exc: BaseException, *, debug: bool = False) -> str:
+    """The one line an unexpected exception ends in: the command, the exception, the way on."""
+    text = one_line(str(exc))
+    what = type(exc).__name__ + (f": {text}" if text else "")
+    hint = "the traceback is above" if debug else "run with --debug for the traceback"
+    return f"usdemo: error: internal error in 'usdemo {command}': {what} (a bug; {hint})"

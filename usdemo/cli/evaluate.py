@@ -50,7 +50,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
     p.add_argument("--no-dtw", action="store_true", help="skip the DTW alignment errors")
     p.add_argument("--force", action="store_true", help="replace report files that exist")
-    paths.add_mkdir_option(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print each case as it runs")
     p.set_defaults(func=run)
 
@@ -76,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from ..evaluate import cases as case_mod
     from ..evaluate import report, runner
 
-    out = paths.output_dir(args.output, mkdir=args.mkdir)  # refuse now, not after the (long) run
+    out = paths.output_dir(args.output)  # refuse now, not after the (long) run (created at the end)
     for name in report.REPORT_FILES:
         paths.output_file(out / name, force=args.force, mkdir=True)  # DIR itself is what -o names
     if not args.no_plots and (out / "plots").exists() and not args.force:
