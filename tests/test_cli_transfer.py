@@ -434,6 +434,12 @@ def test_real_mixamo_target_matches_through_the_namespace(tmp_path, data_file, c
     with warnings.catch_warnings():
         warnings.simplefilter("always", UsdemoWarning)
         rc, _, err = _run(["apply", comp, target, "-o", out], capsys)
+    # the export's 26 animated finger joints have no counterpart: 22 of 48 is below the default
+    # --min-match (issue 15 item 7), so the body-only transfer needs its threshold lowered
+    assert rc == 1 and "only 22 of the target's 48 animated joints match" in err, err
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", UsdemoWarning)
+        rc, _, err = _run(["apply", comp, target, "-o", out, "--min-match", "0.4"], capsys)
     assert rc == 0, err
     kept = err.split("keep their motion: ")[1]
     assert "unused" not in err  # every sample joint found its mixamorig: counterpart

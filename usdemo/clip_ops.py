@@ -20,9 +20,9 @@ dropped re-parented to their nearest kept ancestor (or refused, ``reparent=False
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from dataclasses import replace
 
 import numpy as np
@@ -40,9 +40,23 @@ def duration_ratio(neutral: Clip, emotional: Clip) -> float:
     return (emotional.n_frames / emotional.fps) / (neutral.n_frames / neutral.fps)
 
 
+#: Retiming may make a clip at most this many times longer, or shorter, than the target:
+#: ``ratio^s`` past it (an intensity of 100 turned a 68-frame run into 20,232 frames) is refused.
+MAX_RETIME_FACTOR = 8.0
+
+
 def output_frames(n_target: int, ratio: float, intensity: float) -> int:
-    """n_O = round(ratio^s n_T), at least 2."""
-    return max(2, int(round(float(ratio) ** float(intensity) * n_target)))
+    """n_O = round(ratio^s n_T), at least 2; a UsdemoError when ``ratio^s`` is more than
+    :data:`MAX_RETIME_FACTOR` or less than its inverse (computed in logs: no overflow)."""
+    ratio, intensity = float(ratio), float(intensity)
+    log_factor = intensity * math.log(ratio)
+    if abs(log_factor) > math.log(MAX_RETIME_FACTOR) * (1 + 1e-12):
+        factor = f"{math.exp(log_factor):.4g}" if abs(log_factor) < 700 else f"e^{log_factor:.4g}"
+        raise UsdemoError(
+            f"intensity {intensity:g} with the component's frame ratio {ratio:.4g} would retime the "
+            f"target's {n_target} frames by x{factor}; usdemo retimes by at most x{MAX_RETIME_FACTOR:g} "
+            f"either way (lower the intensity)")
+    return max(2, int(round(math.exp(log_factor) * n_target)))
 
 
 @dataclass(frozen=True)

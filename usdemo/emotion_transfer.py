@@ -36,7 +36,7 @@ from .clip import Clip
 from .clip_ops import to_up_axis
 from .component.model import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
-from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target
+from .joint_map import DEFAULT_MIN_MATCH, JointMap, check_min_match, as_joint_map, describe_names, match_pair, match_target
 from .params import check_intensity, parse_value
 from .plugins import get_host
 from .records import EstimatorSpec
@@ -215,8 +215,11 @@ def effective_params(component: EmotionComponent, params: Mapping[str, Any] | No
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None,
           joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
-          estimator: str | None = None) -> Clip:
+          estimator: str | None = None, min_match: float = DEFAULT_MIN_MATCH) -> Clip:
     """``target`` with ``component`` added at ``intensity`` (0: the target, 1: the full effect).
+
+    ``min_match``: the share of the target's animated joints that must get a component
+    (:func:`usdemo.joint_map.check_min_match`; 0 applies to whatever matched).
 
     The estimator is the one that made the component; ``estimator``, if given, must agree.
     Its params are the component's, updated by ``params``. A component whose estimator
@@ -230,6 +233,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     _check_length(target, "target")
     jm = as_joint_map(joint_map)
     match = match_target(component.joints, target, jm)
+    check_min_match(match, target, min_match)
     notes = []
     if match.unmatched_dst:
         notes.append("target joints with no emotion component keep their motion: "
@@ -266,11 +270,11 @@ def _in_component_world(component: EmotionComponent, target: Clip) -> Clip:
 
 def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFAULT_ESTIMATOR,
              params: Mapping[str, Any] | None = None, intensity: float = 1.0,
-             joint_map: JointMap | Mapping | str | os.PathLike | None = None
-             ) -> tuple[Clip, EmotionComponent]:
+             joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
+             min_match: float = DEFAULT_MIN_MATCH) -> tuple[Clip, EmotionComponent]:
     """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
     intensity = check_intensity(intensity)
     jm = as_joint_map(joint_map)
     _check_length(target, "target")
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
-    return apply(component, target, intensity=intensity, joint_map=jm), component
+    return apply(component, target, intensity=intensity, joint_map=jm, min_match=min_match), component

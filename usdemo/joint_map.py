@@ -313,3 +313,37 @@ def match_target(component_joints: Sequence[str], target: Clip, joint_map: Joint
     """Match a component's joints (neutral names) to a target clip's; InputError if none match."""
     return _match_some(component_joints, target, joint_map, "target", "emotion component",
                        "the emotion component and the target clip", "component")
+
+
+#: The share of a target's animated joints that must get a component for ``apply`` to go on
+#: (``--min-match``): with fewer, the match is probably wrong (another skeleton's names) and
+#: the output, the target with a few joints changed, would pass for a good result.
+DEFAULT_MIN_MATCH = 0.8
+
+
+def animated_joints(clip: Clip) -> np.ndarray:
+    """(J,) bool: joints whose rotation or translation changes over the clip."""
+    from .clip import constant_joints
+    return ~(constant_joints(clip.rotations) & constant_joints(clip.translations))
+
+
+def check_min_match(match: Match, target: Clip, min_match: float) -> None:
+    """InputError (naming the target's file) when fewer than ``min_match`` (0..1) of the
+    target's animated joints (all of them for a held pose) get a component; the message lists
+    the unmatched ones and says how to match them. ``min_match`` 0 never refuses."""
+    min_match = float(min_match)
+    if not 0.0 <= min_match <= 1.0:
+        raise InputError(f"min-match must be a share from 0 to 1, got {min_match:g}")
+    animated = animated_joints(target)
+    if not animated.any():
+        animated = np.ones(target.n_joints, dtype=bool)
+    matched = np.zeros(target.n_joints, dtype=bool)
+    matched[list(match.dst)] = True
+    n, k = int(animated.sum()), int((animated & matched).sum())
+    if k >= min_match * n:
+        return
+    unmatched = [target.joints[j] for j in np.flatnonzero(animated & ~matched)]
+    raise InputError(
+        f"only {k} of the target's {n} animated joints match the component's ({k / n:.0%} < "
+        f"--min-match {min_match:g}); unmatched: {describe_names(unmatched, 3)}; map them with "
+        "--joint-map MAP.json or pass --min-match 0", path=target.source.path)

@@ -14,6 +14,8 @@ Format (version 1; every relative path is relative to the job file's directory, 
     joint_map = "maps/bandai.json"   # joint map file handed to extract/apply
     over = false                     # true: each output is an override layer over its target;
                                      # a string: the asset path template to sit over
+    min_match = 0.8                  # share of a target's animated joints that must match the
+                                     # component, else that item fails (0: apply anyway)
     [output]
     dir = "out"                                          # root of every output
     component = "components/{component}.emotion.usda"    # per component
@@ -29,7 +31,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
     components = ["tired", "proud"]  # names, or "*" for all
     targets = ["data/run_*.bvh"]     # glob patterns (``**`` recursive), sorted, de-duplicated
     intensities = [0.5, 1.0]         # default [1.0]
-    # output, over, params, units, reader, writer, joint_map override the defaults here
+    # output, over, params, units, reader, writer, joint_map, min_match override the defaults here
 
 Template fields: components ``{component} {neutral} {emotional}`` (input stems); applications
 ``{component} {target} {target_name} {target_dir} {target_ext} {intensity}`` (``{target}`` is the
@@ -64,10 +66,11 @@ from .templates import NUMBER, TEXT, TemplateError, parse_template
 FORMAT_VERSION = 1
 UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
 OPTION_KEYS = ("estimator", "params", "units", "drop_end_sites", "skeleton", "reader", "writer",
-               "joint_map", "over")
+               "joint_map", "over", "min_match")
 TOP_KEYS = ("version", "defaults", "output", "components", "apply")
 OUTPUT_KEYS = ("dir", "component", "application")
-COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + OPTION_KEYS
+COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + tuple(k for k in OPTION_KEYS
+                                                                    if k != "min_match")
 APPLY_KEYS = ("components", "targets", "intensities", "output") + tuple(k for k in OPTION_KEYS
                                                                         if k != "estimator")
 DEFAULT_OUTPUT = {"dir": "out", "component": "components/{component}.emotion.usda",
@@ -264,6 +267,7 @@ class Options:
     writer: str | None = None
     joint_map: str | None = None
     over: bool | str | None = None
+    min_match: float | None = None
 
     def merged(self, over: "Options") -> "Options":
         """These options with those set in ``over`` taking precedence (params merged key by key)."""
@@ -274,7 +278,8 @@ class Options:
             drop_end_sites=self.drop_end_sites if over.drop_end_sites is None else over.drop_end_sites,
             skeleton=over.skeleton or self.skeleton,
             writer=over.writer or self.writer, joint_map=over.joint_map or self.joint_map,
-            over=self.over if over.over is None else over.over)
+            over=self.over if over.over is None else over.over,
+            min_match=self.min_match if over.min_match is None else over.min_match)
 
 
 @dataclass(frozen=True)
@@ -399,6 +404,11 @@ class _Checker:
             if isinstance(o, str):
                 self.template(o, key + ("over",), APPLICATION_FIELDS, "over")
             kw["over"] = o
+        if "min_match" in t:
+            m = t["min_match"]
+            if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m <= 1:
+                raise self.fail(f"min_match must be a share from 0 to 1, got {_show(m)}", key + ("min_match",))
+            kw["min_match"] = float(m)
         return Options(**kw)
 
     def template(self, v: Any, key: KeyPath, fields: Mapping[str, str], what: str) -> str:

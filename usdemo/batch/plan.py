@@ -29,6 +29,7 @@ from typing import Any
 from .. import __version__
 from ..atomic import sha256_file
 from ..errors import OutputError, UsdemoError
+from ..joint_map import DEFAULT_MIN_MATCH
 from ..paths import check_input_file, contained_output, path_text_problem
 from ..plugins import PluginHost, get_host
 from .jobfile import APPLICATION_FIELDS, COMPONENT_FIELDS, ApplySpec, ComponentSpec, Job, Options
@@ -93,6 +94,7 @@ class ApplyItem(Item):
     writer: str | None = None
     joint_map: str | None = None
     over: str | None = None     # absolute asset path
+    min_match: float = DEFAULT_MIN_MATCH
 
 
 @dataclass
@@ -286,6 +288,7 @@ class _Planner:
             if isinstance(c, ExtractItem) and opts.params:
                 self.check_params(self.host.by_name("estimator", c.estimator), opts.params, key)
         writer_name = opts.writer
+        min_match = DEFAULT_MIN_MATCH if opts.min_match is None else opts.min_match
         jm_path, jm_sha = self.joint_map(opts, key)
         items: list[ApplyItem] = []
         for tpath, pattern in self.targets(spec):
@@ -325,6 +328,9 @@ class _Planner:
                           "read_options": read_options(opts),
                           "intensity": x, "params": dict(sorted(opts.params.items())),
                           "writer": _plugin_id(self.host, "writer", w), "joint_map": jm_sha,
+                          # only a stricter or looser threshold than the default changes it, so
+                          # outputs recorded before it existed stay up to date
+                          **({"min_match": min_match} if min_match != DEFAULT_MIN_MATCH else {}),
                           "over": [_rel(Path(over_path), self.root.resolve()), over_sha] if over_path else None,
                           "output": _rel(out, self.out_root)}
                     inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else []) + \
@@ -338,7 +344,7 @@ class _Planner:
                         component_rel=_rel(Path(comp_path), self.root.resolve()), target=target,
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
                         reader=opts.reader,
-                        writer=writer_name, joint_map=jm_path, over=over_path))
+                        writer=writer_name, joint_map=jm_path, over=over_path, min_match=min_match))
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:

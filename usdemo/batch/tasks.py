@@ -228,7 +228,7 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
             with _capturing(notes):
                 comp = _component(it.component_path)
                 clip = apply(comp, target, intensity=it.intensity, params=it.params or None,
-                             joint_map=it.joint_map)
+                             joint_map=it.joint_map, min_match=it.min_match)
                 comp_sha = sha256_file(it.component_path)
                 prov = _provenance(task, it, [
                     {"role": "target", "path": it.target.rel, "sha256": it.target.sha256},

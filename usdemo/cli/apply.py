@@ -4,11 +4,30 @@ from __future__ import annotations
 import argparse
 
 from .. import api
+from ..joint_map import DEFAULT_MIN_MATCH
 from ..provenance import component_summary
 from ..emotion_transfer import effective_params
 from . import common
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
     intensity_of, joint_map_of, params_of, read_clip_input
+
+
+def _share(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a share from 0 to 1, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a share from 0 to 1, got {text!r}")
+    return value
+
+
+def add_min_match_option(p: argparse.ArgumentParser) -> None:
+    """--min-match S: the share of the target's animated joints that must get a component."""
+    p.add_argument("--min-match", metavar="S", type=_share, default=DEFAULT_MIN_MATCH,
+                   help="refuse (exit 1, listing the unmatched joints) when fewer than this share of "
+                        f"the target's animated joints match a joint of the component (default "
+                        f"{DEFAULT_MIN_MATCH:g}; 0 applies to whatever matched)")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,6 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("component", metavar="COMPONENT", help="emotion component file (*.emotion.usda)")
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion (BVH or USD)")
     add_intensity_option(p)
+    add_min_match_option(p)
     add_estimator_options(p, estimator_help="must match the component's estimator if given "
                                             "(apply always uses the component's own)")
     common.add_read_options(p)
@@ -37,13 +57,13 @@ def run(args: argparse.Namespace) -> int:
     merged = effective_params(component, params, estimator=args.estimator, path=args.component)
     target = read_clip_input(args, args.target, "target")
     result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
-                       estimator=args.estimator)
+                       estimator=args.estimator, min_match=args.min_match)
     common.write_output(
         args, result, out, inputs=[(args.component, "component"), (args.target, "target")],
         over_asset=args.target,
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
                           "component": component_summary(component, path=args.component)})
-    print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
-          f"({component.estimator}, intensity {intensity:g})")
+    print(common.wrote_line(args, result, out, target=target,
+                            details=f"{component.estimator}, intensity {intensity:g}"))
     return 0

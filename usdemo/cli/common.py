@@ -155,6 +155,26 @@ def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLik
     return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
 
 
+def with_start_frame(args: argparse.Namespace, clip: Clip) -> Clip:
+    """``clip`` starting at ``--start-frame`` when given (the clip the command writes)."""
+    start = getattr(args, "start_frame", None)
+    if start is None:
+        return clip
+    if not math.isfinite(start):
+        raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
+    return clip.replace(start_time_code=start)
+
+
+def wrote_line(args: argparse.Namespace, clip: Clip, out: str | os.PathLike, *,
+               target: Clip | None = None, details: str = "") -> str:
+    """What a command prints for the clip it wrote to ``out`` (:mod:`usdemo.cli.lines`)."""
+    from ..plugins import get_host
+    from .lines import wrote_clip
+    writer = get_host().by_extension("writer", Path(out), getattr(args, "writer", None)).name
+    return wrote_clip(out, with_start_frame(args, clip), writer=writer,
+                      over=bool(getattr(args, "over", False)), target=target, details=details)
+
+
 def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike | None = None, *,
                  inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
                  over_asset: str | os.PathLike | None = None,
@@ -168,11 +188,7 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
     ``options`` go to the writer as they are.
     """
     out = Path(output if output is not None else args.output)
-    start = getattr(args, "start_frame", None)
-    if start is not None:
-        if not math.isfinite(start):
-            raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
-        clip = clip.replace(start_time_code=start)
+    clip = with_start_frame(args, clip)
     opts: dict[str, Any] = {"warn": warn, **options}
     opts["provenance"] = provenance(args, inputs, clips=[clip, *source_clips], **(provenance_extra or {}))
     if getattr(args, "over", False):

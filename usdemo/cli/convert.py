@@ -23,5 +23,5 @@ def run(args: argparse.Namespace) -> int:
     out = common.check_output(args, inputs=[args.input], over_asset=args.input)
     clip = common.read_input(args, args.input)
     common.write_output(args, clip, out, inputs=[(args.input, "source")])
-    print(f"wrote {out}: {clip.n_frames} frames x {clip.n_joints} joints at {clip.fps:g} fps")
+    print(common.wrote_line(args, clip, out))
     return 0

@@ -13,6 +13,7 @@ from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
+from .apply import add_min_match_option
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, \
     check_component_output, estimator_record, intensity_of, joint_map_of, params_of, read_clip_input
 
@@ -27,6 +28,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--emotional", required=True, metavar="E", help="the same action with the emotion")
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion")
     add_intensity_option(p)
+    add_min_match_option(p)
     add_estimator_options(p)
     p.add_argument("--component-out", metavar="FILE",
                    help="also write the component (*.emotion.usda); the output then records its "
@@ -55,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     target = read_clip_input(args, args.target, "target")
     result, component = api.transfer(neutral, emotional, target,
                                      estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
-                                     intensity=intensity, joint_map=jm)
+                                     intensity=intensity, joint_map=jm, min_match=args.min_match)
     with contextlib.ExitStack() as commit:
         # the component and the layer are committed together: if writing the layer fails, the
         # component file is left as it was
@@ -75,6 +77,6 @@ def run(args: argparse.Namespace) -> int:
                               "intensity": intensity, "component": summary})
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
-    print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
-          f"({component.estimator}, intensity {intensity:g}, frame ratio {component.frame_ratio:.4g})")
+    print(common.wrote_line(args, result, out, target=target,
+                            details=f"{component.estimator}, intensity {intensity:g}"))
     return 0
