@@ -367,3 +367,163 @@ def test_target_phase_comes_from_all_joints_not_one():
     fit = series.fit(out, period.detect_cycle(out, **DETECT), 3).rot_coeffs
     amplitude = np.degrees(np.hypot(fit[:, 1, 0, 0], fit[:, 1, 1, 0]))
     np.testing.assert_allclose(amplitude, [5.0, 0.0, 30.0], atol=0.1)       # added in phase
+
+
+# -- periodic stretches: gestures --------------------------------------------------------------
+def _wave(*, period=0.5, amplitude=20.0, lift=80.0, rest=1.0, lifting=0.6, waving=4.0, fps=30.0, path=None):
+    """Arms at rest, lifted, waved (J1 and J2 swing about X), lowered, at rest: only the middle repeats.
+
+    Returns the clip and the (start, stop) frames of the waving stretch."""
+    t_up, t_wave = rest, rest + lifting
+    t_down, t_end = t_wave + waving, t_wave + waving + lifting
+    n = int(round((t_end + rest) * fps)) + 1
+    t = np.arange(n) / fps
+    ramp = np.clip(np.minimum((t - t_up) / lifting, (t_end - t) / lifting), 0.0, 1.0)
+    ramp = 0.5 - 0.5 * np.cos(np.pi * ramp)                              # smooth lift and lowering
+    waving_now = (t >= t_wave) & (t < t_down)
+    swing = np.where(waving_now, amplitude * np.sin(2 * np.pi * (t - t_wave) / period), 0.0)
+    angles = np.stack([np.zeros(n), lift * ramp + swing, 0.5 * swing], axis=1)   # (F, 3) degrees
+    clip = testing.swinging_chain(n_frames=n, fps=fps, amplitude=0.0, path=path)
+    half = np.radians(angles) / 2
+    q = np.zeros((n, 3, 4))
+    q[..., 0], q[..., 3] = np.sin(half), np.cos(half)
+    return clip.replace(rotations=q), (int(np.ceil(t_wave * fps)), int(np.ceil(t_down * fps)))
+
+
+def test_the_waving_stretch_of_a_gesture_is_found():
+    _, period = _modules()
+    clip, (start, stop) = _wave(period=0.5)
+    lifted = int(np.ceil(clip.fps * 1.0))   # the lift starts after 1 s at rest, the lowering ends 1 s before the end
+    # in the poses, lifting the arms is a bump whose own autocorrelation pulls the peak off the
+    # cycle (13 frames, not 15); in the changes it is small
+    whole = period._repeating_cycle(clip, period.detrend(period.pose_signal(clip)), **DETECT)
+    assert whole.period < 14.0
+    cycle = period.detect_cycle(clip, **DETECT)
+    assert cycle.period == pytest.approx(15.0, rel=1e-2)
+    # the stretch is the moving part: lift, wave and lowering, not the rest before and after
+    a, b = cycle.span(clip.n_frames)
+    assert lifted - 0.5 * cycle.period <= a < start and stop < b <= clip.n_frames - lifted + 0.5 * cycle.period
+    assert cycle.score >= DETECT["min_periodicity"]
+    # a slow wave too (4.6 cycles; the lifts bias it by a few per cent)
+    assert period.detect_cycle(_wave(period=1.3, waving=6.0)[0], **DETECT).period == pytest.approx(39.0, rel=0.05)
+
+
+def test_a_gait_keeps_its_whole_clip_cycle():
+    _, period = _modules()
+    clip = testing.swinging_chain(n_frames=151, period=1.1)
+    cycle = period.detect_cycle(clip, **DETECT)
+    assert (cycle.start, cycle.stop) == (0, None) and cycle.span(151) == (0, 151)
+    # standing still for two seconds before the first step: the stretch starts with the walking
+    # (to within the one period its windows span)
+    still = np.repeat(np.asarray(clip.rotations)[:1], 60, axis=0)
+    standing = clip.replace(rotations=np.concatenate([still, np.asarray(clip.rotations)]),
+                            translations=np.concatenate([np.repeat(np.asarray(clip.translations)[:1], 60, axis=0),
+                                                         np.asarray(clip.translations)]))
+    cycle = period.detect_cycle(standing, **DETECT)
+    assert cycle.period == pytest.approx(33.0, rel=2e-3)
+    assert 60 - 33 <= cycle.start <= 60 and cycle.stop is None
+
+
+def test_one_shot_motion_is_refused_with_the_numbers():
+    _, period = _modules()
+    clip, _ = _wave(waving=0.0, rest=1.5)   # lift the arms and lower them: no repeat
+    with pytest.raises(InputError) as err:
+        period.detect_cycle(clip, **DETECT)
+    msg = err.value.message
+    assert msg.startswith(f"clip is not periodic: neither the whole clip nor any stretch of it repeats "
+                          f"({clip.n_frames} frames, {clip.duration:.3g} s; whole clip: ")
+    assert "stretch holding 2 cycles" in msg and "variance-bbox" in msg
+    bow = _bow()
+    with pytest.raises(InputError, match="neither the whole clip nor any stretch of it repeats"):
+        period.detect_cycle(bow, **DETECT)
+
+
+def test_a_wave_pair_onto_another_wave_changes_only_the_waving():
+    estimator, period = _modules()
+    b, _ = _wave(period=0.5, amplitude=20.0)
+    e, _ = _wave(period=0.6, amplitude=30.0, lift=70.0)          # slower, wider, lower arms
+    t, (start, stop) = _wave(period=0.5, amplitude=20.0, rest=1.5)
+    c = estimator.estimate(b, e, {})
+    assert c.extra["frequency_ratio"] == pytest.approx(0.5 / 0.6, rel=1e-2)
+    assert c.extra["periodic_span_neutral_s"][1] - c.extra["periodic_span_neutral_s"][0] > 3.0
+    # the arms are 10 degrees lower while waving; the stretch also holds the lift and lowering,
+    # where the two differ less, so the posture change is between
+    assert -10.5 < np.degrees(c.values["delta_posture"][1, 0]) < -4.0
+    out = estimator.apply(c, t, 1.0, {})
+    assert out.n_frames == t.n_frames
+    # standing at rest a cycle and more away from the waving: T exactly as it was (float precision)
+    p = period.detect_cycle(t, **DETECT)
+    a, z = p.span(t.n_frames)
+    far = np.r_[0:max(0, a - int(np.ceil(p.period)) - 1), min(t.n_frames, z + int(np.ceil(p.period)) + 1):t.n_frames]
+    assert len(far) > 20
+    np.testing.assert_allclose(rot.angle_between(np.asarray(out.rotations)[far], np.asarray(t.rotations)[far]),
+                               0.0, atol=1e-9)
+    # while waving: E's wave (30 degrees about the lifted pose 70, at 0.6 s)
+    cycle = period.detect_cycle(out, **DETECT)
+    assert cycle.period / out.fps == pytest.approx(0.6, rel=0.05)
+    def lift(clip):  # J1's angle about X, degrees, in (-180, 180]
+        q = np.asarray(clip.rotations)[:, 1]
+        return (np.degrees(2 * np.arctan2(q[:, 0], q[:, 3])) + 180.0) % 360.0 - 180.0
+    waving = lift(out)[start + 20:stop - 20]
+    assert (waving.max() - waving.min()) / 2 == pytest.approx(30.0, rel=0.1)     # T's 20 became E's 30
+    assert 70.0 < waving.mean() < 80.0 - 3.0        # T's 80 lowered towards E's 70
+    # intensity 0 and E = B give T back
+    for o in (estimator.apply(c, t, 0.0, {}), estimator.apply(estimator.estimate(b, b, {}), t, 1.0, {})):
+        np.testing.assert_allclose(rot.angle_between(np.asarray(o.rotations), np.asarray(t.rotations)), 0.0,
+                                   atol=1e-9)
+        np.testing.assert_allclose(o.translations, t.translations, atol=1e-9)
+
+
+def _arm_frequency(clip) -> float:
+    """Dominant frequency (Hz, 0.25-4) of the four joints that move most, over the clip's middle 60 %:
+    an estimate independent of the autocorrelation."""
+    _, period = _modules()
+    x = period.pose_signal(clip).reshape(clip.n_frames, -1, 3)
+    top = np.argsort(x.var(axis=0).sum(-1))[::-1][:4]
+    a, b = int(0.2 * clip.n_frames), int(0.8 * clip.n_frames)
+    seg = x[a:b, top].reshape(b - a, -1)
+    spec = (np.abs(np.fft.rfft(seg - seg.mean(0), n=4096, axis=0)) ** 2).sum(1)
+    freqs = np.fft.rfftfreq(4096, 1 / clip.fps)
+    ok = (freqs > 0.25) & (freqs < 4)
+    return float(freqs[ok][np.argmax(spec[ok])])
+
+
+STYLES2 = ("active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful")
+
+
+@pytest.mark.parametrize("style", STYLES2)
+def test_real_waves_are_periodic(data_file, style):
+    _, period = _modules()
+    clip = usdemo.read_clip(data_file(D2.format(f"wave-both-hands_{style}_001")))
+    cycle = period.detect_cycle(clip, **DETECT)
+    assert cycle.period / clip.fps == pytest.approx(1.0 / _arm_frequency(clip), rel=0.08)
+    a, b = cycle.span(clip.n_frames)
+    assert (b - a) / cycle.period >= period.SPAN_CYCLES and (b - a) >= 0.6 * clip.n_frames
+
+
+@pytest.mark.parametrize("style", STYLES2)
+def test_real_raise_up_both_hands_is_refused_as_one_shot(data_file, style):
+    _, period = _modules()
+    clip = usdemo.read_clip(data_file(D2.format(f"raise-up-both-hands_{style}_001")))
+    with pytest.raises(InputError) as err:
+        period.detect_cycle(clip, **DETECT)
+    assert err.value.message.startswith("clip is not periodic: neither the whole clip nor any stretch of it "
+                                        f"repeats ({clip.n_frames} frames")
+
+
+def test_real_wave_pair_onto_another_take(data_file):
+    est, period = _modules()
+    b = usdemo.read_clip(data_file(D2.format("wave-both-hands_normal_001")))
+    e = usdemo.read_clip(data_file(D2.format("wave-both-hands_elderly_001")))
+    t = usdemo.read_clip(data_file(D2.format("wave-both-hands_normal_002")))
+    c = est.estimate(b, e, {})
+    # the elderly wave is slower: 1.3 s against 0.48 s a cycle
+    assert c.extra["period_neutral_s"] == pytest.approx(0.48, abs=0.03)
+    assert c.extra["period_emotional_s"] == pytest.approx(1.29, abs=0.05)
+    out = est.apply(c, t, 1.0, {})
+    assert out.n_frames == t.n_frames
+    # the output waves at the elderly pace: T's 0.52 s a cycle divided by the frequency ratio
+    # (what T's own series do not hold stays at T's pace, so not exactly)
+    p_out = period.detect_cycle(out, **DETECT).period / out.fps
+    p_t = period.detect_cycle(t, **DETECT).period / t.fps
+    assert p_out == pytest.approx(p_t / c.extra["frequency_ratio"], rel=0.15) and p_out > 2.5 * p_t

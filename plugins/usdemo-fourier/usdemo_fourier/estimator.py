@@ -1,7 +1,9 @@
 """The Fourier emotion component of Unuma, Anjyo and Takeuchi (SIGGRAPH 1995), on UsdSkel clips.
 
 estimate(neutral B, emotional E):
-  1. find each clip's cycle (:mod:`.period`); a clip that does not repeat is refused;
+  1. find each clip's cycle (:mod:`.period`): the whole clip's, or that of its longest stretch
+     that repeats (a wave between raising and lowering the arms); a clip no stretch of which
+     repeats (one-shot motion) is refused;
   2. fit per joint a Fourier series of K harmonics over whole cycles (:mod:`.series`) to the
      rotation (as a rotation vector about the joint's mean rotation) and to the translation
      (plus a linear travel term);
@@ -12,7 +14,10 @@ apply(component, target T, intensity s):
   T's own series are fitted the same way and the scaled difference added to them; the result
   is resynthesised for T's frame count with T's period divided by ratio**s, and T's residual
   (what its series do not explain: the start and end of a take, a turn) is kept, so that
-  s = 0 gives T back to float precision.
+  s = 0 gives T back to float precision. Where only a stretch of T repeats (a wave between
+  raising and lowering the arms, :mod:`.period`), the change (posture, series, travel) is added
+  over that stretch and fades out over one cycle on either side (:func:`envelope`), and the
+  retiming starts at the stretch.
 
 Component values (first axis J, the component's joints):
   ``delta_posture`` (J, 3)           rotation vector of mean_E * mean_B^-1 (parent frame), rad;
@@ -159,6 +164,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
         "periodicity_neutral": fb.cycle.score, "periodicity_emotional": fe.cycle.score,
         "cycles_neutral": (fb.window[1] - 1 - fb.window[0]) / fb.cycle.period,
         "cycles_emotional": (fe.window[1] - 1 - fe.window[0]) / fe.cycle.period,
+        "periodic_span_neutral_s": [x / neutral.fps for x in fb.cycle.span(neutral.n_frames)],
+        "periodic_span_emotional_s": [x / emotional.fps for x in fe.cycle.span(emotional.n_frames)],
         "phase_joint": neutral.joints[ref[0]], "phase_axis": ref[1],
         "harmonics": k, "meters_per_unit": neutral.meters_per_unit,
     }
@@ -204,15 +211,24 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
                           "to add the component at", path=target.source.path)
     ratio = float(component.extra.get("frequency_ratio", 1.0)) ** s
     frames = np.arange(target.n_frames, dtype=np.float64)
+    start, stop = ft.cycle.span(target.n_frames)
     u_t = ft.omega * frames - phi
-    u_o = ft.omega * ratio * frames - phi
+    # retimed from where T starts to repeat
+    u_o = u_t if ratio == 1.0 else ft.omega * ratio * (frames - start) + ft.omega * start - phi
+    weight = envelope(target.n_frames, start, stop, ft.cycle.period)
 
     at = series.aligned(ft.rot_coeffs, phi)[ti]
     ao = at + s * dc[ci]
-    tangent_o = ft.rot_tangent[:, ti] + series.synthesize(ao, u_o) - series.synthesize(at, u_t)
-    mean_o = rot.compose_unit(tangent.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
+    change = series.synthesize(ao, u_o) - series.synthesize(at, u_t)
+    delta_posture = s * component.value("delta_posture")[ci]
     q = np.array(target.rotations)
-    q[:, ti] = rot.compose_unit(mean_o[None], tangent.exp(tangent_o))
+    if weight is None:  # the whole target repeats
+        tangent_o = ft.rot_tangent[:, ti] + change
+        mean_o = rot.compose_unit(tangent.exp(delta_posture), ft.mean[ti])[None]
+    else:  # only a stretch of it: the change fades out over a cycle on either side
+        tangent_o = ft.rot_tangent[:, ti] + weight[:, None, None] * change
+        mean_o = rot.compose_unit(tangent.exp(weight[:, None, None] * delta_posture[None]), ft.mean[ti][None])
+    q[:, ti] = rot.compose_unit(mean_o, tangent.exp(tangent_o))
     q = rot.make_continuous(rot.normalize(q), axis=0)
 
     t = np.array(target.translations)
@@ -223,6 +239,17 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
         tt = series.aligned(ft.trans_coeffs, phi)[tm]
         to = tt + s * unit * component.value("delta_translation_coeffs")[cm]
         to[:, 0, 1] = tt[:, 0, 1] * component.value("speed_ratio")[cm, None] ** s
-        t[:, tm] += series.synthesize(to, u_o, frames) - series.synthesize(tt, u_t, frames)
+        moved_change = series.synthesize(to, u_o, frames) - series.synthesize(tt, u_t, frames)
+        t[:, tm] += moved_change if weight is None else weight[:, None, None] * moved_change
     return target.replace(rotations=q, translations=t)
+
+
+def envelope(n_frames: int, start: int, stop: int, period: float) -> np.ndarray | None:
+    """(F,) weight of the periodic change: 1 over the frames [start, stop) that repeat, falling to 0
+    by a raised cosine over one period on either side; None when the stretch is the whole clip."""
+    if start <= 0 and stop >= n_frames:
+        return None
+    i = np.arange(n_frames, dtype=np.float64)
+    outside = np.maximum(start - i, i - (stop - 1)).clip(min=0.0) / max(period, 1.0)
+    return np.where(outside < 1.0, 0.5 * (1.0 + np.cos(np.pi * np.minimum(outside, 1.0))), 0.0)
 

@@ -1,8 +1,12 @@
 """Finding the cycle of a periodic clip: the lag at which the whole pose repeats best.
 
-The signal is every joint's rotation vector about its mean rotation (:mod:`.tangent`), each
-channel detrended (a slow turn of the root is not a cycle), stacked into one (F, 3J) series
-so that the joints that move most weigh most. Its normalised autocorrelation
+The signal is the frame-to-frame change of every joint's rotation vector about its mean rotation
+(:mod:`.tangent`), each channel detrended, stacked into one (F - 1, 3J) series so that the joints
+that move most weigh most. Changes, not poses: a slow excursion (a turn, lifting the arms before
+waving them, standing before the first step) is a large, smooth bump in the poses whose own
+autocorrelation pulls the peak off the cycle (a turning walk reported two or three strides, a
+wave a period 15 % short); in the changes it is small, and frames at rest are zero. Its
+normalised autocorrelation
 
     r(L) = sum_t <x_t, x_{t+L}> / sqrt(sum_t |x_t|^2 * sum_t |x_{t+L}|^2)    (t over the overlap)
 
@@ -11,7 +15,9 @@ height is at least ``PEAK_FRACTION`` of the highest one in the search range (so 
 with three strides does not report two strides as its cycle, and a walk reports a full stride,
 left and right steps, because the half stride pairs the left leg with the right), refined to a
 fraction of a frame by a parabola through the peak and its neighbours, then to the period
-whose Fourier series fits the signal best (:func:`refine`).
+whose Fourier series fits the signal best (:func:`refine`). The cycle's stretch then ends where
+repetition does (:func:`repeating_stretch`): frames at rest before and after, and one-off moves
+(lifting the arms), are not part of it.
 
 A lag is searched only while the overlap holds at least half a cycle more than one cycle
 (``L <= 2 (F - 1) / 3``): a clip must hold 1.5 cycles for its period to be measured that way.
@@ -31,16 +37,34 @@ from usdemo.errors import InputError
 from . import tangent
 
 PEAK_FRACTION = 0.85
+#: a periodic stretch inside a clip must hold this many cycles (the whole clip: 1.5); more than
+#: the whole clip's, because the best of many stretches is taken
+SPAN_CYCLES = 2.0
+#: stretch boundaries are searched every 1/SPAN_GRID of the clip
+SPAN_GRID = 16
+#: a window of one period belongs to the stretch when it repeats with this fraction of
+#: min_periodicity: one period is a noisy estimate (an exhausted walk dips to 0.4 in places)
+LOCAL_FRACTION = 0.5
 #: harmonics of the least-squares period refinement
 REFINE_HARMONICS = 4
 
 
 @dataclass(frozen=True)
 class Cycle:
-    """A detected cycle: ``period`` in frames (fractional), ``score`` = r(period) in [-1, 1]."""
+    """A detected cycle: ``period`` in frames (fractional), ``score`` = r(period) in [-1, 1].
+
+    ``start``, ``stop``: the frames [start, stop) that repeat with this period; ``stop`` None
+    means to the clip's end (the whole clip repeats, or it is one loop).
+    """
 
     period: float
     score: float
+    start: int = 0
+    stop: int | None = None
+
+    def span(self, n_frames: int) -> tuple[int, int]:
+        """(start, stop) frames of the periodic stretch in a clip of ``n_frames``."""
+        return self.start, n_frames if self.stop is None else self.stop
 
     def seconds(self, fps: float) -> float:
         return self.period / fps
@@ -51,6 +75,48 @@ def pose_signal(clip: Clip) -> np.ndarray:
     q = np.asarray(clip.rotations)
     mean = tangent.karcher_mean(q, iterations=1)
     return tangent.relative(q, mean).reshape(clip.n_frames, -1)
+
+
+def change_signal(x: np.ndarray) -> np.ndarray:
+    """(F - 1, C) frame-to-frame change of the pose signal x (F, C), radians per frame."""
+    return np.diff(x, axis=0)
+
+
+def repeating_stretch(v: np.ndarray, cycle: Cycle, min_cycles: float, min_periodicity: float) -> Cycle:
+    """``cycle`` with its stretch cut to the frames that repeat with its period.
+
+    v: the (F - 1, C) change signal. For every window of one period P in the cycle's stretch,
+    the correlation of its changes with those one period later (as r(P), on the window alone);
+    the stretch becomes the longest run of windows at ``min_periodicity`` or more, from its first
+    window's start to its last's end one period later. Frames at rest (no change to correlate)
+    and one-off moves (lifting the arms before waving them) drop out. Unchanged if the run holds
+    fewer than ``min_cycles`` cycles; else the period is refined again over the new stretch.
+    """
+    n = v.shape[0] + 1
+    a, b = cycle.span(n)
+    lag = int(round(cycle.period))
+    seg = v[a:b - 1]
+    m = len(seg) - lag
+    if lag < 1 or m < lag:
+        return cycle
+    box = np.ones(lag)
+    num = np.convolve(np.sum(seg[:m] * seg[lag:], axis=1), box, mode="valid")
+    den = np.sqrt(np.convolve(np.sum(seg[:m] ** 2, axis=1), box, mode="valid")
+                  * np.convolve(np.sum(seg[lag:] ** 2, axis=1), box, mode="valid"))
+    ok = np.divide(num, den, out=np.zeros_like(num), where=den > 1e-300) >= min_periodicity
+    if not ok.any():
+        return cycle
+    # the longest run of True in ok
+    edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
+    starts, stops = edges[0::2], edges[1::2]
+    k = int(np.argmax(stops - starts))
+    first = a + int(starts[k])
+    stop = min(b, a + int(stops[k]) - 1 + 2 * lag + 1)   # window i covers changes i .. i + 2 lag - 1
+    if stop - 1 - first < min_cycles * cycle.period or (first, stop) == (a, b):
+        return cycle
+    # the period again, from the stretch alone (the rest around it biased the fit)
+    return Cycle(period=refine(detrend(v[first:stop - 1]), cycle.period), score=cycle.score, start=first,
+                 stop=None if stop >= n else stop)
 
 
 def detrend(x: np.ndarray) -> np.ndarray:
@@ -102,21 +168,110 @@ def detect_cycle(clip: Clip, *, min_period: float, max_period: float,
 
     min_period, max_period: the search range in seconds. min_periodicity: the lowest r(L)
     accepted as a repeat (1 = exact repetition). A clip too short for the autocorrelation
-    (under 1.5 cycles) or without a repeat is accepted if it is one loop (:func:`single_loop`).
+    (under 1.5 cycles) or without a repeat is accepted if it is one loop (:func:`single_loop`),
+    else if a stretch of it repeats (:func:`periodic_span`).
     """
     where = clip.source.path
     x = pose_signal(clip)
     if not np.any(np.abs(x) > 1e-9):
         raise InputError("clip is not periodic: no joint rotates (a static pose); the fourier "
                          "estimator needs cyclic motion", path=where)
+    v = change_signal(x)
     try:
-        return _repeating_cycle(clip, detrend(x), min_period=min_period, max_period=max_period,
-                                min_periodicity=min_periodicity)
-    except InputError:
+        whole_cycle = _repeating_cycle(clip, detrend(v), min_period=min_period, max_period=max_period,
+                                       min_periodicity=min_periodicity)
+        return repeating_stretch(v, whole_cycle, 1.5, LOCAL_FRACTION * min_periodicity)
+    except InputError as whole:
         loop = single_loop(x, clip.fps, min_period=min_period, max_period=max_period)
-        if loop is None:
-            raise
-        return loop
+        if loop is not None:
+            return loop
+        found, best = periodic_span(v, clip.fps, min_period=min_period, max_period=max_period,
+                                    min_periodicity=min_periodicity)
+        if found is not None:
+            return repeating_stretch(v, found, SPAN_CYCLES, LOCAL_FRACTION * min_periodicity)
+        fps = clip.fps
+        if best is None:
+            stretch = (f"no stretch of it holding {SPAN_CYCLES:g} cycles of {min_period:g}-{max_period:g} s "
+                       "has an autocorrelation peak")
+        else:
+            stretch = (f"the best repeat of any stretch holding {SPAN_CYCLES:g} cycles is {best.period:.0f} "
+                       f"frames ({best.period / fps:.3g} s) over {best.start / fps:.3g}-{best.stop / fps:.3g} s, "
+                       f"with correlation {best.score:.2f}, below min_periodicity {min_periodicity:g}")
+        raise InputError(f"clip is not periodic: neither the whole clip nor any stretch of it repeats "
+                         f"({clip.n_frames} frames, {clip.duration:.3g} s; whole clip: {_reason(whole)}; "
+                         f"{stretch}); the fourier estimator needs a cyclic motion (a gait, a wave), use "
+                         "variance-bbox for one-shot motion", path=where) from None
+
+
+def _reason(exc: InputError) -> str:
+    """The whole-clip refusal's reason, without its file name and advice."""
+    text = exc.message.split("; the fourier estimator")[0].split("; give it")[0]
+    return text.removeprefix("clip is not periodic enough for the fourier estimator: ") \
+        .removeprefix("clip is not periodic: ")
+
+
+def _first_peak(r: np.ndarray, lo: int, hi: int) -> tuple[int, float] | None:
+    """(lag, r(lag)) of the period chosen from r over lags lo..hi (see the module docstring)."""
+    seg = r[lo - 1:hi + 2]
+    inner = np.arange(1, len(seg) - 1)
+    peaks = inner[(seg[inner] >= seg[inner - 1]) & (seg[inner] > seg[inner + 1])]
+    if len(peaks) == 0:
+        return None
+    best = float(seg[peaks].max())
+    chosen = int(peaks[np.argmax(seg[peaks] >= PEAK_FRACTION * best)])
+    return chosen + lo - 1, float(seg[chosen])
+
+
+def _sub_frame(r: np.ndarray, lag: int) -> float:
+    """The lag refined to a fraction of a frame by a parabola through r's peak and neighbours."""
+    a, b, c = r[lag - 1], r[lag], r[lag + 1]
+    curve = a - 2 * b + c
+    delta = 0.5 * (a - c) / curve if curve < 0 else 0.0
+    return float(lag + np.clip(delta, -0.5, 0.5))
+
+
+def periodic_span(x: np.ndarray, fps: float, *, min_period: float, max_period: float,
+                  min_periodicity: float) -> tuple[Cycle | None, Cycle | None]:
+    """The longest stretch of the signal x (F, C) that repeats, and the best stretch tried.
+
+    Stretches [a, b) with a, b on a grid of ``SPAN_GRID`` steps over the clip, longest first,
+    each detrended on its own; a stretch repeats when its autocorrelation's chosen peak (lag at
+    most (b - a - 1) / ``SPAN_CYCLES``) reaches ``min_periodicity``. Of equally long ones the
+    best score wins. Returns (the cycle with its stretch, or None; the highest-scoring stretch
+    tried, for the refusal's numbers, or None if no stretch had a peak). O(SPAN_GRID^2) FFTs of
+    at most F frames, and only for clips whose whole does not repeat.
+    """
+    f = x.shape[0]
+    lo = max(2, int(np.floor(min_period * fps)))
+    step = max(1, int(np.ceil(f / SPAN_GRID)))
+    edges = sorted({*range(0, f, step), f})
+    pairs = sorted(((a, b) for a in edges for b in edges if b > a), key=lambda ab: ab[0] - ab[1])
+    best: Cycle | None = None
+    found: Cycle | None = None
+    found_r: np.ndarray | None = None
+    for a, b in pairs:
+        n = b - a
+        if found is not None and n < found.stop - found.start:
+            break  # every longer stretch has been tried
+        hi = min(int(np.ceil(max_period * fps)), int(np.floor((n - 1) / SPAN_CYCLES)))
+        if hi < lo + 1:
+            continue
+        seg = detrend(x[a:b])
+        r = autocorrelation(seg)
+        peak = _first_peak(r, lo, hi)
+        if peak is None:
+            continue
+        lag, score = peak
+        if best is None or score > best.score:
+            best = Cycle(period=float(lag), score=score, start=a, stop=b)
+        if score >= min_periodicity and (found is None or score > found.score):
+            found, found_r = Cycle(period=float(lag), score=score, start=a, stop=b), r
+    if found is None:
+        return None, best
+    seg = detrend(x[found.start:found.stop])
+    # x has one row per frame or per change between frames: a stretch to its end is "to the end"
+    return Cycle(period=refine(seg, _sub_frame(found_r, int(found.period))), score=found.score,
+                 start=found.start, stop=None if found.stop >= f else found.stop), best
 
 
 def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period: float,
@@ -140,27 +295,19 @@ def _repeating_cycle(clip: Clip, x: np.ndarray, *, min_period: float, max_period
             "last pose does not return to the first); give it a cyclic motion (walk, run), or use "
             "an estimator for non-periodic motion (variance-bbox)", path=where)
     r = autocorrelation(x)
-    seg = r[lo - 1:hi + 2]
-    inner = np.arange(1, len(seg) - 1)
-    peaks = inner[(seg[inner] >= seg[inner - 1]) & (seg[inner] > seg[inner + 1])]
-    if len(peaks) == 0:
+    peak = _first_peak(r, lo, hi)
+    if peak is None:
         raise InputError(f"clip is not periodic: its pose never repeats (no autocorrelation peak) "
                          f"with a period of {span}; the fourier estimator needs cyclic motion "
                          "(walk, run), use variance-bbox for non-periodic motion", path=where)
-    best = float(seg[peaks].max())
-    chosen = int(peaks[np.argmax(seg[peaks] >= PEAK_FRACTION * best)])
-    score = float(seg[chosen])
-    lag = chosen + lo - 1
+    lag, score = peak
     if score < min_periodicity:
         raise InputError(
             f"clip is not periodic: the best cycle found in {span} ({lag} frames, {lag / fps:.3g} s) repeats "
             f"with correlation {score:.2f}, below min_periodicity {min_periodicity:g}; the fourier "
             "estimator needs cyclic motion (walk, run), use variance-bbox for non-periodic motion",
             path=where)
-    a, b, c = seg[chosen - 1], seg[chosen], seg[chosen + 1]
-    curve = a - 2 * b + c
-    delta = 0.5 * (a - c) / curve if curve < 0 else 0.0
-    return Cycle(period=refine(x, float(lag + np.clip(delta, -0.5, 0.5))), score=score)
+    return Cycle(period=refine(x, _sub_frame(r, lag)), score=score)
 
 
 def refine(x: np.ndarray, period: float, harmonics: int = REFINE_HARMONICS) -> float:

@@ -1,6 +1,6 @@
 """Fourier series of a periodic clip, per joint, and their resynthesis.
 
-For each joint, over a window of whole cycles (see :func:`fit`):
+For each joint, over a window of whole cycles of the clip's periodic stretch (see :func:`fit`):
 
     rotation      q(i) = m exp( c_0 + sum_k a_k cos(k w i) + b_k sin(k w i) + eps(i) )
     translation   t(i) = d_0 + u i + sum_k a'_k cos(k w i) + b'_k sin(k w i) + eps'(i)
@@ -61,8 +61,15 @@ class SeriesFit:
         return self.rot_coeffs.shape[1] - 1
 
 
-def window(n_frames: int, period: float, cycles: int) -> tuple[int, int]:
-    """Frames (first, last + 1) of ``cycles`` whole cycles centred in the clip (0: as many as fit)."""
+def window(n_frames: int, period: float, cycles: int, span: tuple[int, int] | None = None) -> tuple[int, int]:
+    """Frames (first, last + 1) of ``cycles`` whole cycles centred in ``span`` (default the whole
+    clip; 0 cycles: as many as fit)."""
+    a, b = (0, n_frames) if span is None else span
+    first, stop = _centred(b - a, period, cycles)
+    return a + first, a + stop
+
+
+def _centred(n_frames: int, period: float, cycles: int) -> tuple[int, int]:
     fit = int(np.floor((n_frames - 1) / period + 1e-9))
     n = fit if cycles <= 0 else min(int(cycles), fit)
     n = max(n, 1)
@@ -104,9 +111,10 @@ def fit(clip: Clip, cycle: Cycle, harmonics: int, cycles: int = 0) -> SeriesFit:
 
     harmonics: K, the number of harmonics (the constant term is extra); K must leave at least
     as many frames in the window as unknowns. cycles: how many cycles to fit, centred in the
-    clip (0 = every whole cycle the clip holds: averaging cycles lowers take-to-take noise).
+    clip's periodic stretch (``cycle.span``; 0 = every whole cycle it holds: averaging cycles
+    lowers take-to-take noise).
     """
-    first, stop = window(clip.n_frames, cycle.period, cycles)
+    first, stop = window(clip.n_frames, cycle.period, cycles, cycle.span(clip.n_frames))
     frames = np.arange(first, stop, dtype=np.float64)
     omega = 2.0 * np.pi / cycle.period
     q = np.asarray(clip.rotations)
