@@ -244,6 +244,11 @@ def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
     assert (out / "plots" / "gap_closed_samples_walk_-_run.png").stat().st_size > 1000
     assert (out / "plots" / "gap_closed_by_style.png").is_file()
     assert (out / "plots" / "sigma" / "synthetic-0.png").is_file()
+    # one filmstrip per group, of its median case, listed in the report
+    film = out / "plots" / "filmstrip_samples_walk_-_run.png"
+    assert film.stat().st_size > 10000
+    median = report.median_case(runner_rows(out), "samples walk -> run", ["variance-bbox"])
+    assert f"**samples walk -> run**: `{median}`" in md and "plots/filmstrip_samples_walk_-_run.png" in md
     # a second run refuses to overwrite the report without --force
     assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out)]) == 1
     assert "exists; pass --force" in capsys.readouterr().err
@@ -287,6 +292,39 @@ def test_filters_that_leave_no_case_fail_before_running(tmp_path, synth, capsys)
         main(["evaluate", "--help"])
     helptext = " ".join(capsys.readouterr().out.split())
     assert f"relation (repeatable): {', '.join(case_mod.RELATIONS)}" in helptext
+
+
+def runner_rows(out: Path) -> list[dict]:
+    """results.csv as rows with numbers (what report.median_case reads)."""
+    with open(out / "results.csv", newline="") as fh:
+        return [{**r, "gap_closed": float(r["gap_closed"])} for r in csv.DictReader(fh)]
+
+
+def test_median_case_is_the_lower_median_over_the_estimators():
+    def row(case, method, gap, group="g"):
+        return {"case": case, "group": group, "method": method, "gap_closed": gap}
+    nan = float("nan")
+    rows = [row("a", "e1", 0.9), row("a", "e2", 0.1),     # median 0.5
+            row("b", "e1", -0.2), row("b", "e2", 0.0),    # -0.1
+            row("c", "e1", 0.2), row("c", "e2", nan),     # 0.2 (the refusal skipped)
+            row("d", "e1", nan), row("d", "e2", nan),     # every estimator refused: not ranked
+            row("x", "e1", 5.0, group="other"),
+            row("a", "timing-only", 3.0), row("b", "timing-only", 1.0)]
+    assert report.median_case(rows, "g", ["e1", "e2"]) == "c"      # of -0.1, 0.2, 0.5
+    assert report.median_case(rows, "g", []) == "b"                # timing-only: 1.0 and 3.0, the lower
+    assert report.median_case(rows, "nothing", ["e1"]) is None
+
+
+def test_without_matplotlib_it_says_it_drew_no_filmstrips(tmp_path, synth, capsys, monkeypatch):
+    from usdemo import preview
+    def missing():
+        raise preview.MissingMatplotlib("no matplotlib here")
+    monkeypatch.setattr(preview, "_pyplot", missing)
+    f = _case_file(tmp_path / "c.toml", synth, n=1)
+    out = tmp_path / "rep"
+    assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out), "--no-dtw"]) == 0
+    assert "matplotlib is not installed, so no plots and no filmstrips were drawn" in capsys.readouterr().err
+    assert not (out / "plots").exists() and (out / "report.md").is_file()
 
 
 def test_intensity_zero_gives_the_target(tmp_path, synth):

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     written = report.write_report(result, out, force=args.force, plots=not args.no_plots, command=cmd,
                                   case_file=", ".join(args.cases))
     if not args.no_plots and len(written) == len(report.REPORT_FILES):
-        print("usdemo: warning: matplotlib is not installed, so no plots were drawn "
+        print("usdemo: warning: matplotlib is not installed, so no plots and no filmstrips were drawn "
               "(pip install 'usdemo[preview]')", file=sys.stderr)
     md = (out / "report.md").read_text(encoding="utf-8")
     start = md.index("## Median share of the gap closed")

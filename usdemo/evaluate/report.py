@@ -12,8 +12,9 @@ report.md, in reading order:
   6. every case and method (the CSV has more columns);
   7. errors and warnings.
 plots/ (only with matplotlib): ``gap_closed_<group>.png`` per-case bars of the gap closed by
-each method, ``gap_closed_by_style.png``, and ``sigma/<case>.png`` per-joint sigma of T, each O
-and G.
+each method, ``gap_closed_by_style.png``, ``sigma/<case>.png`` per-joint sigma of T, each O
+and G, and ``filmstrip_<group>.png``: the group's median case drawn by usdemo.preview, T, each
+estimator's O and G side by side (see :func:`median_case`).
 
 Medians skip NaN (a failed method, a case without a second take of G) and say how many values
 they were taken over when some were missing.
@@ -260,6 +261,14 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
             w(f"![gap closed, {g}](plots/{stems[g]}.png)\n\n")
         w(f"![gap closed by style](plots/{BY_STYLE}.png)\n\n")
         w("Per-joint sigma of T, O and G for each case: `plots/sigma/<case>.png`.\n")
+        w("\n### Filmstrips: each group's median case\n\n")
+        w("T, each estimator's O and G's first take side by side (`usdemo preview`), for the case whose "
+          "median share of the gap closed over the estimators is the group's median.\n\n")
+        film = _film_stems(groups)
+        for g in groups:
+            c = median_case(rows, g, run.estimators)
+            if c is not None:
+                w(f"**{_fmt(g)}**: `{c}`\n\n![{_fmt(g)}: {c}](plots/{film[g]}.png)\n\n")
     w(f"\nTotal time: {run.seconds:.1f} s.\n")
     return out.getvalue()
 
@@ -314,6 +323,26 @@ BY_STYLE = "gap_closed_by_style"
 
 def _group_stems(groups: Iterable[str]) -> dict[str, str]:
     return _stems(groups, "gap_closed_", taken=(BY_STYLE,))
+
+
+def _film_stems(groups: Iterable[str]) -> dict[str, str]:
+    return _stems(groups, "filmstrip_")
+
+
+def median_case(rows: Sequence[dict[str, Any]], group: str, estimators: Sequence[str]) -> str | None:
+    """The group's median case: the lower median, over its cases, of each case's median share of
+    the gap closed by the estimators (timing-only when none ran); refused runs are skipped, and
+    cases every estimator refused. None if no case has a value."""
+    methods = list(estimators) or ["timing-only"]
+    scores = []
+    for case in _groups([r for r in rows if r["group"] == group], "case"):
+        m = median(r["gap_closed"] for r in rows if r["case"] == case and r["method"] in methods)
+        if math.isfinite(m):
+            scores.append((m, case))
+    if not scores:
+        return None
+    scores.sort()
+    return scores[(len(scores) - 1) // 2][1]
 
 
 def _write_text(path: Path, text: str, force: bool) -> None:
@@ -388,6 +417,36 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
     case_stems = _stems(res.case.name for res in run.results)
     for res in run.results:
         written.append(sigma_plot(res, plt, out / "sigma" / f"{case_stems[res.case.name]}.png", force))
+    written += write_filmstrips(run, out, force=force)
+    return written
+
+
+def write_filmstrips(run: Run, out: Path, *, force: bool = False, frames: int = 6) -> list[Path]:
+    """One filmstrip per group (``filmstrip_<group>.png``) of its :func:`median_case`: T, each
+    estimator's O (made again from the run's clips) and G's first take; the paths written."""
+    from .. import preview
+    rows = run.rows
+    by_name = {res.case.name: res.case for res in run.results}
+    written = []
+    for g, stem in _film_stems(_groups(rows, "group")).items():
+        name = median_case(rows, g, run.estimators)
+        if name is None:
+            continue
+        case = by_name[name]
+        gap = {r["method"]: r["gap_closed"] for r in rows if r["case"] == name}
+        clips, labels = [], []
+        for label, clip in run.outputs(case):
+            if label == "T":
+                text = f"{case.name}: T (target) {case.T.name}"
+            elif label == "G":
+                text = f"G (capture): {case.G[0].name}" + (f", take 1 of {len(case.G)}" if len(case.G) > 1 else "")
+            else:
+                text = f"O: {label}, gap closed {_fmt(gap.get(label, float('nan')))}"
+            clips.append(clip)
+            labels.append(text)
+        path = out / f"{stem}.png"
+        preview.filmstrip(clips, labels, path, frames=frames, force=force)
+        written.append(path)
     return written
 
 
