@@ -243,11 +243,11 @@ def test_evaluate_command_writes_report_csv_and_plots(tmp_path, synth, capsys):
     assert all(r["sigma_identity_radps"] == r["sigma_T_radps"] for r in sig)
     assert (out / "plots" / "gap_closed_samples_walk_-_run.png").stat().st_size > 1000
     assert (out / "plots" / "gap_closed_by_style.png").is_file()
-    assert (out / "plots" / "sigma" / "synthetic-0.png").is_file()
-    # one filmstrip per group, of its median case, listed in the report
+    # one filmstrip and one sigma plot per group, of its median case, listed in the report
     film = out / "plots" / "filmstrip_samples_walk_-_run.png"
     assert film.stat().st_size > 10000
     median = report.median_case(runner_rows(out), "samples walk -> run", ["variance-bbox"])
+    assert [p.name for p in (out / "plots" / "sigma").iterdir()] == [f"{median}.png"]
     assert f"**samples walk -> run**: `{median}`" in md and "plots/filmstrip_samples_walk_-_run.png" in md
     # a second run refuses to overwrite the report without --force
     assert main(["evaluate", str(f), "--estimator", "variance-bbox", "-o", str(out)]) == 1

@@ -12,9 +12,10 @@ report.md, in reading order:
   6. every case and method (the CSV has more columns);
   7. errors and warnings.
 plots/ (only with matplotlib): ``gap_closed_<group>.png`` per-case bars of the gap closed by
-each method, ``gap_closed_by_style.png``, ``sigma/<case>.png`` per-joint sigma of T, each O
-and G, and ``filmstrip_<group>.png``: the group's median case drawn by usdemo.preview, T, each
-estimator's O and G side by side (see :func:`median_case`).
+each method, ``gap_closed_by_style.png``, and for each group's median case (see
+:func:`median_case`) ``sigma/<case>.png``, per-joint sigma of T, each O and G, and
+``filmstrip_<group>.png``, the case drawn by usdemo.preview: T, each estimator's O and G side by
+side.
 
 Medians skip NaN (a failed method, a case without a second take of G) and say how many values
 they were taken over when some were missing.
@@ -260,7 +261,8 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
         for g in groups:
             w(f"![gap closed, {g}](plots/{stems[g]}.png)\n\n")
         w(f"![gap closed by style](plots/{BY_STYLE}.png)\n\n")
-        w("Per-joint sigma of T, O and G for each case: `plots/sigma/<case>.png`.\n")
+        w("Per-joint sigma of T, O and G for each group's median case: `plots/sigma/<case>.png` (every "
+          "case's values: sigma.csv).\n")
         w("\n### Filmstrips: each group's median case\n\n")
         w("T, each estimator's O and G's first take side by side (`usdemo preview`), for the case whose "
           "median share of the gap closed over the estimators is the group's median.\n\n")
@@ -414,9 +416,13 @@ def write_plots(run: Run, out: Path, *, force: bool = False) -> list[Path]:
     ax.legend(fontsize=7)
     fig.tight_layout()
     written.append(_save(fig, plt, out / f"{BY_STYLE}.png", force))
+    # per-joint sigma for each group's median case (every case's values are in sigma.csv: a plot
+    # per case was most of the run's time, 336 plots for 336 cases)
     case_stems = _stems(res.case.name for res in run.results)
+    medians = {median_case(rows, g, run.estimators) for g in _groups(rows, "group")}
     for res in run.results:
-        written.append(sigma_plot(res, plt, out / "sigma" / f"{case_stems[res.case.name]}.png", force))
+        if res.case.name in medians:
+            written.append(sigma_plot(res, plt, out / "sigma" / f"{case_stems[res.case.name]}.png", force))
     written += write_filmstrips(run, out, force=force)
     return written
 
