@@ -9,7 +9,12 @@ Conventions, stated once for the whole package:
 - Transforms are joint-local: a joint's world transform is its parent's world transform
   times ``T(translation) R(rotation) S(scale)``; a point p of the joint's space maps to
   ``parent_world(t + R (s * p))``.
-- ``fps`` is frames (time codes) per second; frame ``f`` is at time ``f / fps`` seconds.
+- ``fps`` is frames per second. Frame ``f`` is at time code ``start_time_code + f *
+  time_codes_per_second / fps`` (one time code per frame unless the source's timeline says
+  otherwise), i.e. at ``start_time_code / time_codes_per_second + f / fps`` seconds.
+- Placement: joint transforms are in the skeleton's space; ``placement`` (a 4x4 row-vector
+  matrix, USD's convention ``p_world = p M[:3, :3] + M[3, :3]``) puts that space in the
+  stage's world (a UsdSkel Skeleton's local-to-world transform), ``None`` for the identity.
 No Euler angles live here: they never leave the BVH reader.
 """
 from __future__ import annotations
@@ -22,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from . import rotations as rot
 from .errors import UsdemoError
 
 UP_AXES = ("Y", "Z")
@@ -199,6 +203,13 @@ class Clip:
     meters_per_unit: size of the clip unit in metres (0.01 = cm).
     up_axis: "Y" or "Z".
     source: provenance of the data.
+    placement: optional (4, 4) skeleton-to-world matrix (row-vector, clip units), constant
+      over the clip; ``None`` is the identity. Writers author it (USD: on the SkelRoot) or
+      bake it into the root joints (BVH: :func:`usdemo.placement.bake_placement`).
+    start_time_code: the time code of frame 0 (a USD source's first sample, on its frame grid).
+    time_codes_per_second: the timeline's time codes per second; ``None`` means ``fps`` (one
+      time code per frame). A USD source whose samples are not one time code apart keeps its
+      own rate here, so its time codes survive a conversion.
     metadata: reader-specific extras (e.g. ``"bvh_channels"``, ``"original_names"``); plain
       JSON-able values only, so that writers and the component file can record them.
     """
@@ -212,6 +223,9 @@ class Clip:
     up_axis: str = "Y"
     source: ClipSource = field(default_factory=ClipSource)
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    placement: np.ndarray | None = None
+    start_time_code: float = 0.0
+    time_codes_per_second: float | None = None
 
     def __post_init__(self) -> None:
         j = self.skeleton.n_joints
@@ -237,6 +251,20 @@ class Clip:
         object.__setattr__(self, "fps", float(self.fps))
         object.__setattr__(self, "meters_per_unit", float(self.meters_per_unit))
         object.__setattr__(self, "metadata", dict(self.metadata))
+        if self.placement is not None:
+            m = _frozen_array(self.placement, np.float64, (4, 4), "placement")
+            if not np.allclose(m[:, 3], (0.0, 0.0, 0.0, 1.0), rtol=0, atol=1e-9):
+                raise UsdemoError("placement must be an affine 4x4 matrix (last column 0, 0, 0, 1)")
+            object.__setattr__(self, "placement", None if np.array_equal(m, np.eye(4)) else m)
+        start = float(self.start_time_code)
+        if not math.isfinite(start):
+            raise UsdemoError(f"start_time_code must be finite, got {self.start_time_code!r}")
+        object.__setattr__(self, "start_time_code", start)
+        if self.time_codes_per_second is not None:
+            tcps = float(self.time_codes_per_second)
+            if not (math.isfinite(tcps) and tcps > 0):
+                raise UsdemoError(f"time_codes_per_second must be positive, got {self.time_codes_per_second!r}")
+            object.__setattr__(self, "time_codes_per_second", tcps)
 
     # -- sizes ---------------------------------------------------------------------------
     @property
@@ -256,6 +284,15 @@ class Clip:
         """Seconds from the first to the last frame."""
         return (self.n_frames - 1) / self.fps
 
+    @property
+    def timeline_rate(self) -> float:
+        """Time codes per second of the clip's timeline (``time_codes_per_second`` or ``fps``)."""
+        return self.fps if self.time_codes_per_second is None else self.time_codes_per_second
+
+    def time_codes(self) -> np.ndarray:
+        """(F,) time code of each frame: ``start_time_code + f * timeline_rate / fps``."""
+        return self.start_time_code + np.arange(self.n_frames, dtype=np.float64) * (self.timeline_rate / self.fps)
+
     # -- derived -------------------------------------------------------------------------
     def scales_or_ones(self) -> np.ndarray:
         """(F, J, 3) scales, ones where none are stored."""
@@ -274,6 +311,15 @@ class Clip:
         return forward_kinematics(self.skeleton.parents, self.translations, self.rotations,
                                   self.scales)
 
+    def placed_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (F, J, 3) and rotations (F, J, 4) in the stage's world: :meth:`world`
+        put there by ``placement`` (rotations take its rotation part, scale and shear removed)."""
+        pos, q = self.world()
+        if self.placement is None:
+            return pos, q
+        from .placement import place
+        return place(pos, q, self.placement)
+
     def replace(self, **changes: Any) -> "Clip":
         """A copy with fields replaced (validated again)."""
         return dataclasses.replace(self, **changes)
@@ -281,49 +327,20 @@ class Clip:
     def resample(self, n_frames: int, fps: float | None = None) -> "Clip":
         """The same motion over ``n_frames`` frames spanning the same first-to-last interval.
 
-        Rotations are slerped, translations and scales interpolated linearly. ``fps`` defaults
-        to the current one (so the duration changes with the frame count: the motion is
-        retimed); pass ``fps`` to keep the duration instead.
+        Rotations are slerped, translations and scales interpolated linearly
+        (:func:`usdemo.clip_ops.retime`). ``fps`` defaults to the current one (so the duration
+        changes with the frame count: the motion is retimed); pass ``fps`` to keep the duration
+        instead.
         """
-        n_frames = int(n_frames)
-        if n_frames < 1:
-            raise UsdemoError(f"cannot resample to {n_frames} frames")
-        src = np.linspace(0.0, self.n_frames - 1, n_frames)
-        return self.sample_at(src, fps=self.fps if fps is None else fps)
+        from .clip_ops import retime
+        return retime(self, n_frames, fps)
 
     def sample_at(self, frames: np.ndarray, fps: float | None = None) -> "Clip":
         """A clip whose frames are this clip evaluated at fractional frame positions ``frames`` (N,)."""
-        frames = np.clip(np.asarray(frames, dtype=np.float64), 0.0, self.n_frames - 1)
-        i0 = np.floor(frames).astype(np.int64)
-        i0 = np.minimum(i0, self.n_frames - 1)
-        i1 = np.minimum(i0 + 1, self.n_frames - 1)
-        w = (frames - i0)[:, None]
-        t = self.translations[i0] * (1 - w[..., None]) + self.translations[i1] * w[..., None]
-        q = rot.slerp(self.rotations[i0], self.rotations[i1], np.broadcast_to(w, (len(frames), self.n_joints)))
-        q = rot.make_continuous(q, axis=0)
-        s = None
-        if self.scales is not None:
-            s = self.scales[i0] * (1 - w[..., None]) + self.scales[i1] * w[..., None]
-        return self.replace(translations=t, rotations=q, scales=s,
-                            fps=self.fps if fps is None else fps)
+        from .clip_ops import points_at, resample_at
+        return resample_at(self, points_at(self.n_frames, frames), fps)
 
     def with_joints(self, names: Sequence[str]) -> "Clip":
         """Only the named joints (which must be closed under ancestry, i.e. keep each parent)."""
-        idx = [self.skeleton.index(n) for n in names]
-        order = sorted(idx)
-        remap = {old: new for new, old in enumerate(order)}
-        parents = []
-        for old in order:
-            p = int(self.skeleton.parents[old])
-            if p >= 0 and p not in remap:
-                raise UsdemoError(f"joint {self.joints[old]!r} kept without its parent {self.joints[p]!r}")
-            parents.append(remap[p] if p >= 0 else -1)
-        sk = self.skeleton
-        skel = Skeleton(
-            joints=tuple(sk.joints[i] for i in order), parents=np.array(parents),
-            rest_translations=sk.rest_translations[order], rest_rotations=sk.rest_rotations[order],
-            bind_transforms=None if sk.bind_transforms is None else sk.bind_transforms[order],
-            joint_paths=None if sk.joint_paths is None else tuple(sk.joint_paths[i] for i in order))
-        return self.replace(skeleton=skel, translations=self.translations[:, order],
-                            rotations=self.rotations[:, order],
-                            scales=None if self.scales is None else self.scales[:, order])
+        from .clip_ops import subset
+        return subset(self, sorted(self.skeleton.index(n) for n in names), reparent=False)

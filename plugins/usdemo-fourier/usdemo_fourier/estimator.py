@@ -44,10 +44,10 @@ import numpy as np
 
 from usdemo import rotations as rot
 from usdemo.clip import Clip
-from usdemo.emotion import EmotionComponent
+from usdemo.component import EmotionComponent
 from usdemo.errors import UsdemoError
 
-from . import series, tangent
+from . import series
 from .period import Cycle, detect_cycle
 
 NAME = "fourier"
@@ -116,7 +116,7 @@ def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
     """(J, 3) rotation vectors of mean_to * mean_from^-1, the short way round."""
     d = rot.compose_unit(mean_to, rot.inverse(mean_from))
     d = np.where(d[..., 3:] < 0, -d, d)
-    return tangent.log(d)
+    return rot.log(d, keep_sign=True)
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
@@ -224,11 +224,11 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
     q = np.array(target.rotations)
     if weight is None:  # the whole target repeats
         tangent_o = ft.rot_tangent[:, ti] + change
-        mean_o = rot.compose_unit(tangent.exp(delta_posture), ft.mean[ti])[None]
+        mean_o = rot.compose_unit(rot.exp(delta_posture), ft.mean[ti])[None]
     else:  # only a stretch of it: the change fades out over a cycle on either side
         tangent_o = ft.rot_tangent[:, ti] + weight[:, None, None] * change
-        mean_o = rot.compose_unit(tangent.exp(weight[:, None, None] * delta_posture[None]), ft.mean[ti][None])
-    q[:, ti] = rot.compose_unit(mean_o, tangent.exp(tangent_o))
+        mean_o = rot.compose_unit(rot.exp(weight[:, None, None] * delta_posture[None]), ft.mean[ti][None])
+    q[:, ti] = rot.compose_unit(mean_o, rot.exp(tangent_o))
     q = rot.make_continuous(rot.normalize(q), axis=0)
 
     t = np.array(target.translations)
