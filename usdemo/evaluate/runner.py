@@ -126,11 +126,16 @@ def _estimator_method(name: str, case: Case) -> Callable[[Clip, Clip, Clip], Cli
     return run
 
 
-def methods_for(case: Case, estimators: Sequence[str]) -> list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]:
+#: more methods for a case (e.g. an estimator through a carry layer): case -> [(name, O = f(B, E, T))]
+ExtraMethods = Callable[[Case], list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]]
+
+
+def methods_for(case: Case, estimators: Sequence[str], extra: ExtraMethods | None = None
+                ) -> list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]:
     out: list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]] = [
         ("identity", lambda b, e, t: t), ("timing-only", timing_only)]
     out += [(name, _estimator_method(name, case)) for name in estimators]
-    return out
+    return out + (extra(case) if extra else [])
 
 
 def _same_sign_share(a: np.ndarray, b: np.ndarray, ok: np.ndarray) -> float:
@@ -222,7 +227,8 @@ def _measure(o: Clip, o_stats: style.StyleStats, t: Clip, ref: _Reference, *, dt
     return out
 
 
-def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True) -> CaseResult:
+def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True,
+             extra: ExtraMethods | None = None) -> CaseResult:
     """Every method on one case."""
     b, e, t = cache.clip(case.B), cache.clip(case.E), cache.clip(case.T)
     ref = _reference(case, b, e, t, cache, dtw)
@@ -232,7 +238,7 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
     g_sigma = np.array([s.select(list(joints)).sigma_second for s in ref.g_stats]).reshape(len(ref.g_stats), -1)
     n_ok = np.sum(np.isfinite(g_sigma), axis=0)
     result.sigma["G"] = np.where(n_ok > 0, np.nansum(g_sigma, axis=0) / np.maximum(n_ok, 1), np.nan)
-    for name, method in methods_for(case, estimators):
+    for name, method in methods_for(case, estimators, extra):
         start = time.perf_counter()
         row: dict[str, Any] = {k: float("nan") for k in COLUMNS}
         row.update(ref.row, method=name, warnings="", error="")
@@ -271,6 +277,8 @@ class Run:
     seconds: float
     estimator_info: dict[str, str] = field(default_factory=dict)  # name -> "distribution version, vN"
     clip: Callable[[Path], Clip] | None = field(default=None, repr=False)  # the run's cached reader
+    extra: ExtraMethods | None = field(default=None, repr=False)  # the run's extra methods
+    extra_names: list[str] = field(default_factory=list)
 
     def outputs(self, case: Case) -> list[tuple[str, Clip]]:
         """T, each estimator's O (those that accept the case) and G's first take, for pictures.
@@ -279,7 +287,7 @@ class Run:
         read = self.clip or api.read_clip
         b, e, t = read(case.B), read(case.E), read(case.T)
         out = [("T", t)]
-        for name, method in methods_for(case, self.estimators)[len(BASELINES):]:
+        for name, method in methods_for(case, self.estimators, self.extra)[len(BASELINES):]:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
@@ -290,7 +298,7 @@ class Run:
 
     @property
     def methods(self) -> list[str]:
-        return [*BASELINES, *self.estimators]
+        return [*BASELINES, *self.estimators, *self.extra_names]
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -299,8 +307,10 @@ class Run:
 
 def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
               read: Callable[[Path], Clip] | None = None, dtw: bool = True,
-              progress: Callable[[int, int, Case], None] | None = None) -> Run:
-    """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip."""
+              progress: Callable[[int, int, Case], None] | None = None,
+              extra: ExtraMethods | None = None, extra_names: Sequence[str] = ()) -> Run:
+    """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip;
+    ``extra`` adds methods per case (named ``extra_names`` in the report's tables)."""
     start = time.perf_counter()
     cases = list(cases)
     names = list(dict.fromkeys(default_estimators() if estimators is None else estimators))  # no repeats
@@ -318,13 +328,14 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
         if progress:
             progress(i, len(cases), case)
         try:
-            out.append(run_case(case, names, cache, dtw=dtw))
+            out.append(run_case(case, names, cache, dtw=dtw, extra=extra))
         except UsdemoError as exc:
             if exc.path is None:
                 exc.message = f"case {case.name!r} ({case.source}): {exc.message}"
             raise
     return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
-               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names), clip=cache.clip)
+               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names), clip=cache.clip,
+               extra=extra, extra_names=list(extra_names))
 
 
 def _check_params(cases: Sequence[Case], names: Sequence[str]) -> None:
