@@ -24,7 +24,7 @@ from .. import __version__
 from ..errors import UsdemoError, one_line
 
 #: Subcommand modules, in the order ``usdemo --help`` lists them.
-COMMANDS = ["plugins", "convert", "inspect", "check", "extract", "apply", "transfer", "demo", "batch", "evaluate", "preview"]
+COMMANDS = ["plugins", "convert", "inspect", "check", "extract", "apply", "transfer", "demo", "batch", "evaluate", "learn", "preview"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -42,6 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_min_match_option(p)
     add_estimator_options(p, estimator_help="must match the component's estimator if given "
                                             "(apply always uses the component's own)")
+    common.add_carry_option(p)
     common.add_read_options(p)
     common.add_write_options(p)
     p.set_defaults(func=run)
@@ -55,11 +56,19 @@ def run(args: argparse.Namespace) -> int:
     jm = joint_map_of(args)
     component = api.load_component(args.component)
     merged = effective_params(component, params, estimator=args.estimator, path=args.component)
+    carry = common.carry_of(args)
     target = read_clip_input(args, args.target, "target")
-    result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
-                       estimator=args.estimator, min_match=args.min_match)
+    if carry is None:
+        result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
+                           estimator=args.estimator, min_match=args.min_match)
+    else:
+        from ..carry.transfer import apply as carry_apply
+        result, decision = carry_apply(component, target, carry, intensity=intensity, params=params,
+                                       joint_map=jm, estimator=args.estimator, min_match=args.min_match)
+        print(decision.message)
     common.write_output(
-        args, result, out, inputs=[(args.component, "component"), (args.target, "target")],
+        args, result, out, inputs=[(args.component, "component"), (args.target, "target")]
+        + ([(args.carry, "carry")] if carry is not None else []),
         over_asset=args.target,
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,

@@ -284,3 +284,20 @@ def print_estimator_report(report: dict | None) -> None:
         w = ", ".join(f"{k} {v:.2f}" for k, v in report.get("weights", {}).items())
         print(f"{report.get('estimator', 'estimator')}: relation {report['relation']:.2f} "
               f"({report.get('label', '')}, distance {report.get('distance', float('nan')):.2f}); weights {w}")
+
+
+def add_carry_option(p: argparse.ArgumentParser) -> None:
+    """--carry CARRY.usda: a carry layer from 'usdemo learn' (relation-aware components only)."""
+    p.add_argument("--carry", metavar="CARRY.usda",
+                   help="a carry layer from 'usdemo learn': the actions of the neutral clip and the target "
+                        "are recognised from the clips and each part of the emotion is mapped as the layer "
+                        "learned (relation-aware estimator; falls back to its own weights, saying why, when "
+                        "an action is unknown or recognition unsure)")
+
+
+def carry_of(args: argparse.Namespace):
+    """The CarryModel --carry names, or None."""
+    if not getattr(args, "carry", None):
+        return None
+    from ..carry.layer import load_carry
+    return load_carry(args.carry)

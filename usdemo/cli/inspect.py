@@ -48,6 +48,7 @@ INSPECTORS: list[Inspector] = []
 
 #: Lazily imported inspectors: name -> "module:ATTRIBUTE" (tried after INSPECTORS, in order).
 INSPECTOR_PATHS: dict[str, str] = {
+    "carry-layer": "usdemo.cli.learn:CARRY_INSPECTOR",
     "emotion-component": "usdemo.cli.extract:COMPONENT_INSPECTOR",
 }
 

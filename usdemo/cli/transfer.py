@@ -10,7 +10,7 @@ from ..atomic import atomic_output, sha256_file
 from ..component.file import export_component
 from ..provenance import component_summary
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
-from ..errors import OutputError
+from ..errors import OutputError, UsdemoError
 from ..provenance import make_provenance
 from . import common
 from .apply import add_min_match_option
@@ -30,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_intensity_option(p)
     add_min_match_option(p)
     add_estimator_options(p)
+    common.add_carry_option(p)
     p.add_argument("--component-out", metavar="FILE",
                    help="also write the component (*.emotion.usda); the output then records its "
                         "path and SHA-256 instead of the per-joint values")
@@ -40,6 +41,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional, args.target]
+    if args.carry and args.estimator not in (None, "relation-aware"):
+        raise UsdemoError(f"--carry maps the parts of the relation-aware estimator's component; drop "
+                          f"--estimator {args.estimator} or use --estimator relation-aware")
+    estimator = "relation-aware" if args.carry else args.estimator or DEFAULT_ESTIMATOR
     check_clip_output_name(args.output, " (the component goes to --component-out)")
     out = common.check_output(args, inputs=inputs, over_asset=args.target)
     comp_out = None
@@ -50,14 +55,20 @@ def run(args: argparse.Namespace) -> int:
             raise OutputError("--component-out and -o name the same file")
     intensity = intensity_of(args)
     params = params_of(args)
-    check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
+    check_params(estimator, params)  # fail before reading the inputs
     jm = joint_map_of(args)
+    carry = common.carry_of(args)
     neutral = read_clip_input(args, args.neutral, "neutral")
     emotional = read_clip_input(args, args.emotional, "emotional")
     target = read_clip_input(args, args.target, "target")
-    result, component = api.transfer(neutral, emotional, target,
-                                     estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
-                                     intensity=intensity, joint_map=jm, min_match=args.min_match)
+    if carry is None:
+        result, component = api.transfer(neutral, emotional, target, estimator=estimator, params=params,
+                                         intensity=intensity, joint_map=jm, min_match=args.min_match)
+    else:
+        from ..carry.transfer import transfer as carry_transfer
+        result, component, decision = carry_transfer(neutral, emotional, target, carry, params=params,
+                                                     intensity=intensity, joint_map=jm, min_match=args.min_match)
+        print(decision.message)
     with contextlib.ExitStack() as commit:
         # the component and the layer are committed together: if writing the layer fails, the
         # component file is left as it was
@@ -71,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
             summary = component_summary(component, include_values=True)
         common.write_output(
             args, result, out,
-            inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
+            inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")]
+            + ([(args.carry, "carry")] if carry is not None else []),
             over_asset=args.target,
             provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
                               "intensity": intensity, "component": summary,
