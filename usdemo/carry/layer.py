@@ -15,8 +15,8 @@ Readable with ``usdcat``::
                 string[] styles = ["dataset-2/elderly", ...]
                 dictionary params = { double lambda_joint = 3; ... }
                 dictionary pairs = { dictionary "00" = { string source = "walk"; string target = "run";
-                    string[] styles = [...]; dictionary overall = { double amplitude = 0.41; ... }
-                    dictionary heldOut = { double amplitude = 0.12; ... } } ... }
+                    string[] styles = [...]; dictionary heldOut = { double amplitude = 0.12; ... } } ... }
+                dictionary samples = { dictionary "000" = { string action = "walk"; string style = "dataset-2/elderly" } ... }
                 dictionary recognition = { dictionary "00" = { string action = "walk"; string path = ...;
                                            string session = ... } ... }
             }
@@ -26,8 +26,10 @@ Readable with ``usdcat``::
     def Scope "Carry"
     {
         uniform string[] joints = [...]
-        uniform double[] pair0:posture = [...] ( customData = { int64[] shape = [27] } )   # per joint
-        uniform double[] pair0:timing = [...]                                               # (1,)
+        uniform double[] samples:posture = [...] ( customData = { int64[] shape = [N, J, 4] } )
+        uniform double[] samples:lean = [...]            # (N, J, 4) the parts of each sample
+        uniform double[] samples:amplitude = [...]       # (N, J, 1)   (style, action), in order
+        uniform double[] samples:timing = [...]          # (N, 1, 1)
         uniform double[] recognition:sigma = [...]       # (N, J) rad/s of the N neutral clips
         uniform double[] recognition:posture = [...]     # (N, J, 4)
     }
@@ -73,17 +75,18 @@ def save_carry(model: CarryModel, path: str | os.PathLike, *, force: bool = Fals
         "formatVersion": model.format_version, "neutral": model.neutral, "actions": list(model.actions),
         "styles": list(model.styles), "params": {k: v for k, v in model.params.items() if not isinstance(v, list)},
         "pairs": [{"source": m.source, "target": m.target, "styles": list(m.styles),
-                   "overall": {k: float(v) for k, v in m.overall.items()},
                    "heldOut": {k: _num(v) for k, v in m.held_out.items() if math.isfinite(v)}} for m in pairs],
         "recognition": [{"action": r.action, "session": r.session, "path": r.path} for r in model.recognition],
     }
     left = model.params.get("left_out")
     if left:
         meta["leftOut"] = list(left)
+    keys = list(model.samples)
+    meta["samples"] = [{"style": st, "action": a} for st, a in keys]
     arrays: dict[str, np.ndarray] = {}
-    for i, m in enumerate(pairs):
+    if keys:
         for part in PARTS:
-            arrays[f"pair{i}:{part}"] = m.beta[part]
+            arrays[f"samples:{part}"] = np.stack([model.samples[k][part] for k in keys])
     if model.recognition:
         arrays["recognition:sigma"] = np.stack([r.sigma for r in model.recognition])
         arrays["recognition:posture"] = np.stack([r.posture for r in model.recognition])
@@ -126,12 +129,18 @@ def load_carry(path: str | os.PathLike) -> CarryModel:
         return flat.reshape(shape)
 
     try:
+        keys = [(str(d["style"]), str(d["action"])) for d in meta.get("samples", []) or []]
+        shapes = {"posture": (n, 4), "lean": (n, 4), "amplitude": (n, 1), "timing": (1, 1)}
+        stacked = {part: array(f"samples:{part}", (len(keys), *shapes[part])) for part in PARTS} if keys else {}
+        samples = {k: {part: stacked[part][i] for part in PARTS} for i, k in enumerate(keys)}
         pairs = {}
-        for i, d in enumerate(meta.get("pairs", []) or []):
-            beta = {part: array(f"pair{i}:{part}", (1,) if part == "timing" else (n,)) for part in PARTS}
+        for d in meta.get("pairs", []) or []:
             held = {k: float(d.get("heldOut", {}).get(k, math.nan)) for k in PARTS}
             m = PairMap(source=str(d["source"]), target=str(d["target"]), styles=tuple(d.get("styles", [])),
-                        beta=beta, overall={k: float(d["overall"][k]) for k in PARTS}, held_out=held)
+                        held_out=held)
+            missing = [s_ for s_ in m.styles if (s_, m.source) not in samples or (s_, m.target) not in samples]
+            if missing:
+                raise bad(f"carry pair {m.source} -> {m.target} rests on style {missing[0]!r}, which has no samples")
             pairs[(m.source, m.target)] = m
         recog_meta = meta.get("recognition", []) or []
         recog: list[NeutralSignature] = []
@@ -148,7 +157,8 @@ def load_carry(path: str | os.PathLike) -> CarryModel:
         raise bad(f"malformed carry layer: {type(exc).__name__}: {exc}") from None
     sources = tuple(dict(s) for s in (prov or {}).get("sources", []) or [])
     return CarryModel(joints=joints, neutral=str(meta.get("neutral", "")), actions=tuple(meta.get("actions", [])),
-                      styles=tuple(meta.get("styles", [])), pairs=pairs, recognition=tuple(recog), params=params,
+                      styles=tuple(meta.get("styles", [])), pairs=pairs, samples=samples, recognition=tuple(recog),
+                      params=params,
                       sources=sources, format_version=version)
 
 

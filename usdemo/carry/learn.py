@@ -1,22 +1,28 @@
 """Learn a carry layer from a library: how each part of an emotion maps from action A to action C.
 
-For a pair (A, C), a part p and a joint j, with x_s, y_s the part's vectors (:mod:`.parts`) of
-style s in A and in C (each averaged over the style's takes), over the n styles both actions
-hold:
+For a pair (A, C), the library's n styles that hold both actions give, per style s, the part
+vectors (:mod:`.parts`) x_s in A and y_s in C (each averaged over the style's takes). A new
+emotion measured in A as x is carried to C as
 
-    Sxy_j = sum_s x_s . y_s,   Sxx_j = sum_s |x_s|^2,   m_j = Sxx_j / n   (one style's worth)
-    overall  b   = (sum_j Sxy_j + lambda_overall m) / (sum_j Sxx_j + lambda_overall m)
-    per joint b_j = (Sxy_j + lambda_joint m_j b) / (Sxx_j + lambda_joint m_j)
+    y_p(x) = x_p + sum_s alpha_s(x) (y_s,p - x_s,p)        for each part p (posture, lean,
+                                                             amplitude, timing)
+    alpha(x) = (K + lambda I)^-1 k(x),   K_st = k(x_s, x_t),   k(a, b) = exp(-|a - b|^2 / 2 h^2)
 
-the least-squares coefficient of y on x (no intercept: no emotion in A means none in C), shrunk
-toward "carries as is" (1) by ``lambda_overall`` styles' worth of evidence, and each joint's
-toward the all-joint coefficient by ``lambda_joint`` more: with two styles the layer stays near
-1, with fifteen it follows the data. Coefficients are clipped to [-BETA_MAX, BETA_MAX].
+on the whole-body vector (every part, each divided by its RMS over the n styles, so each counts
+the same), h^2 the median squared distance between the library's styles. Kernel ridge
+regression of how the emotion changes between the actions: an emotion that resembles library
+emotions in A (a tired walk, an old walk) changes in C as they do (their runs), one far from all
+of them (k(x) ~ 0), or a thin library (n small: the ridge term dominates), "carries as is"
+(y = x). ``lambda`` is in units of the kernel's diagonal (1).
 
-Held-out quality, per pair and part: each style in turn is left out, the coefficients fitted on
-the rest predict its y from its x, and the share of the "carries as is" error removed is
+Measured on the shared Bandai data (walk <-> run, walk -> dash; benchmarks/README.md, "carry"),
+kernel ridge closed a larger share of the gap on held-out styles than per-joint linear
+coefficients (least squares shrunk toward 1) or a linear kernel.
 
-    q = 1 - sum_s |y_s - b^(-s) x_s|^2 / sum_s |y_s - x_s|^2          (1 = perfect, 0 = as is)
+Held-out quality, per pair and part: each style in turn is left out, the rest predict its y from
+its x, and the share of the "carries as is" error removed is
+
+    q = 1 - sum_s |y_s - y^(-s)(x_s)|^2 / sum_s |y_s - x_s|^2          (1 = perfect, 0 = as is)
 """
 from __future__ import annotations
 
@@ -38,7 +44,7 @@ from .library import Library
 from .model import CarryModel, NeutralSignature, PairMap
 from .parts import PARTS, Parts
 
-DEFAULT_PARAMS = {"lambda_overall": 1.0, "lambda_joint": 3.0, "beta_max": 3.0}
+DEFAULT_PARAMS = {"lambda": 0.1}
 
 
 @dataclass(frozen=True)
@@ -51,36 +57,49 @@ class StyleParts:
     takes: int
 
 
-def fit(x: np.ndarray, y: np.ndarray, p: Mapping[str, float]) -> tuple[np.ndarray, float]:
-    """(per-joint coefficients (J,), overall coefficient) of y on x, both (n, J, k) (module docstring)."""
-    n = x.shape[0]
-    sxy = np.einsum("sjk,sjk->j", x, y)
-    sxx = np.einsum("sjk,sjk->j", x, x)
-    total = float(sxx.sum())
-    if n == 0 or total <= 0.0:
-        return np.ones(x.shape[1]), 1.0
-    m = total / n
-    b = (float(sxy.sum()) + p["lambda_overall"] * m) / (total + p["lambda_overall"] * m)
-    b = float(np.clip(b, -p["beta_max"], p["beta_max"]))
-    mj = sxx / n
-    den = sxx + p["lambda_joint"] * mj
-    bj = np.where(den > 0, (sxy + p["lambda_joint"] * mj * b) / np.where(den > 0, den, 1.0), b)
-    return np.clip(bj, -p["beta_max"], p["beta_max"]), b
+def _flat(v: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return {p: np.asarray(v[p], dtype=np.float64).ravel() for p in PARTS}
 
 
-def held_out_quality(x: np.ndarray, y: np.ndarray, p: Mapping[str, float]) -> float:
-    """q of the module docstring over the n styles of x, y (n, J, k); NaN below two styles or when
-    "as is" is already exact."""
-    n = x.shape[0]
+def predict(xs: list[Mapping[str, np.ndarray]], ys: list[Mapping[str, np.ndarray]], x: Mapping[str, np.ndarray],
+            lam: float) -> dict[str, np.ndarray]:
+    """y_p(x) of the module docstring from the library's styles: xs[s], ys[s] part -> vector (any
+    shape, the same in xs, ys and x); returns part -> vector of x's shapes."""
+    n = len(xs)
+    if n == 0:
+        return {p: np.array(x[p], dtype=np.float64) for p in PARTS}
+    fx = [_flat(v) for v in xs]
+    fy = [_flat(v) for v in ys]
+    f = _flat(x)
+    scale = {p: math.sqrt(float(np.mean([np.mean(v[p] ** 2) for v in fx]))) for p in PARTS}
+    def whole(v):
+        return np.concatenate([v[p] / scale[p] if scale[p] > 0 else 0.0 * v[p] for p in PARTS])
+    big_x = np.stack([whole(v) for v in fx])                       # (n, D)
+    d2 = np.sum((big_x[:, None] - big_x[None]) ** 2, axis=-1)      # (n, n)
+    off = d2[~np.eye(n, dtype=bool)]
+    h2 = float(np.median(off)) if off.size and np.median(off) > 0 else max(float(np.mean(big_x ** 2)), 1e-12)
+    kern = np.exp(-d2 / (2 * h2))
+    k = np.exp(-np.sum((big_x - whole(f)) ** 2, axis=-1) / (2 * h2))
+    alpha = np.linalg.solve(kern + lam * np.eye(n), k)
+    return {p: (f[p] + sum(a * (fy[s][p] - fx[s][p]) for s, a in enumerate(alpha))).reshape(np.shape(x[p]))
+            for p in PARTS}
+
+
+def held_out_quality(xs: list, ys: list, lam: float) -> dict[str, float]:
+    """q of the module docstring per part over the styles; NaN below two styles or when "as is"
+    is already exact."""
+    n = len(xs)
     if n < 2:
-        return math.nan
-    err = as_is = 0.0
-    for s in range(n):  # n styles (at most a few dozen): the fits are (n-1, J, k) einsums
-        keep = np.arange(n) != s
-        bj, _ = fit(x[keep], y[keep], p)
-        err += float(np.sum((y[s] - bj[:, None] * x[s]) ** 2))
-        as_is += float(np.sum((y[s] - x[s]) ** 2))
-    return 1.0 - err / as_is if as_is > 0 else math.nan
+        return {p: math.nan for p in PARTS}
+    err = dict.fromkeys(PARTS, 0.0)
+    as_is = dict.fromkeys(PARTS, 0.0)
+    for s in range(n):  # n styles (a few dozen): each prediction is an (n-1)-square solve
+        rest = [i for i in range(n) if i != s]
+        y = predict([xs[i] for i in rest], [ys[i] for i in rest], xs[s], lam)
+        for p in PARTS:
+            err[p] += float(np.sum((ys[s][p] - y[p]) ** 2))
+            as_is[p] += float(np.sum((ys[s][p] - xs[s][p]) ** 2))
+    return {p: 1.0 - err[p] / as_is[p] if as_is[p] > 0 else math.nan for p in PARTS}
 
 
 def fit_pair(source: str, target: str, by_style: Mapping[str, Mapping[str, StyleParts]],
@@ -91,13 +110,9 @@ def fit_pair(source: str, target: str, by_style: Mapping[str, Mapping[str, Style
     styles = tuple(s for s, acts in by_style.items() if source in acts and target in acts)
     if not styles:
         return None
-    beta, overall, held = {}, {}, {}
-    for part in PARTS:
-        x = np.stack([by_style[s][source].vectors[part] for s in styles])
-        y = np.stack([by_style[s][target].vectors[part] for s in styles])
-        beta[part], overall[part] = fit(x, y, p)
-        held[part] = held_out_quality(x, y, p)
-    return PairMap(source=source, target=target, styles=styles, beta=beta, overall=overall, held_out=held)
+    xs = [by_style[s][source].vectors for s in styles]
+    ys = [by_style[s][target].vectors for s in styles]
+    return PairMap(source=source, target=target, styles=styles, held_out=held_out_quality(xs, ys, p["lambda"]))
 
 
 class ClipSet:
@@ -195,8 +210,9 @@ def fit_model(measured: Measured, *, params: Mapping[str, float] | None = None,
     record: dict[str, Any] = dict(p)
     if skip:
         record["left_out"] = sorted(skip)
+    samples = {(st, a): sp.vectors for st, acts in by_style.items() for a, sp in acts.items()}
     return CarryModel(joints=measured.joints, neutral=lib.neutral, actions=actions,
-                      styles=tuple(s for s in lib.styles if s not in skip), pairs=pairs,
+                      styles=tuple(s for s in lib.styles if s not in skip), pairs=pairs, samples=samples,
                       recognition=measured.recognition, params=record,
                       sources=tuple(src for key, src in measured.sources if key not in skip))
 

@@ -1,17 +1,15 @@
-"""What a carry layer holds: per ordered pair of actions, how each part of an emotion carries.
+"""What a carry layer holds: the library's emotions measured in each action, and per ordered
+pair of actions how well they predict one action from the other.
 
-For a pair (A, C) and a part p of :data:`usdemo.carry.parts.PARTS`, ``beta[p]`` (J,) holds one
-coefficient per joint (timing: one for the clip): the part measured between a neutral and an
-emotional take of action A, times beta, is the prediction of the same part in action C with the
-same emotion. beta = 1 is "carries as is", 0 "does not carry", -1 "turns the other way" (a
-style that doubles an amplitude in A and halves it in C).
-
-``recognition`` holds the action signature (:mod:`usdemo.estimators.relation_aware.relation`) of
-every neutral clip of the library, so the actions of B and T are recognised from the layer
-alone.
+``samples[(style, action)]``: part -> vector (:mod:`usdemo.carry.parts`) of that style in that
+action; a pair (A, C) maps an emotion through the styles that hold both (:mod:`.learn`,
+:func:`CarryModel.predict`). ``recognition`` holds the action signature
+(:mod:`usdemo.estimators.relation_aware.relation`) of every neutral clip of the library, so the
+actions of B and T are recognised from the layer alone.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,16 +22,13 @@ FORMAT_VERSION = 1
 class PairMap:
     """The mapping of one ordered pair of actions (module docstring).
 
-    styles: the styles it was fitted on (``session/style``); beta: part -> (J,) coefficients
-    (timing (1,)); overall: part -> the all-joint coefficient the per-joint ones are shrunk toward;
-    held_out: part -> share of the "carries as is" prediction error removed on held-out styles
-    (leave one style out; NaN with fewer than two styles)."""
+    styles: the styles it rests on (``session/style``); held_out: part -> share of the "carries
+    as is" prediction error removed on held-out styles (leave one style out; NaN with fewer than
+    two styles)."""
 
     source: str
     target: str
     styles: tuple[str, ...]
-    beta: dict[str, np.ndarray]
-    overall: dict[str, float]
     held_out: dict[str, float]
 
 
@@ -57,6 +52,7 @@ class CarryModel:
     actions: tuple[str, ...]
     styles: tuple[str, ...]
     pairs: dict[tuple[str, str], PairMap]
+    samples: dict[tuple[str, str], dict[str, np.ndarray]]
     recognition: tuple[NeutralSignature, ...]
     params: dict[str, Any] = field(default_factory=dict)
     sources: tuple[dict[str, str], ...] = ()
@@ -64,6 +60,14 @@ class CarryModel:
 
     def pair(self, source: str, target: str) -> PairMap | None:
         return self.pairs.get((source, target))
+
+    def predict(self, pair: PairMap, x: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The parts x (part -> vector over the layer's joints) of an emotion in ``pair.source``
+        carried to ``pair.target`` (:func:`usdemo.carry.learn.predict`)."""
+        from .learn import predict
+        xs = [self.samples[(s, pair.source)] for s in pair.styles]
+        ys = [self.samples[(s, pair.target)] for s in pair.styles]
+        return predict(xs, ys, x, float(self.params.get("lambda", 0.1)))
 
     def summary(self) -> dict[str, Any]:
         """JSON-able: actions, styles, and per pair the styles it rests on and its held-out quality."""
@@ -74,7 +78,6 @@ class CarryModel:
             "joints": len(self.joints), "neutral_clips": len(self.recognition), "params": dict(self.params),
             "sources": len(self.sources),
             "pairs": [{"source": m.source, "target": m.target, "styles": len(m.styles),
-                       "overall": {k: num(v) for k, v in m.overall.items()},
                        "held_out": {k: num(v) for k, v in m.held_out.items()}}
                       for m in self.pairs.values()],
         }

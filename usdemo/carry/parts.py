@@ -6,13 +6,12 @@ relation-aware estimator's component (:mod:`usdemo.estimators.relation_aware.com
   offset (J, 4)    the posture offset: rotation vector of P = M_E M_B^-1 (rad, parent frame) and
                    the change of mean twist about the bone (rad); posture on the limbs, lean on
                    the trunk (``trunk`` (J,) 1 from the pelvis up to the head)
-  amplitude (J, 3) log of the swing-amplitude gains in B's principal axes (0 = unchanged)
+  amplitude (J, 3) log of the swing-amplitude gains in B's principal axes (0 = unchanged); a
+                   carry layer maps their mean (J, 1): principal axes differ between actions
   timing ()        log of the period ratio P_E / P_B (of motion-energy durations for one-offs)
 
-Every one of them is 0 when E = B, and scaling a vector by beta is what applying that part at
-weight beta does (slerp / matrix power / ratio power): a carry layer's coefficients are those
-weights. :func:`of_component` reads the same vectors from a component, so what is learned and
-what is applied are measured the same way.
+Every one of them is 0 when E = B. :func:`of_component` reads the same vectors from a
+component, so what is learned and what is applied are measured the same way.
 """
 from __future__ import annotations
 
@@ -43,7 +42,7 @@ class Parts:
         if part == "timing":
             return np.array([[self.timing]])
         if part == "amplitude":
-            return self.amplitude
+            return self.amplitude.mean(axis=1, keepdims=True)
         mask = self.trunk if part == "lean" else ~self.trunk
         return np.where(mask[:, None], self.offset, 0.0)
 

@@ -2,13 +2,12 @@
 
 1. The action of B (from the signature the component stores) and of T (from its clip) are
    recognised (:mod:`.recognise`).
-2. When both are recognised, differ, and the layer maps B's action to T's, each part of the
-   component is scaled by the layer's coefficients (per joint; :mod:`.parts`):
+2. When both are recognised, differ, and the layer has styles in both actions, the component's
+   parts (:mod:`.parts`) are replaced by their prediction in T's action (:mod:`.learn`):
 
-       offset_j  -> exp(beta_j log offset_j),  twist_j -> beta_j twist_j
-                    (beta of ``lean`` on the trunk, of ``posture`` elsewhere)
-       K_j       -> K_j^beta_j   (amplitude, eigenvalues raised)
-       ratio     -> ratio^beta   (timing)
+       posture and lean offsets (rotation vector and twist per joint) -> the predicted ones
+       K_j -> g_j I, g_j = exp(predicted mean log gain), clamped to [1/max_ratio, max_ratio]
+       frame ratio -> exp(predicted log ratio), clamped likewise
 
    the phase-aligned profile difference is dropped (a walk's phase says nothing about a run's),
    and the result is applied at full weight (the estimator's ``relation`` parameter fixed at 1:
@@ -31,44 +30,53 @@ from ..clip import Clip
 from ..component.model import EmotionComponent
 from ..errors import UsdemoError
 from .model import CarryModel, PairMap
+from .parts import PARTS, of_component
 from .recognise import Recognition, recognise, recognise_signature
 
 ESTIMATOR = "relation-aware"
 REPORT_KEY = "estimator_report"
 
 
-def _power(k: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """K_j^beta_j for symmetric positive-definite (J, 3, 3) maps and (J,) exponents."""
-    lam, u = np.linalg.eigh(k)
-    return np.einsum("jik,jk,jlk->jil", u, np.maximum(lam, 1e-12) ** beta[:, None], u)
-
-
-def joint_betas(component: EmotionComponent, pair: PairMap, model: CarryModel) -> dict[str, np.ndarray]:
-    """part -> (J,) coefficients over the component's joints (a joint the layer lacks gets the
-    part's overall coefficient); ``offset`` combines lean on the trunk and posture elsewhere."""
+def layer_parts(component: EmotionComponent, model: CarryModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """(the component's parts over the layer's joints (0 where the component lacks a joint),
+    (J_component,) index of each component joint in the layer, -1 if absent)."""
+    pc = of_component(component)
     pos = {n: i for i, n in enumerate(model.joints)}
-    idx = np.array([pos.get(n, -1) for n in component.joints])
+    idx = np.array([pos.get(n, -1) for n in component.joints], dtype=np.int64)
     have = idx >= 0
     out = {}
-    for part in ("posture", "lean", "amplitude"):
-        out[part] = np.where(have, pair.beta[part][np.maximum(idx, 0)], pair.overall[part])
-    trunk = component.value("trunk") > 0.5
-    out["offset"] = np.where(trunk, out["lean"], out["posture"])
-    return out
+    for part in PARTS:
+        v = pc.vector(part)
+        if part == "timing":
+            out[part] = v
+            continue
+        full = np.zeros((len(model.joints), v.shape[1]))
+        full[idx[have]] = v[have]
+        out[part] = full
+    return out, idx
 
 
 def carried_component(component: EmotionComponent, pair: PairMap, model: CarryModel) -> EmotionComponent:
-    """The component with each part scaled by the pair's coefficients (module docstring, 2)."""
-    b = joint_betas(component, pair, model)
-    off = rot.normalize(component.value("offset"))
-    offset = rot.normalize(rot.exp(b["offset"][:, None] * rot.log(off)))
+    """The component with its parts replaced by their prediction in the pair's target action
+    (module docstring, 2); joints the layer lacks keep theirs."""
+    x, idx = layer_parts(component, model)
+    y = model.predict(pair, x)
+    have = idx >= 0
+    pc = of_component(component)
+    offset = pc.vector("posture") + pc.vector("lean")
+    offset[have] = (y["posture"] + y["lean"])[idx[have]]
+    log_gain = pc.vector("amplitude")[:, 0].copy()
+    log_gain[have] = y["amplitude"][idx[have], 0]
+    max_ratio = float(component.params.get("max_ratio", 3.0))
+    gain = np.clip(np.exp(log_gain), 1.0 / max_ratio, max_ratio)
+    has_twist = np.linalg.norm(component.value("bone_axis"), axis=1) > 0.5
     values = dict(component.values)
-    values["offset"] = offset
-    values["twist_offset"] = b["offset"] * component.value("twist_offset")
-    values["amp"] = _power(component.value("amp"), b["amplitude"])
-    values["gains"] = np.maximum(component.value("gains"), 1e-12) ** b["amplitude"][:, None]
+    values["offset"] = rot.normalize(rot.exp(offset[:, :3]))
+    values["twist_offset"] = np.where(has_twist, offset[:, 3], 0.0)
+    values["amp"] = gain[:, None, None] * np.eye(3)[None]
+    values["gains"] = np.repeat(gain[:, None], 3, axis=1)
     values["profile_emotional"] = component.value("profile_neutral")
-    ratio = float(component.frame_ratio) ** float(pair.beta["timing"][0])
+    ratio = float(np.clip(np.exp(float(y["timing"].ravel()[0])), 1.0 / max_ratio, max_ratio))
     return dataclasses.replace(component, values=values, frame_ratio=ratio)
 
 
@@ -87,7 +95,8 @@ class Decision:
                                "target_action": self.target.record(), "message": self.message}
         if self.pair is not None:
             out["pair"] = {"source": self.pair.source, "target": self.pair.target, "styles": len(self.pair.styles),
-                           "overall": {k: round(float(v), 4) for k, v in self.pair.overall.items()}}
+                           "held_out": {k: round(float(v), 4) for k, v in self.pair.held_out.items()
+                                        if np.isfinite(v)}}
         return out
 
 
@@ -112,9 +121,9 @@ def decide(model: CarryModel, component: EmotionComponent, target: Clip) -> Deci
     if pair is None:
         return Decision(src, tgt, None, f"carry: the layer has no style in both {src.action} and {tgt.action}"
                                         f"{fallback}")
-    w = ", ".join(f"{k} {v:.2f}" for k, v in pair.overall.items())
     return Decision(src, tgt, pair, f"carry: {src.action} -> {tgt.action} (neutral: {src.describe()}; target: "
-                                    f"{tgt.describe()}); learned from {len(pair.styles)} styles, overall {w}")
+                                    f"{tgt.describe()}); carried through the {len(pair.styles)} styles of the "
+                                    "layer that hold both")
 
 
 def apply(component: EmotionComponent, target: Clip, model: CarryModel, *, intensity: float = 1.0,

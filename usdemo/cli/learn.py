@@ -119,13 +119,12 @@ def _render(s: dict) -> str:
              f"recognition: {s['neutral_clips']} labelled neutral clips",
              f"params: {', '.join(f'{k} {v}' for k, v in s['params'].items())}",
              "",
-             "pairs: styles it rests on; overall coefficient per part (1 = carries as is); held-out quality "
-             "(share of the as-is error removed on left-out styles, 1 = perfect, 0 = as is)",
-             f"  {'source -> target':<40} {'styles':>6}   {'posture':>14} {'lean':>14} {'amplitude':>14} "
-             f"{'timing':>14}"]
+             "pairs: the styles each rests on; per part its held-out quality (leave one style out: the "
+             "share of the 'carries as is' error removed, 1 = perfect, 0 = no better than as is)",
+             f"  {'source -> target':<40} {'styles':>6}   {'posture':>9} {'lean':>9} {'amplitude':>9} "
+             f"{'timing':>9}"]
     for p in s["pairs"]:
-        cells = " ".join(f"{p['overall'][k]:>6.2f} ({q(p['held_out'][k])})" for k in
-                         ("posture", "lean", "amplitude", "timing"))
+        cells = " ".join(f"{q(p['held_out'][k]):>9}" for k in ("posture", "lean", "amplitude", "timing"))
         lines.append(f"  {p['source'] + ' -> ' + p['target']:<40} {p['styles']:>6}   {cells}")
     return "\n".join(lines)
 
