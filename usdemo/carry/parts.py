@@ -6,8 +6,9 @@ relation-aware estimator's component (:mod:`usdemo.estimators.relation_aware.com
   offset (J, 4)    the posture offset: rotation vector of P = M_E M_B^-1 (rad, parent frame) and
                    the change of mean twist about the bone (rad); posture on the limbs, lean on
                    the trunk (``trunk`` (J,) 1 from the pelvis up to the head)
-  amplitude (J, 3) log of the swing-amplitude gains in B's principal axes (0 = unchanged); a
-                   carry layer maps their mean (J, 1): principal axes differ between actions
+  amplitude (J, 3) log of the swing-amplitude gains in B's principal axes, smallest motion first
+                   (0 = unchanged); a carry layer maps the gain along the direction B moves most
+                   (J, 1): the other axes differ between actions and often hardly move
   timing ()        log of the period ratio P_E / P_B (of motion-energy durations for one-offs)
 
 Every one of them is 0 when E = B. :func:`of_component` reads the same vectors from a
@@ -42,7 +43,7 @@ class Parts:
         if part == "timing":
             return np.array([[self.timing]])
         if part == "amplitude":
-            return self.amplitude.mean(axis=1, keepdims=True)
+            return self.amplitude[:, -1:]
         mask = self.trunk if part == "lean" else ~self.trunk
         return np.where(mask[:, None], self.offset, 0.0)
 

@@ -23,7 +23,7 @@ from ..estimators.relation_aware import relation
 from .model import CarryModel
 
 #: d above this from every labelled clip: an action the library does not hold
-MAX_DISTANCE = 0.9
+MAX_DISTANCE = 0.6
 #: below this confidence the answer is "unsure"
 MIN_CONFIDENCE = 0.25
 
