@@ -222,3 +222,40 @@ def test_shipped_library_parses(data_dir):
     lib = library.load_library(Path(__file__).parents[1] / "benchmarks/library/bandai.toml")
     assert {"walk", "run", "dash", "walk-turn-left", "wave-both-hands", "raise-up-both-hands"} <= set(lib.actions)
     assert len(lib.styles) == 20 and len(lib.files()) > 300
+
+
+def test_batch_job_with_carry(synthetic, tmp_path, capsys):
+    root, _, measured = synthetic
+    carry = layer.save_carry(learn.fit_model(measured), tmp_path / "c.carry.usda")
+    e = tmp_path / "walk_e.usda"
+    api.write_clip(samples.neutral_walk(n_cycles=3.0, amplitude=1.9), e)
+    job = tmp_path / "job.toml"
+    job.write_text(f'''[defaults]
+estimator = "relation-aware"
+
+[output]
+dir = "out"
+
+[components.e]
+neutral = "{root / 'walk_normal.usda'}"
+emotional = "walk_e.usda"
+
+[[apply]]
+components = ["e"]
+targets = ["{root / 'run_normal.usda'}"]
+carry = "c.carry.usda"
+''', encoding="utf-8")
+    assert main(["batch", str(job), "--no-progress-bar"]) == 0
+    out = tmp_path / "out" / "e" / "run_normal_x1.0.usda"
+    text = out.read_text(encoding="utf-8")
+    assert "c.carry.usda" in text and '"carry"' in text
+    comp = api.load_component(tmp_path / "out" / "components" / "e.emotion.usda")
+    expect, _ = carry_transfer.apply(comp, api.read_clip(root / "run_normal.usda"), layer.load_carry(carry))
+    np.testing.assert_allclose(api.read_clip(out).rotations, expect.rotations, atol=1e-6)
+    # a file that is not a carry layer is refused before any work, at its line
+    job.write_text(job.read_text(encoding="utf-8").replace('carry = "c.carry.usda"', 'carry = "walk_e.usda"'),
+                   encoding="utf-8")
+    capsys.readouterr()
+    assert main(["batch", str(job), "--no-progress-bar"]) == 1
+    err = capsys.readouterr().err
+    assert f"{job}:" in err and "carry" in err and "not a carry layer" in err

@@ -31,7 +31,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
     components = ["tired", "proud"]  # names, or "*" for all
     targets = ["data/run_*.bvh"]     # glob patterns (``**`` recursive), sorted, de-duplicated
     intensities = [0.5, 1.0]         # default [1.0]
-    # output, over, params, units, reader, writer, joint_map, min_match override the defaults here
+    # output, over, params, units, reader, writer, joint_map, min_match, carry override the defaults here
 
 Template fields: components ``{component} {neutral} {emotional}`` (input stems); applications
 ``{component} {target} {target_name} {target_dir} {target_ext} {intensity}`` (``{target}`` is the
@@ -66,11 +66,11 @@ from .templates import NUMBER, TEXT, TemplateError, parse_template
 FORMAT_VERSION = 1
 UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
 OPTION_KEYS = ("estimator", "params", "units", "drop_end_sites", "skeleton", "reader", "writer",
-               "joint_map", "over", "min_match")
+               "joint_map", "over", "min_match", "carry")
 TOP_KEYS = ("version", "defaults", "output", "components", "apply")
 OUTPUT_KEYS = ("dir", "component", "application")
 COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + tuple(k for k in OPTION_KEYS
-                                                                    if k != "min_match")
+                                                                    if k not in ("min_match", "carry"))
 APPLY_KEYS = ("components", "targets", "intensities", "output") + tuple(k for k in OPTION_KEYS
                                                                         if k != "estimator")
 DEFAULT_OUTPUT = {"dir": "out", "component": "components/{component}.emotion.usda",
@@ -268,6 +268,7 @@ class Options:
     joint_map: str | None = None
     over: bool | str | None = None
     min_match: float | None = None
+    carry: str | None = None     # a carry layer ('usdemo learn'), applications only
 
     def merged(self, over: "Options") -> "Options":
         """These options with those set in ``over`` taking precedence (params merged key by key)."""
@@ -279,7 +280,8 @@ class Options:
             skeleton=over.skeleton or self.skeleton,
             writer=over.writer or self.writer, joint_map=over.joint_map or self.joint_map,
             over=self.over if over.over is None else over.over,
-            min_match=self.min_match if over.min_match is None else over.min_match)
+            min_match=self.min_match if over.min_match is None else over.min_match,
+            carry=over.carry or self.carry)
 
 
 @dataclass(frozen=True)
@@ -376,9 +378,9 @@ class _Checker:
 
     def options(self, t: Mapping[str, Any], key: KeyPath) -> Options:
         kw: dict[str, Any] = {}
-        for name in ("estimator", "reader", "writer", "joint_map", "skeleton"):
+        for name in ("estimator", "reader", "writer", "joint_map", "skeleton", "carry"):
             if name in t:
-                kw[name] = self.string(t[name], key + (name,), name, path=name == "joint_map")
+                kw[name] = self.string(t[name], key + (name,), name, path=name in ("joint_map", "carry"))
         if "units" in t:
             u = t["units"]
             if u not in UNITS:

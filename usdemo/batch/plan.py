@@ -95,6 +95,7 @@ class ApplyItem(Item):
     joint_map: str | None = None
     over: str | None = None     # absolute asset path
     min_match: float = DEFAULT_MIN_MATCH
+    carry: str | None = None    # absolute path of a carry layer (--carry)
 
 
 @dataclass
@@ -189,6 +190,19 @@ class _Planner:
             load_joint_map(inp.path)
         except UsdemoError as exc:
             raise self.job.error(f"joint map: {exc}", where) from None
+        return inp.path, inp.sha256
+
+    def carry(self, opts: Options, key: tuple) -> tuple[str | None, str | None]:
+        """The carry layer's (path, SHA-256), checked to be one, or (None, None)."""
+        if not opts.carry:
+            return None, None
+        from ..carry.layer import load_carry
+        where = self.where(key, "carry")
+        inp = self.input(opts.carry, where, "carry layer")
+        try:
+            load_carry(inp.path)
+        except UsdemoError as exc:
+            raise self.job.error(f"carry: {exc}", where) from None
         return inp.path, inp.sha256
 
     def where(self, key: tuple, *names: str) -> tuple:
@@ -290,6 +304,7 @@ class _Planner:
         writer_name = opts.writer
         min_match = DEFAULT_MIN_MATCH if opts.min_match is None else opts.min_match
         jm_path, jm_sha = self.joint_map(opts, key)
+        carry_path, carry_sha = self.carry(opts, key)
         items: list[ApplyItem] = []
         for tpath, pattern in self.targets(spec):
             target = self.input_at(tpath)
@@ -332,8 +347,10 @@ class _Planner:
                           # outputs recorded before it existed stay up to date
                           **({"min_match": min_match} if min_match != DEFAULT_MIN_MATCH else {}),
                           "over": [_rel(Path(over_path), self.root.resolve()), over_sha] if over_path else None,
+                          **({"carry": carry_sha} if carry_sha else {}),
                           "output": _rel(out, self.out_root)}
                     inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else []) + \
+                        ([self.input_at(Path(carry_path))] if carry_path else []) + \
                         ([over_i] if over_i is not None and over_i.path != target.path else [])
                     if not isinstance(c, ExtractItem):
                         inputs.append(c)
@@ -344,7 +361,8 @@ class _Planner:
                         component_rel=_rel(Path(comp_path), self.root.resolve()), target=target,
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
                         reader=opts.reader,
-                        writer=writer_name, joint_map=jm_path, over=over_path, min_match=min_match))
+                        writer=writer_name, joint_map=jm_path, over=over_path, min_match=min_match,
+                        carry=carry_path))
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:

@@ -227,12 +227,21 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
         try:
             with _capturing(notes):
                 comp = _component(it.component_path)
-                clip = apply(comp, target, intensity=it.intensity, params=it.params or None,
-                             joint_map=it.joint_map, min_match=it.min_match)
+                if it.carry:
+                    from ..carry.layer import load_carry
+                    from ..carry.transfer import apply as carry_apply
+                    clip, decision = carry_apply(comp, target, load_carry(it.carry), intensity=it.intensity,
+                                                 params=it.params or None, joint_map=it.joint_map,
+                                                 min_match=it.min_match)
+                    notes.append(decision.message)
+                else:
+                    clip = apply(comp, target, intensity=it.intensity, params=it.params or None,
+                                 joint_map=it.joint_map, min_match=it.min_match)
                 comp_sha = sha256_file(it.component_path)
+                carry_src = [{"role": "carry", "path": it.carry, "sha256": sha256_file(it.carry)}] if it.carry else []
                 prov = _provenance(task, it, [
                     {"role": "target", "path": it.target.rel, "sha256": it.target.sha256},
-                    {"role": "component", "path": it.component_rel, "sha256": comp_sha}],
+                    {"role": "component", "path": it.component_rel, "sha256": comp_sha}] + carry_src,
                     component=it.component, estimator=comp.estimator, intensity=it.intensity,
                     params=dict(sorted(it.params.items())) or None)
                 opts: dict[str, Any] = {"provenance": prov, "warn": notes.append}
