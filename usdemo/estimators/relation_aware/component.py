@@ -76,8 +76,8 @@ def estimate_component(neutral: Clip, emotional: Clip, p: Mapping[str, Any], nam
     pf_e = period_e * emotional.fps if cyclic else 0.0
     plane = phase.cycle_plane(xb, pf_b) if cyclic else np.zeros((2, 3 * j))
     h = int(p["harmonics"] if cyclic else p["progress_harmonics"])
-    u_b, g_b = phase.phase_of(xb, kind, plane, pf_b)
-    u_e, g_e = phase.phase_of(xe, kind, plane, pf_e)
+    u_b, g_b = phase.phase_of(xb, kind, plane, pf_b, p["phase"])
+    u_e, g_e = phase.phase_of(xe, kind, plane, pf_e, p["phase"])
     s_b = profile.fit(xb, u_b, kind, h, g_b)
     s_e = profile.aligned_fit(xe, u_e, kind, h, g_e, s_b)
     offset[keep] = IDENTITY

@@ -45,16 +45,31 @@ def is_cyclic(period_s: float, n_frames: int, fps: float) -> bool:
     return bool(math.isfinite(period_s) and 0 < period_s * fps <= MAX_PERIOD_SHARE * n_frames)
 
 
-def lowpass(x: np.ndarray, period_frames: float) -> np.ndarray:
-    """(F, D) x with its mean removed, Gaussian-smoothed over frames (sigma = P / 2 pi)."""
+def bandpass(x: np.ndarray, period_frames: float) -> np.ndarray:
+    """(F, D) x with its mean removed, band-passed around the cycle's frequency: Gaussian-smoothed
+    over frames with sigma = P / 2 pi, minus the same with sigma = P / 2 (the slow part)."""
     x = x - x.mean(axis=0)
-    return gaussian_filter1d(x, sigma=max(period_frames / (2 * np.pi), 0.5), axis=0, mode="nearest")
+    fine = gaussian_filter1d(x, sigma=max(period_frames / (2 * np.pi), 0.5), axis=0, mode="nearest")
+    return fine - gaussian_filter1d(x, sigma=max(period_frames / 2, 1.0), axis=0, mode="nearest")
+
+
+def analytic(y: np.ndarray) -> np.ndarray:
+    """(F,) complex analytic signal of a real signal y (F,) (the Hilbert transform, by FFT)."""
+    n = len(y)
+    h = np.zeros(n)
+    h[0] = 1.0
+    if n % 2 == 0:
+        h[n // 2] = 1.0
+        h[1:n // 2] = 2.0
+    else:
+        h[1:(n + 1) // 2] = 2.0
+    return np.fft.ifft(np.fft.fft(y) * h)
 
 
 def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
     """(2, D) the principal plane of B's low-passed deviations x (F, D), oriented so that the
     phase it gives B increases."""
-    y = lowpass(x, period_frames)
+    y = bandpass(x, period_frames)
     w, v = np.linalg.eigh(np.einsum("fi,fj->ij", y, y))
     plane = v[:, [-1, -2]].T.copy()
     p = np.einsum("fd,kd->fk", y, plane)
@@ -64,11 +79,18 @@ def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
     return plane
 
 
-def cycle_phase(x: np.ndarray, plane: np.ndarray, period_frames: float) -> tuple[np.ndarray, np.ndarray]:
-    """(u (F,) cycles, non-decreasing; rho (F,) radius of the projection) of deviations x (F, D)."""
-    y = np.einsum("fd,kd->fk", lowpass(x, period_frames), plane)
-    u = np.unwrap(np.arctan2(y[:, 1], y[:, 0])) / (2 * np.pi)
-    return np.maximum.accumulate(u), np.hypot(y[:, 0], y[:, 1])
+def cycle_phase(x: np.ndarray, plane: np.ndarray, period_frames: float, method: str = "hilbert"
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(u (F,) cycles, non-decreasing; rho (F,) the cycle's amplitude) of deviations x (F, D):
+    the angle in B's plane (``plane``) or that of the analytic signal of the projection on its
+    first axis (``hilbert``)."""
+    y = np.einsum("fd,kd->fk", bandpass(x, period_frames), plane)
+    if method == "plane":
+        u, rho = np.unwrap(np.arctan2(y[:, 1], y[:, 0])), np.hypot(y[:, 0], y[:, 1])
+    else:
+        z = analytic(y[:, 0])
+        u, rho = np.unwrap(np.angle(z)), np.abs(z)
+    return np.maximum.accumulate(u / (2 * np.pi)), rho
 
 
 def progress(x: np.ndarray) -> np.ndarray:
@@ -115,12 +137,12 @@ def gate(rho: np.ndarray) -> np.ndarray:
     return np.clip(rho / ref, 0.0, 1.0) if ref > 0 else np.ones_like(rho)
 
 
-def phase_of(x: np.ndarray, kind: str, plane: np.ndarray, period_frames: float
+def phase_of(x: np.ndarray, kind: str, plane: np.ndarray, period_frames: float, method: str = "hilbert"
              ) -> tuple[np.ndarray, np.ndarray]:
     """(u (F,), gate (F,)) of flattened deviations x (F, D): a cycle's phase on ``plane`` with
     :func:`gate`, or the progress of a one-off motion (gate 1)."""
     if kind == "cycle":
-        u, rho = cycle_phase(x, plane, period_frames)
+        u, rho = cycle_phase(x, plane, period_frames, method)
         return u, gate(rho)
     return progress(x), np.ones(len(x))
 

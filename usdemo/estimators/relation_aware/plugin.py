@@ -41,6 +41,9 @@ PARAMS: dict[str, Param] = {
     "amplitude_base": Param(0.3, "weight of the amplitude map at relation 0", minimum=0.0),
     "timing_base": Param(0.0, "weight of the period ratio at relation 0", minimum=0.0),
     "shape_base": Param(0.0, "weight of the phase-aligned profile difference at relation 0", minimum=0.0),
+    "phase": Param("hilbert", "a cycle's phase: 'hilbert' = of the analytic signal of the projection on B's "
+                              "first principal axis, 'plane' = the angle in B's principal plane",
+                   choices=("hilbert", "plane")),
     "harmonics": Param(4.0, "harmonics of a cycle's profile", minimum=1.0),
     "progress_harmonics": Param(6.0, "cosine terms of a one-off motion's profile", minimum=1.0),
     "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
@@ -49,7 +52,7 @@ PARAMS: dict[str, Param] = {
     "foot_smoothing": Param(0.5, "frames^2: weight of the root correction's smoothness against its contacts",
                             minimum=0.0),
     "foot_ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
-    "foot_ik_max": Param(0.05, "metres: the IK moves an ankle at most this far", minimum=0.0),
+    "foot_ik_max": Param(1.0, "metres: the IK moves an ankle at most this far (1 = uncapped)", minimum=0.0),
     "min_amplitude": Param(0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1",
                            minimum=0.0, above=True),
     "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),

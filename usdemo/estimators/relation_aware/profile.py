@@ -34,10 +34,10 @@ def fit(d: np.ndarray, u: np.ndarray, kind: str, harmonics: int, weights: np.nda
     phi = basis(u, kind, harmonics)
     wphi = phi if weights is None else phi * np.maximum(weights, 0.0)[:, None]
     # the normal equations: an (N, N) solve instead of an SVD of the (F, N) basis per call (N <= 13);
-    # a ridge of 1e-9 of the mean diagonal keeps a basis the phases do not cover solvable (its
-    # coefficients come out 0)
+    # a ridge of 1e-3 of the mean diagonal keeps a basis the phases do not cover from blowing up
+    # (its coefficients come out near 0)
     a = np.einsum("fn,fm->nm", wphi, phi)
-    a[np.diag_indices_from(a)] += 1e-9 * max(float(np.trace(a)) / len(a), 1e-300)
+    a[np.diag_indices_from(a)] += 1e-3 * max(float(np.trace(a)) / len(a), 1e-300)
     return np.linalg.solve(a, np.einsum("fn,fd->nd", wphi, d))
 
 

@@ -55,8 +55,11 @@ def measured_relation(component: EmotionComponent, target: Clip, p: Mapping[str,
 def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, clip: Clip
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(u, gate) of the target's flattened swing deviations x (F, 3K) on the component joints cidx,
-    u shifted to B's profile."""
+    a cycle's phase shifted to B's profile (:func:`.profile.aligned_fit`)."""
     kind = component.extra.get("phase_kind", "progress")
+    s_b = component.value("profile_neutral")[cidx]
+    ref = s_b.transpose(1, 0, 2).reshape(s_b.shape[1], -1)
+    n = s_b.shape[1]
     if kind != "cycle":
         return phase.phase_of(x, kind, np.zeros((2, x.shape[1])), 0.0)
     ref_s = float(component.extra["period_neutral_s"])
@@ -64,9 +67,8 @@ def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, 
     if not phase.is_cyclic(period_t, clip.n_frames, clip.fps):
         period_t = ref_s
     plane = component.value("phase_plane")[cidx].transpose(1, 0, 2).reshape(2, -1)
-    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps)
-    s_b = component.value("profile_neutral")[cidx]
-    profile.aligned_fit(x, u, kind, (s_b.shape[1] - 1) // 2, g, s_b.transpose(1, 0, 2).reshape(s_b.shape[1], -1))
+    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps, component.params.get("phase", "hilbert"))
+    profile.aligned_fit(x, u, kind, (n - 1) // 2, g, ref)
     return u, g
 
 
