@@ -34,6 +34,8 @@ import usdemo
 from usdemo import rotations as rot
 from usdemo.estimators.variance_bbox import plugin as vb
 
+P = vb.SPEC.resolve  # every parameter, typed, as the host hands them over
+
 
 def synthetic_bvh(path: Path, frames: int, joints: int, amp: float, seed: int, fps: float = 30.0) -> None:
     """A BVH file: random tree, Y up, every joint ZXY, the root with 6 channels."""
@@ -109,9 +111,9 @@ def speed(frames: int, joints: int, repeat: int) -> None:
             t, clips[role] = best(lambda p=p: usdemo.read_clip(p), repeat)
             rows.append((f"read {role} ({clips[role].n_frames} x {clips[role].n_joints})", t))
         read_total = tuple(sum(t[i] for _, t in rows) for i in (0, 1))
-        t_est, comp = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], {}), repeat)
-        t_app, out = best(lambda: vb.apply(comp, clips["target"], 1.0, {}), repeat)
-        t_drift, _ = best(lambda: vb.apply(comp, clips["target"], 1.0, {"drift_window": 2.0}), repeat)
+        t_est, comp = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], P({})), repeat)
+        t_app, out = best(lambda: vb.apply(comp, clips["target"], 1.0, P({})), repeat)
+        t_drift, _ = best(lambda: vb.apply(comp, clips["target"], 1.0, P({"drift_window": 2.0})), repeat)
     both = (t_est[0] + t_app[0], t_est[1] + t_app[1])
     rows += [("read total", read_total), ("estimate", t_est), (f"apply -> {out.n_frames} frames", t_app),
              ("estimate + apply", both), ("apply, drift_window=2 s", t_drift)]
@@ -132,15 +134,15 @@ def thread_comparison(frames: int, joints: int, repeat: int, values: list[str]) 
             paths[role] = Path(tmp) / f"{role}.bvh"
             synthetic_bvh(paths[role], n, joints, amp, 1)
         clips = {role: usdemo.read_clip(p) for role, p in paths.items()}
-    comp = vb.estimate(clips["neutral"], clips["emotional"], {})
+    comp = vb.estimate(clips["neutral"], clips["emotional"], P({}))
     times: dict[str, list[tuple[float, float, float, float]]] = {v: [] for v in values}
     saved = os.environ.get("USDEMO_THREADS")
     try:
         for _ in range(repeat):
             for v in values:
                 os.environ["USDEMO_THREADS"] = v
-                (we, ce), _ = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], {}), 1)
-                (wa, ca), _ = best(lambda: vb.apply(comp, clips["target"], 1.0, {}), 1)
+                (we, ce), _ = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], P({})), 1)
+                (wa, ca), _ = best(lambda: vb.apply(comp, clips["target"], 1.0, P({})), 1)
                 times[v].append((we, ce, wa, ca))
     finally:
         if saved is None:
@@ -164,7 +166,7 @@ def bandai() -> None:
         return
     get = lambda c, s: usdemo.read_clip(root / f"dataset-2_{c}_{s}_001.bvh")  # noqa: E731
     b, e, t = get("walk", "normal"), get("walk", "exhausted"), get("run", "normal")
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     print(f"\nwalk normal ({b.n_frames} fr) -> walk exhausted ({e.n_frames} fr), dataset-2 take 001; "
           f"frame_ratio {comp.frame_ratio:.4f}")
     print(f"{'joint':12s} {'alpha':>7s} {'beta':>7s} {'gamma':>7s} {'rmsB':>7s} {'rmsE':>7s} "
@@ -183,7 +185,7 @@ def bandai() -> None:
     for label, params in (("paper (initial offset)", {}), ("pose_offset=mean", {"pose_offset": "mean"}),
                           ("initial, drift_window=1 s", {"drift_window": 1.0}),
                           ("mean, drift_window=1 s", {"pose_offset": "mean", "drift_window": 1.0})):
-        out = vb.apply(comp, t, 1.0, params)
+        out = vb.apply(comp, t, 1.0, P(params))
         back = out.resample(t.n_frames)
         ang = np.degrees(rot.angle_between(back.rotations, t.rotations))
         print(f"{label:34s} {ang.mean():7.2f} {ang.max():7.2f} {out.n_frames:5d}")

@@ -114,7 +114,7 @@ def no_absolute(text: bytes, *roots: Path) -> bool:
 # usdemo.batch.executors.plugin_modules), so it must live at module level.
 from usdemo.component import EmotionComponent  # noqa: E402
 from usdemo.hookspecs import hookimpl  # noqa: E402
-from usdemo.records import EstimatorSpec  # noqa: E402
+from usdemo.records import EstimatorSpec, Param  # noqa: E402
 
 
 def _tiny_estimate(neutral, emotional, params):
@@ -138,4 +138,4 @@ def _tiny_apply(component, target, intensity, params):
 @hookimpl
 def usdemo_estimators():
     return [EstimatorSpec("tiny", "test estimator: raises the root", _tiny_estimate, _tiny_apply,
-                          default_params={"gain": 0.5, "crash_on": -1})]
+                          params={"gain": Param(0.5, "cm"), "crash_on": Param(-1, "frame count")})]

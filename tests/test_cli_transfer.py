@@ -24,7 +24,7 @@ from usdemo.clip import Clip, Skeleton
 from usdemo.component import FORMAT_VERSION, EmotionComponent
 from usdemo.errors import OutputError, UsdemoWarning
 from usdemo.plugins import PluginHost, reset_host
-from usdemo.records import EstimatorSpec, WriterSpec
+from usdemo.records import EstimatorSpec, Param, WriterSpec
 from usdemo.samples import humanoid_skeleton
 
 
@@ -66,7 +66,7 @@ class TinyPlugin:
     @hookimpl
     def usdemo_estimators(self):
         return [EstimatorSpec("tiny", "test estimator", _tiny_estimate, _tiny_apply, version="1.3",
-                              default_params={"gain": 1.0, "retime": True})]
+                              params={"gain": Param(1.0, "rotation gain"), "retime": Param(True, "retime")})]
 
     @hookimpl
     def usdemo_writers(self):
@@ -315,7 +315,7 @@ def test_refuses_short_clips(tmp_path, files, tiny, capsys):
               "--estimator", "tiny"], tmp_path, capsys, f"{files['short']}: the target clip has 2 frames")
     _refused(["extract", "--neutral", files["short"], "--emotional", files["tired"], "-o",
               tmp_path / "c.emotion.usda", "--estimator", "tiny"], tmp_path, capsys,
-             "the neutral clip has 2 frames; the emotion transfer needs at least 3")
+             "the neutral clip has 2 frames; tiny needs at least 3")
 
 
 def test_refuses_pair_without_common_joints(tmp_path, files, tiny, capsys):
@@ -354,8 +354,8 @@ def test_refuses_bad_intensity(tmp_path, files, tiny, capsys, value):
 
 @pytest.mark.parametrize("param, match", [
     ("nope=1", "estimator 'tiny' has no parameter 'nope' (known: gain, retime)"),
-    ("gain=abc", "parameter 'gain' expects a number, got 'abc'"),
-    ("retime=2", "parameter 'retime' expects true or false"),
+    ("gain=abc", "estimator 'tiny' parameter gain='abc': expected a finite number"),
+    ("retime=2", "estimator 'tiny' parameter retime='2': expected true or false"),
     ("gain", "expected KEY=VALUE"),
 ])
 def test_refuses_bad_params(tmp_path, files, tiny, capsys, param, match):
@@ -442,14 +442,17 @@ def test_real_mixamo_target_matches_through_the_namespace(tmp_path, data_file, c
 
 
 # -- the Python API -----------------------------------------------------------------------------------
-def test_parse_params_and_values():
-    from usdemo.params import parse_params, parse_value
-    assert parse_params(["a=3", "b=-1.5e-3", "c=TRUE", "d=off", "e=initial", "f= x y "]) == {
-        "a": 3, "b": -0.0015, "c": True, "d": False, "e": "initial", "f": " x y "}
-    assert type(parse_value("3")) is int and type(parse_value("3.0")) is float
+def test_param_assignments_are_split_once_and_typed_by_the_estimator(tiny):
+    from usdemo.cli.common import parse_params
+    from usdemo.emotion_transfer import check_params
     from usdemo.errors import UsdemoError
+    raw = parse_params(["gain= 3", "retime=TRUE"])
+    assert raw == {"gain": " 3", "retime": "TRUE"}                      # strings: not typed here
+    assert check_params("tiny", raw) == {"gain": 3.0, "retime": True}    # typed by the Param, once
     with pytest.raises(UsdemoError, match="given twice"):
         parse_params(["a=1", "a=2"])
+    with pytest.raises(UsdemoError, match="expected KEY=VALUE"):
+        parse_params(["a"])
 
 
 def test_check_intensity():
@@ -499,8 +502,9 @@ def test_resolve_params_coerces_to_the_defaults_types(tiny):
     from usdemo.errors import UsdemoError
     assert check_params("tiny", {"gain": "0.5", "retime": "no"}) == {"gain": 0.5, "retime": False}
     assert check_params("tiny", {"gain": 2}) == {"gain": 2.0, "retime": True}
+    assert check_params("tiny", {"retime": "1"}) == {"gain": 1.0, "retime": True}
     for bad in ({"gain": "nan"}, {"gain": True}, {"retime": 1}, {"retime": "maybe"}):
-        with pytest.raises(UsdemoError, match="expects"):
+        with pytest.raises(UsdemoError, match="estimator 'tiny' parameter .*: expected"):
             check_params("tiny", bad)
 
 
@@ -592,12 +596,12 @@ def test_clips_of_either_up_axis_give_the_same_motion(estimator):
 
 
 def test_an_out_of_range_param_is_refused_before_any_input_is_read(tmp_path, capsys):
-    """The estimator's own range check (EstimatorSpec.check_params) runs before reading:
+    """The parameter's declared range (a Param on the record) is checked before reading:
     the inputs here do not even exist, and the error is about the parameter."""
     missing = [str(tmp_path / f"{n}.bvh") for n in ("walk", "tired", "run")]
     rc = main(["transfer", "--neutral", missing[0], "--emotional", missing[1], missing[2],
                "-o", str(tmp_path / "out.usda"), "--param", "box_trim=0.9"])
     err = capsys.readouterr().err
     assert rc == 1
-    assert err.strip() == "usdemo: error: variance-bbox parameter box_trim=0.9: expected a number in [0, 0.5)"
+    assert err.strip() == "usdemo: error: estimator 'variance-bbox' parameter box_trim='0.9': expected a number in [0, 0.5)"
     assert list(tmp_path.iterdir()) == []

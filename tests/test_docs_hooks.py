@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 
 import usdemo
-from usdemo import emotion, hookspecs, records, testing
+from usdemo import component, hookspecs, records, testing
 from usdemo.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "docs" / "plugins.md").read_text(encoding="utf-8")
-TESTS = {p.name: p.read_text(encoding="utf-8") for p in (ROOT / "tests").glob("test_*.py")}
+TESTS = {p.name: p.read_text(encoding="utf-8")
+         for p in [*(ROOT / "tests").rglob("test_*.py"), *(ROOT / "plugins").glob("*/tests/test_*.py")]}
 
 
 def _hooks() -> list[str]:
@@ -67,7 +68,7 @@ def test_every_hook_is_exercised_by_a_test(hook):
 
 
 @pytest.mark.parametrize("cls", [records.ReaderSpec, records.WriterSpec, records.EstimatorSpec,
-                                 emotion.EmotionComponent])
+                                 component.EmotionComponent])
 def test_every_record_field_is_documented(cls):
     for f in dataclasses.fields(cls):
         assert re.search(rf"\b{f.name}\b", DOC), f"docs/plugins.md does not mention {cls.__name__}.{f.name}"
@@ -158,7 +159,37 @@ def test_the_minimal_estimator_transfers_posture(tmp_path):
         paths = [usdemo.write_clip(c, tmp_path / f"{n}.usda") for n, c in (("b", b), ("e", e), ("t", t))]
         assert main(["transfer", "--neutral", str(paths[0]), "--emotional", str(paths[1]), str(paths[2]),
                      "--estimator", "posture-shift", "-o", str(tmp_path / "o.usda")]) == 0
+        assert main(["transfer", "--neutral", str(paths[0]), "--emotional", str(paths[1]), str(paths[2]),
+                     "--estimator", "posture-shift", "--param", "gain=0.5", "-o", str(tmp_path / "h.usda")]) == 0
+        half = testing.rotation_angles(usdemo.read_clip(tmp_path / "h.usda")) - testing.rotation_angles(t)
+        np.testing.assert_allclose(half[:, 1], 6.0, atol=1e-3)             # the typed gain arrived
     testing.assert_valid_layer(tmp_path / "o.usda")
+    spec = mod.usdemo_estimators()[0]
+    component, out = testing.check_estimator(spec, b, e, t)
+    assert component.params == {"gain": 1.0} and out.n_frames == t.n_frames
+
+
+def test_check_estimator_finds_a_broken_contract():
+    mod = _module("usdemo_posture", _block("minimal-estimator"))
+    spec = mod.usdemo_estimators()[0]
+    b, t = testing.swinging_chain(n_frames=20), testing.swinging_chain(n_frames=10)
+
+    def mislabelled(neutral, emotional, params):
+        return dataclasses.replace(spec.estimate(neutral, emotional, params), estimator_version="2")
+
+    with pytest.raises(AssertionError, match="labelled its component 'posture-shift' version '2'"):
+        testing.check_estimator(dataclasses.replace(spec, estimate=mislabelled), b, b, t)
+    with pytest.raises(AssertionError, match="declares min_frames=3"):
+        testing.check_estimator(spec, b, b, testing.swinging_chain(n_frames=2))
+    with pytest.raises(AssertionError, match="parameter k: --param k=0.1 gives 0.2"):
+        testing.check_estimator(dataclasses.replace(spec, params={"k": _Lossy(0.1, "")}), b, b, t)
+
+
+class _Lossy(records.Param):
+    """A parameter whose text form does not come back as its default."""
+
+    def parse(self, estimator, key, raw):
+        return float(raw) * 2
 
 
 # -- the testing helpers do what the documentation says ------------------------------------------

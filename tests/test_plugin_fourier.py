@@ -33,6 +33,12 @@ def _modules():
     return estimator, period
 
 
+def P(overrides):
+    """The params the host would hand the estimator for ``overrides``: every one, typed."""
+    from usdemo_fourier import SPEC
+    return SPEC.resolve(overrides)
+
+
 DETECT = {"min_period": 0.25, "max_period": 4.0, "min_periodicity": 0.6}
 
 
@@ -94,18 +100,18 @@ def test_non_periodic_input_is_refused_saying_so():
     estimator, _ = _modules()
     walk = testing.swinging_chain(n_frames=151)
     with pytest.raises(InputError) as err:
-        estimator.estimate(walk, _bow(), {})
+        estimator.estimate(walk, _bow(), P({}))
     assert "not periodic" in err.value.message and "variance-bbox" in err.value.message
     assert err.value.path == "bow.bvh"
     with pytest.raises(InputError, match="static pose"):
-        estimator.estimate(walk, testing.swinging_chain(amplitude=0.0), {})
+        estimator.estimate(walk, testing.swinging_chain(amplitude=0.0), P({}))
     with pytest.raises(InputError, match="never repeats"):                          # 0.8 cycles
-        estimator.estimate(walk, testing.swinging_chain(n_frames=25, period=1.0), {})
+        estimator.estimate(walk, testing.swinging_chain(n_frames=25, period=1.0), P({}))
     with pytest.raises(InputError, match="cannot hold 1.5 cycles"):                # 0.3 cycles
-        estimator.estimate(walk, testing.swinging_chain(n_frames=10, period=1.0), {})
+        estimator.estimate(walk, testing.swinging_chain(n_frames=10, period=1.0), P({}))
     # shorter than 1.5 x min_period: the message said "1.5 cycles of 0.25-0.0333 s"
     with pytest.raises(InputError, match=r"1.5 cycles of even the shortest period searched \(min_period 0.25 s\)"):
-        estimator.estimate(walk, testing.swinging_chain(n_frames=4, period=1.0), {})
+        estimator.estimate(walk, testing.swinging_chain(n_frames=4, period=1.0), P({}))
 
 
 # -- the component -------------------------------------------------------------------------
@@ -113,7 +119,7 @@ def test_component_holds_the_known_differences():
     estimator, _ = _modules()
     b, e = _pair(n_frames=171, period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0],
                  speed=60.0, bob=1.0)
-    c = estimator.estimate(b, e, {})
+    c = estimator.estimate(b, e, P({}))
     assert c.estimator == "fourier" and c.joints == b.joints
     k = 3
     assert c.values["delta_coeffs"].shape == (3, k + 1, 2, 3)
@@ -144,16 +150,16 @@ def test_component_holds_the_known_differences():
 def test_apply_at_intensity_zero_gives_the_target_back():
     estimator, _ = _modules()
     b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
-    c = estimator.estimate(b, e, {})
+    c = estimator.estimate(b, e, P({}))
     target = testing.swinging_chain(n_frames=100, period=0.7, amplitude=[3.0, 40.0, 25.0], speed=300.0)
-    out = estimator.apply(c, target, 0.0, {})          # the estimator's own path, no shortcut
+    out = estimator.apply(c, target, 0.0, P({}))          # the estimator's own path, no shortcut
     testing.assert_clips_close(out, target, rotation_atol=1e-7, translation_atol=1e-9)
 
 
 def test_apply_to_the_neutral_gives_the_emotional():
     estimator, _ = _modules()
     b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0], speed=60.0)
-    out = estimator.apply(estimator.estimate(b, e, {}), b, 1.0, {})
+    out = estimator.apply(estimator.estimate(b, e, P({})), b, 1.0, P({}))
     assert out.n_frames == b.n_frames and out.fps == b.fps
     # both start in phase, so the whole output follows E frame by frame
     np.testing.assert_array_less(rot.angle_between(out.rotations, e.rotations), np.radians(0.05))
@@ -163,7 +169,7 @@ def test_apply_to_the_neutral_gives_the_emotional():
 def test_half_intensity_is_halfway():
     estimator, period = _modules()
     b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0], posture=[0.0, 10.0, -5.0])
-    half = estimator.apply(estimator.estimate(b, e, {}), b, 0.5, {})
+    half = estimator.apply(estimator.estimate(b, e, P({})), b, 0.5, P({}))
     p = period.detect_cycle(half, **DETECT).period
     assert p == pytest.approx(33.0 * np.sqrt(1.3 / 1.1), rel=5e-3)   # frequency ratio ** 0.5
     assert _lean(half)[1] == pytest.approx(5.0, abs=0.1)               # half the 10 degree lean
@@ -177,19 +183,35 @@ def test_params_are_checked():
     estimator, _ = _modules()
     b, e = _pair()
     with pytest.raises(UsdemoError, match="harmonics=17 is too many"):
-        estimator.estimate(b, e, {"harmonics": 17})
-    with pytest.raises(UsdemoError, match="must be an integer"):
-        estimator.estimate(b, e, {"harmonics": 2.5})
-    c = estimator.estimate(b, e, {"harmonics": 3, "cycles": 2})
+        estimator.estimate(b, e, P({"harmonics": 17}))
+    with pytest.raises(UsdemoError, match=r"estimator 'fourier' parameter harmonics=2.5: expected an integer >= 1"):
+        P({"harmonics": 2.5})
+    with pytest.raises(UsdemoError, match="estimator 'fourier' has no parameter 'harmonic'"):  # once silently dropped
+        P({"harmonic": 4})
+    assert type(P({"cycles": "4"})["cycles"]) is int                       # once 4.0
+    with pytest.raises(UsdemoError, match="min_period < max_period"):
+        estimator.estimate(b, e, P({"min_period": 2.0, "max_period": 1.0}))
+    c = estimator.estimate(b, e, P({"harmonics": 3, "cycles": 2}))
     assert c.values["delta_coeffs"].shape[1] == 4 and c.params["cycles"] == 2
     assert c.extra["cycles_neutral"] == pytest.approx(2.0, abs=0.05)
+
+
+def test_keeps_the_estimator_contract():
+    """usdemo.testing.check_estimator: its params round-trip from --param text, typed; its
+    component is labelled fourier/1 over the neutral's joints; apply keeps the target's joints."""
+    from usdemo_fourier import SPEC
+    b, e = _pair(period=1.3, amplitude=[5.0, 45.0, 10.0])
+    target = testing.swinging_chain(n_frames=100, period=0.7, amplitude=[3.0, 40.0, 25.0])
+    component, out = testing.check_estimator(SPEC, b, e, target, params={"cycles": "1"})
+    assert component.params["cycles"] == 1 and type(component.params["cycles"]) is int
+    assert out.n_frames == target.n_frames
 
 
 # -- through usdemo's API: the host, joint matching, the component file ------------------------
 def test_registered_through_its_entry_point():
     reg = next(r for r in get_host().records["estimator"] if r.name == "fourier")
     assert (reg.plugin, reg.distribution) == ("fourier", "usdemo-fourier")
-    assert reg.record.default_params["harmonics"] == 3
+    assert reg.record.default_params["harmonics"] == 3 and reg.record.params["harmonics"].kind == "int"
 
 
 def test_api_transfer_to_a_target_with_other_joint_names(tmp_path):
@@ -270,7 +292,7 @@ def test_real_self_transfer_moves_the_neutral_towards_the_emotional(data_file):
     from usdemo_fourier import tangent
     b = usdemo.read_clip(data_file(D2.format("walk_normal_002")))
     e = usdemo.read_clip(data_file(D2.format("walk_exhausted_002")))
-    out = est.apply(est.estimate(b, e, {}), b, 1.0, {})
+    out = est.apply(est.estimate(b, e, P({})), b, 1.0, P({}))
 
     def posture(c):
         return tangent.karcher_mean(np.asarray(c.rotations))
@@ -323,10 +345,10 @@ def test_procedural_humanoid_tired_walk_onto_run():
     estimator, period = _modules()
     from usdemo import samples
     walk, tired, run = testing.humanoid_clips(n_cycles=3)
-    c = estimator.estimate(walk, tired, {})
+    c = estimator.estimate(walk, tired, P({}))
     cadence = samples.TIRED_WALK.cadence / samples.NEUTRAL_WALK.cadence
     assert c.extra["frequency_ratio"] == pytest.approx(cadence, rel=5e-3)
-    out = estimator.apply(c, run, 1.0, {})
+    out = estimator.apply(c, run, 1.0, P({}))
     assert out.n_frames == run.n_frames
     # the run's cadence slows by the walk's ratio
     p = period.detect_cycle(out, **DETECT).period / out.fps
@@ -345,10 +367,10 @@ def test_clips_at_different_frame_rates():
     b = samples.neutral_walk(n_cycles=3)                 # 30 fps
     e = samples.tired_walk(n_cycles=3, fps=60.0)
     t = samples.neutral_run(n_cycles=3, fps=24.0)
-    c = estimator.estimate(b, e, {})
+    c = estimator.estimate(b, e, P({}))
     ratio = samples.TIRED_WALK.cadence / samples.NEUTRAL_WALK.cadence
     assert c.extra["frequency_ratio"] == pytest.approx(ratio, rel=1e-4)   # in Hz, not frames
-    out = estimator.apply(c, t, 1.0, {})
+    out = estimator.apply(c, t, 1.0, P({}))
     assert out.fps == 24.0 and out.n_frames == t.n_frames
     cadence = out.fps / period.detect_cycle(out, **DETECT).period
     assert cadence == pytest.approx(samples.NEUTRAL_RUN.cadence * ratio, rel=1e-3)
@@ -359,11 +381,11 @@ def test_target_phase_comes_from_all_joints_not_one():
     from usdemo_fourier import series
     b = testing.swinging_chain(n_frames=151, amplitude=[5.0, 30.0, 20.0])
     e = testing.swinging_chain(n_frames=151, amplitude=[5.0, 30.0, 30.0])   # J2 swings 10 more
-    c = estimator.estimate(b, e, {})
+    c = estimator.estimate(b, e, P({}))
     assert c.extra["phase_joint"] == "J1"
     # a target whose J1 (B's biggest swing) does not move, starting at another phase
     t = testing.swinging_chain(n_frames=120, period=0.8, amplitude=[5.0, 0.0, 20.0], phase=1.0)
-    out = estimator.apply(c, t, 1.0, {})
+    out = estimator.apply(c, t, 1.0, P({}))
     fit = series.fit(out, period.detect_cycle(out, **DETECT), 3).rot_coeffs
     amplitude = np.degrees(np.hypot(fit[:, 1, 0, 0], fit[:, 1, 1, 0]))
     np.testing.assert_allclose(amplitude, [5.0, 0.0, 30.0], atol=0.1)       # added in phase

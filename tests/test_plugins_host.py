@@ -12,9 +12,9 @@ import pytest
 import usdemo
 from usdemo import testing
 from usdemo.cli import main
-from usdemo.errors import PluginError
+from usdemo.errors import PluginError, UsdemoWarning
 from usdemo.plugins import BUILTIN_PLUGINS, PluginHost, get_host
-from usdemo.records import EstimatorSpec, ReaderSpec, WriterSpec
+from usdemo.records import EstimatorSpec, Param, ReaderSpec, WriterSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRST_PARTY = {"usdemo-fourier": ("fourier", "usdemo_fourier", "estimator", "fourier"),
@@ -82,10 +82,14 @@ def _est(neutral, emotional, params):
     raise NotImplementedError
 
 
+def _apply(component, target, intensity, params):
+    raise NotImplementedError
+
+
 class Estimators:
     @usdemo.hookimpl
     def usdemo_estimators(self):
-        return [EstimatorSpec("noop", "does nothing", _est, _est, default_params={"k": 1})]
+        return [EstimatorSpec("noop", "does nothing", _est, _apply, params={"k": Param(1, "")})]
 
 
 def _host(**plugins):
@@ -263,22 +267,47 @@ def test_disabled_plugins_blocks_entry_points_builtins_and_extras(tmp_path, monk
         assert "npz" in PluginHost().names("writer")
 
 
-def test_a_broken_entry_point_plugin_says_who_it_is(tmp_path, monkeypatch):
+def _walk_bvh(tmp_path: Path) -> Path:
+    """A small clip file (written before any broken plugin is installed)."""
+    return usdemo.write_clip(testing.swinging_chain(n_frames=7), tmp_path / "walk.usda")
+
+
+@pytest.mark.filterwarnings("always::usdemo.errors.UsdemoWarning")
+def test_a_broken_entry_point_plugin_warns_and_unrelated_commands_work(tmp_path, monkeypatch, capsys):
     monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
+    walk = _walk_bvh(tmp_path)
     proj = _project(tmp_path, "usdemo-broken", "import no_such_module_anywhere\n")
     with testing.entry_point_distribution(proj):
-        with pytest.raises(PluginError) as err:
-            PluginHost()
-        msg = err.value.message
+        with pytest.warns(UsdemoWarning) as warned:
+            host = PluginHost()
+        msg = str(warned[0].message)
         assert "plugin 'broken'" in msg and "usdemo-broken 2.5.1" in msg
         assert "ModuleNotFoundError" in msg and "USDEMO_DISABLED_PLUGINS=broken" in msg
-        assert main(["plugins"]) == 1                          # the CLI reports it in one line
+        assert "variance-bbox" in host.names("estimator") and "broken" in host.failures
+        # a command that does not need it works, with the warning as one line
+        assert main(["convert", str(walk), "-o", str(tmp_path / "out.usda")]) == 0
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("usdemo: warning: plugin 'broken'"), err
+        # selecting it repeats the load failure
+        assert main(["transfer", "--neutral", str(walk), "--emotional", str(walk), str(walk),
+                     "-o", str(tmp_path / "o.usda"), "--estimator", "broken"]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err[-1].startswith("usdemo: error: estimator 'broken' is not available: plugin 'broken' "
+                                  "(distribution usdemo-broken 2.5.1) failed to load"), err
+        assert "ModuleNotFoundError" in err[-1]
+        # an extension no loaded plugin handles: the failure is named, it may be the one
+        assert main(["convert", str(walk), "-o", str(tmp_path / "out.npz")]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert "no writer for this file type" in err[-1] and "plugin 'broken'" in err[-1], err
+        assert main(["plugins"]) == 0
+        assert "failed to load: plugin 'broken'" in capsys.readouterr().out
         monkeypatch.setenv("USDEMO_DISABLED_PLUGINS", "broken")
-        PluginHost()                                           # and blocking it is the way out
+        assert not PluginHost().failures                      # blocking it is the way out, silently
 
 
-def test_a_misspelt_hook_in_an_installed_plugin_fails_the_cli(tmp_path, monkeypatch, capsys):
+@pytest.mark.filterwarnings("always::usdemo.errors.UsdemoWarning")
+def test_a_misspelt_hook_in_an_installed_plugin_is_left_out_with_a_warning(tmp_path, monkeypatch, capsys):
     monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
     proj = _project(tmp_path, "usdemo-typo", """\
@@ -289,10 +318,52 @@ def test_a_misspelt_hook_in_an_installed_plugin_fails_the_cli(tmp_path, monkeypa
             return []
         """)
     with testing.entry_point_distribution(proj):
-        assert main(["plugins"]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("usdemo: error: plugin 'typo' (usdemo-typo)")
-    assert "usdemo_estimator" in err[0]
+        assert main(["plugins"]) == 0
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("usdemo: warning: plugin 'typo' (usdemo-typo)"), err
+    assert "usdemo_estimator" in err[0] and "variance-bbox" in captured.out
+
+
+WRONG_SIGNATURE = """\
+    import usdemo
+    from usdemo.records import EstimatorSpec
+
+    def estimate(neutral, emotional, params):
+        raise AssertionError
+
+    def apply(component, target):            # the protocol passes intensity and params too
+        raise AssertionError
+
+    @usdemo.hookimpl
+    def usdemo_estimators():
+        return [EstimatorSpec("wrongsig", "an apply without intensity and params", estimate, apply)]
+    """
+
+
+@pytest.mark.filterwarnings("always::usdemo.errors.UsdemoWarning")
+def test_an_estimator_with_a_wrong_signature_is_refused_at_registration(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
+    proj = _project(tmp_path, "usdemo-wrongsig", WRONG_SIGNATURE)
+    walk = _walk_bvh(tmp_path)
+    with testing.entry_point_distribution(proj):
+        with pytest.warns(UsdemoWarning, match=r"plugin 'wrongsig' \(usdemo-wrongsig\) is refused: estimator "
+                                               r"'wrongsig': apply\(component, target\) cannot be called as "
+                                               r"apply\(component, target, intensity, params\)"):
+            host = PluginHost()
+        assert "wrongsig" not in host.names("estimator")
+        assert main(["extract", "--neutral", str(walk), "--emotional", str(walk), "-o",
+                     str(tmp_path / "c.emotion.usda"), "--estimator", "wrongsig"]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err[-1].startswith("usdemo: error: estimator 'wrongsig' is not available: plugin 'wrongsig'")
+        assert "cannot be called as apply(component, target, intensity, params)" in err[-1]
+    # registered in-process (a plugin author's test), the same refusal is an error at once
+    namespace: dict = {}
+    exec(textwrap.dedent(WRONG_SIGNATURE), namespace)
+    plugin = type("P", (), {"usdemo_estimators": staticmethod(namespace["usdemo_estimators"])})()
+    with pytest.raises(PluginError, match="plugin 'wrongsig' .* is refused: estimator 'wrongsig': apply"):
+        PluginHost(autoload=False, extra_plugins={"wrongsig": plugin})
 
 
 # -- registered_plugin ---------------------------------------------------------------------

@@ -10,7 +10,7 @@ from usdemo import api, clip_ops
 from usdemo import rotations as rot
 from usdemo.estimators.posture_amplitude import plugin as pa
 from usdemo.clip import Clip
-from usdemo.errors import PluginError, UsdemoError
+from usdemo.errors import UsdemoError
 from usdemo.metrics import plausibility, style
 from usdemo.plugins import get_host
 from usdemo.estimators.posture_amplitude import deviation, footik, footlock, frames, timing
@@ -34,8 +34,8 @@ def _max_angle(a: np.ndarray, b: np.ndarray) -> float:
 
 def test_registered_with_its_defaults():
     spec = get_host().by_name("estimator", pa.NAME)
-    assert spec.default_params == pa.DEFAULT_PARAMS
-    assert set(pa.DEFAULT_PARAMS) == set(pa.PARAMS)
+    assert spec is pa.SPEC and spec.params == pa.PARAMS and spec.min_frames == 3
+    assert spec.default_params["timing"] == "none" and spec.params["foot_ik"].kind == "bool"
 
 
 def test_same_neutral_and_emotional_gives_the_target_exactly(clips):
@@ -52,8 +52,9 @@ def test_same_neutral_and_emotional_gives_the_target_exactly(clips):
 def test_intensity_zero_is_the_target(clips):
     b, e, t = clips
     c = api.extract(b, e, estimator=pa.NAME)
-    assert pa.apply(c, t, 0.0) is t
-    assert api.apply(c, t, intensity=0.0) is t
+    assert api.apply(c, t, intensity=0.0) is t                    # the host's rule
+    zero = pa.apply(c, t, 0.0, pa.SPEC.resolve())                  # the method's own s = 0
+    np.testing.assert_allclose(zero.rotations, t.rotations, atol=1e-12)
 
 
 def test_posture_offset_is_the_change_of_mean_posture(clips):
@@ -104,7 +105,7 @@ def test_amplitude_gain_along_the_principal_axis(clips):
     c = api.extract(b, e, estimator=pa.NAME)
     gains = c.value("gains")[j]
     lam = np.linalg.eigvalsh(deviation.second_moment(d[:, None])[0])
-    moving = np.sqrt(lam) >= pa.DEFAULT_PARAMS["min_amplitude"]
+    moving = np.sqrt(lam) >= pa.PARAMS["min_amplitude"].default
     np.testing.assert_allclose(gains[moving], 2.0, rtol=1e-6)
     np.testing.assert_allclose(gains[~moving], 1.0)
     o = api.apply(c, b, params={**PLAIN, "posture": False})
@@ -240,7 +241,7 @@ def test_tired_walk_leans_the_run_forward(clips):
     o = api.transfer(b, e, t, estimator=pa.NAME)[0]
     lean_b, lean_e, lean_t, lean_o = (style.mean_trunk_lean(x) for x in (b, e, t, o))
     assert lean_e > lean_b
-    assert lean_o - lean_t == pytest.approx(pa.DEFAULT_PARAMS["posture_weight"] * (lean_e - lean_b), rel=0.35)
+    assert lean_o - lean_t == pytest.approx(pa.PARAMS["posture_weight"].default * (lean_e - lean_b), rel=0.35)
 
 
 def test_component_file_round_trip(clips, tmp_path):
@@ -260,17 +261,18 @@ def test_bad_params_and_foreign_components(clips):
     with pytest.raises(UsdemoError, match="no parameter 'alpha'"):
         api.extract(b, e, estimator=pa.NAME, params={"alpha": 1})
     with pytest.raises(UsdemoError, match="expected one of"):
-        pa.resolve_params({"timing": "fast"})
+        pa.SPEC.resolve({"timing": "fast"})
     with pytest.raises(UsdemoError, match="expected a number >= 1"):
-        pa.resolve_params({"max_ratio": 0.5})
+        pa.SPEC.resolve({"max_ratio": 0.5})
     with pytest.raises(UsdemoError, match="expected true or false"):
-        pa.resolve_params({"posture": "maybe"})
-    assert pa.resolve_params({"posture": "false", "posture_weight": "0.25"})["posture_weight"] == 0.25
+        pa.SPEC.resolve({"posture": "maybe"})
+    got = pa.SPEC.resolve({"posture": "false", "posture_weight": "0.25", "foot_ik": "1"})
+    assert got["posture_weight"] == 0.25 and got["posture"] is False and got["foot_ik"] is True
     other = api.extract(b, e, estimator="variance-bbox")
-    with pytest.raises(PluginError, match="variance-bbox"):
-        pa.apply(other, t)
-    with pytest.raises(UsdemoError, match="needs at least"):
-        pa.estimate(b.replace(translations=b.translations[:2], rotations=b.rotations[:2]), e)
+    with pytest.raises(UsdemoError, match="variance-bbox"):
+        api.apply(other, t, estimator=pa.NAME)
+    with pytest.raises(UsdemoError, match="posture-amplitude needs at least 3"):
+        api.extract(b.replace(translations=b.translations[:2], rotations=b.rotations[:2]), e, estimator=pa.NAME)
 
 
 # -- real captures ------------------------------------------------------------------------------
@@ -327,7 +329,9 @@ def test_cli_extract_apply_and_bad_param(tmp_path, capsys):
     capsys.readouterr()
     assert main(["apply", str(comp), str(paths["T"]), "-o", str(tmp_path / "O2.usda"), "--param", "timing=fast"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["usdemo: error: posture-amplitude parameter timing='fast': expected one of period, eq9, none"]
+    assert err == ["usdemo: error: estimator 'posture-amplitude' parameter timing='fast': expected one of period, "
+                   "eq9, none"]
+    assert main(["apply", str(comp), str(paths["T"]), "-o", str(tmp_path / "O3.usda"), "--param", "foot_ik=1"]) == 0
     assert not (tmp_path / "O2.usda").exists()
 
 

@@ -9,7 +9,7 @@ import usdemo
 from usdemo import rotations as rot
 from usdemo.estimators.variance_bbox import plugin as vb
 from usdemo.clip import Clip, Skeleton
-from usdemo.errors import PluginError, UsdemoError
+from usdemo.errors import UsdemoError
 from usdemo.plugins import get_host
 
 # name, parent, offset (cm, Y up; legs and forearms hang along -Y)
@@ -57,24 +57,28 @@ def walker(n: int = 120, cycles: float = 2.0, scale: dict[str, float] | None = N
     return Clip(sk, t, rot.make_continuous(q), fps)
 
 
+P = vb.SPEC.resolve  # the params the host hands the estimator: every one, typed
+
+
 def _values(component, name):
     return dict(zip(component.joints, component.value(name)))
 
 
 def test_is_registered_as_the_default_builtin():
     spec = get_host().by_name("estimator", "variance-bbox")
-    assert spec.version == "1" and spec.default_params == vb.DEFAULT_PARAMS
+    assert spec is vb.SPEC and spec.version == "1" and spec.default_params == {k: p.default for k, p in vb.PARAMS.items()}
+    assert spec.min_frames == 3 and "consecutive frames" in spec.min_frames_reason
 
 
 def test_emotional_equal_to_neutral_gives_ones_and_the_target_back():
     b = walker()
-    comp = vb.estimate(b, b, {})
+    comp = vb.estimate(b, b, P({}))
     for name in ("alpha", "beta", "gamma"):
         assert np.all(comp.value(name) == 1.0), name
     assert comp.frame_ratio == 1.0 and comp.estimator == "variance-bbox" and comp.estimator_version == "1"
     assert not comp.sources
     target = walker(n=90, cycles=3, speed=250.0, style=1.0)
-    out = vb.apply(comp, target, 1.0, {})
+    out = vb.apply(comp, target, 1.0, P({}))
     assert out.n_frames == target.n_frames
     assert rot.angle_between(out.rotations, target.rotations).max() < 1e-5
     assert np.array_equal(out.translations, target.translations)
@@ -84,7 +88,7 @@ def test_one_joint_swing_scaled_by_k_gives_alpha_k_there_and_one_elsewhere():
     k = 1.6
     b = walker()
     e = walker(scale={"l_knee": k, "l_upleg": k})
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     alpha = _values(comp, "alpha")
     assert alpha["l_knee"] == pytest.approx(k, rel=1e-9)     # a hinge: theta scales exactly
     assert alpha["l_upleg"] == pytest.approx(k, rel=0.03)    # two-axis swing: nearly
@@ -100,8 +104,8 @@ def test_output_differs_from_the_target_exactly_where_the_component_says():
     b = walker()
     e = walker(scale={"l_knee": 1.5})
     target = walker(n=100, cycles=3, speed=250.0, style=1.0)
-    comp = vb.estimate(b, e, {})
-    out = vb.apply(comp, target, 1.0, {})
+    comp = vb.estimate(b, e, P({}))
+    out = vb.apply(comp, target, 1.0, P({}))
     diff = rot.angle_between(out.rotations, target.rotations).max(axis=0)
     changed = {n for n, d in zip(NAMES, diff) if d > 1e-3}
     assert changed == {"l_knee"}
@@ -115,12 +119,12 @@ def test_output_differs_from_the_target_exactly_where_the_component_says():
 def test_eq9_one_and_a_half_times_the_frames():
     b = walker(n=100)
     e = walker(n=150)   # the same two cycles, slower
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     assert comp.frame_ratio == pytest.approx(1.5)
     target = walker(n=80, cycles=3)
-    out = vb.apply(comp, target, 1.0, {})
+    out = vb.apply(comp, target, 1.0, P({}))
     assert out.n_frames == 120 and out.fps == target.fps
-    assert vb.apply(comp, target, 1.0, {"timing": "none"}).n_frames == 80
+    assert vb.apply(comp, target, 1.0, P({"timing": "none"})).n_frames == 80
     # bone lengths: every non-root translation is the target's, bit for bit
     assert np.array_equal(out.translations[:, 1:], np.broadcast_to(target.translations[0, 1:], (120, 13, 3)))
     np.testing.assert_allclose(out.translations[[0, -1], 0], target.translations[[0, -1], 0])
@@ -130,18 +134,20 @@ def test_intensity_zero_is_the_target_and_intensity_is_continuous():
     b = walker()
     e = walker(n=140, scale={"l_knee": 1.5, "chest": 0.5, "l_arm": 0.7}, style=1.0)
     target = walker(n=90, cycles=3, speed=250.0)
-    comp = vb.estimate(b, e, {})
-    assert vb.apply(comp, target, 0.0, {}) is target
-    tiny = vb.apply(comp, target, 1e-7, {})
+    comp = vb.estimate(b, e, P({}))
+    assert usdemo.apply(comp, target, intensity=0.0) is target     # the host's rule
+    zero = vb.apply(comp, target, 0.0, P({}))                        # the method's own s = 0
+    assert zero.n_frames == target.n_frames and rot.angle_between(zero.rotations, target.rotations).max() < 1e-7
+    tiny = vb.apply(comp, target, 1e-7, P({}))
     assert tiny.n_frames == target.n_frames
     assert rot.angle_between(tiny.rotations, target.rotations).max() < 1e-5
     # s and s + 1e-6 agree (same frame count away from a rounding boundary)
     for s in (0.5, 1.0, 1.7):
-        a = vb.apply(comp, target, s, {"timing": "none"})
-        c = vb.apply(comp, target, s + 1e-6, {"timing": "none"})
+        a = vb.apply(comp, target, s, P({"timing": "none"}))
+        c = vb.apply(comp, target, s + 1e-6, P({"timing": "none"}))
         assert rot.angle_between(a.rotations, c.rotations).max() < 1e-4
-    full = vb.apply(comp, target, 1.0, {"timing": "none"})
-    more = vb.apply(comp, target, 2.0, {"timing": "none"})
+    full = vb.apply(comp, target, 1.0, P({"timing": "none"}))
+    more = vb.apply(comp, target, 2.0, P({"timing": "none"}))
     knee = NAMES.index("l_knee")
     d1 = rot.angle_between(full.rotations[:, knee], target.rotations[:, knee]).max()
     d2 = rot.angle_between(more.rotations[:, knee], target.rotations[:, knee]).max()
@@ -151,7 +157,7 @@ def test_intensity_zero_is_the_target_and_intensity_is_continuous():
 def test_posture_offsets_from_initial_or_mean_pose():
     b = walker()
     e = walker(style=2.0)      # the spine leans 0.1 rad further forward, nothing else
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     spine = NAMES.index("spine")
     for name in ("offset_initial", "offset_mean"):
         off = comp.value(name)
@@ -159,10 +165,10 @@ def test_posture_offsets_from_initial_or_mean_pose():
         others = np.delete(np.arange(len(NAMES)), spine)
         assert np.all(rot.angle_between(off[others], rot.IDENTITY) < 1e-9), name
     target = walker(n=90, cycles=3, speed=250.0)
-    out = vb.apply(comp, target, 1.0, {"pose_offset": "mean"})
+    out = vb.apply(comp, target, 1.0, P({"pose_offset": "mean"}))
     lean = rot.angle_between(out.rotations[:, spine], target.rotations[:, spine])
     assert np.all(lean > 0.08)
-    same = vb.apply(comp, target, 1.0, {"pose_offset": "none", "timing": "none"})
+    same = vb.apply(comp, target, 1.0, P({"pose_offset": "none", "timing": "none"}))
     # only the posture differed (a leaning spine's swing axes sit a little differently: ~2e-5 rad)
     assert rot.angle_between(same.rotations, target.rotations).max() < 1e-3
 
@@ -173,7 +179,7 @@ def test_world_orientation_heading_is_not_part_of_the_posture_offset():
     q = np.array(b.rotations)
     q[:, 0] = (turn * Rotation.from_quat(q[:, 0])).as_quat()
     e = b.replace(rotations=rot.make_continuous(q))     # the same walk, facing elsewhere
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     assert rot.angle_between(comp.value("offset_initial")[0], rot.IDENTITY) < 1e-9
     assert rot.angle_between(comp.value("offset_mean")[0], rot.IDENTITY) < 1e-6
 
@@ -182,28 +188,28 @@ def test_joint_subsets_pass_through_or_are_ignored():
     b, e = walker(), walker(scale={"l_arm": 1.5, "l_knee": 1.3})
     target = walker(n=90, cycles=3, speed=250.0)
     legs = [n for n in NAMES if not n.startswith("l_") or "arm" not in n and "hand" not in n]
-    comp = vb.estimate(b.with_joints(legs), e.with_joints(legs), {})
-    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    comp = vb.estimate(b.with_joints(legs), e.with_joints(legs), P({}))
+    out = vb.apply(comp, target, 1.0, P({"timing": "none"}))
     for name in ("l_arm", "l_forearm", "l_hand"):
         j = NAMES.index(name)
         assert np.array_equal(out.rotations[:, j], target.rotations[:, j]), name
     assert set(out.metadata["variance_bbox"]["passthrough_joints"]) == {"l_arm", "l_forearm", "l_hand"}
-    full = vb.estimate(b, e, {})
+    full = vb.estimate(b, e, P({}))
     small_target = target.with_joints(legs)
-    out2 = vb.apply(full, small_target, 1.0, {})
+    out2 = vb.apply(full, small_target, 1.0, P({}))
     assert out2.joints == small_target.joints
     assert set(out2.metadata["variance_bbox"]["ignored_component_joints"]) == {"l_arm", "l_forearm", "l_hand"}
 
 
 def test_static_clips_and_end_sites_give_no_nan():
     still = walker(scale={n: 0.0 for n in NAMES}, speed=0.0)
-    comp = vb.estimate(still, still, {})
+    comp = vb.estimate(still, still, P({}))
     assert np.all(comp.value("alpha") == 1.0)
-    out = vb.apply(comp, walker(), 1.0, {})
+    out = vb.apply(comp, walker(), 1.0, P({}))
     assert np.all(np.isfinite(out.rotations))
-    comp2 = vb.estimate(still, walker(), {})         # moving only in the emotional clip
-    assert np.all(np.isfinite(comp2.value("alpha"))) and comp2.value("alpha").max() <= vb.DEFAULT_PARAMS["max_ratio"]
-    out2 = vb.apply(comp2, still, 1.0, {})
+    comp2 = vb.estimate(still, walker(), P({}))         # moving only in the emotional clip
+    assert np.all(np.isfinite(comp2.value("alpha"))) and comp2.value("alpha").max() <= vb.PARAMS["max_ratio"].default
+    out2 = vb.apply(comp2, still, 1.0, P({}))
     assert np.all(np.isfinite(out2.rotations))
 
 
@@ -211,37 +217,38 @@ def test_static_clips_and_end_sites_give_no_nan():
 def test_fewer_than_three_frames_is_a_clear_error(role):
     short = walker(n=2, cycles=0.1)
     b, e = walker(), walker()
-    with pytest.raises(UsdemoError, match=f"{role} clip has 2 frame.*at least 3"):
+    with pytest.raises(UsdemoError, match=f"{role} clip has 2 frames; variance-bbox needs at least 3 "
+                                          r"\(eq. 1 measures motion between consecutive frames\)"):
         if role == "target":
-            vb.apply(vb.estimate(b, e, {}), short, 1.0, {})
+            usdemo.apply(usdemo.extract(b, e), short)
         else:
-            vb.estimate(short if role == "neutral" else b, short if role == "emotional" else e, {})
+            usdemo.extract(short if role == "neutral" else b, short if role == "emotional" else e)
 
 
 def test_params_are_checked():
     b = walker()
     with pytest.raises(UsdemoError, match="no parameter 'alfa'"):
-        vb.estimate(b, b, {"alfa": 1})
+        usdemo.extract(b, b, params={"alfa": 1})
     with pytest.raises(UsdemoError, match="pose_offset.*initial, mean, none"):
-        vb.estimate(b, b, {"pose_offset": "first"})
+        usdemo.extract(b, b, params={"pose_offset": "first"})
     with pytest.raises(UsdemoError, match="max_ratio.*>= 1"):
-        vb.estimate(b, b, {"max_ratio": 0.5})
-    comp = vb.estimate(b, b, {"box_trim": "0.05"})          # CLI strings are coerced
+        usdemo.extract(b, b, params={"max_ratio": 0.5})
+    comp = usdemo.extract(b, b, params={"box_trim": "0.05"})          # CLI strings are typed
     assert comp.params["box_trim"] == 0.05
     other = comp.__class__(estimator="fourier", estimator_version="1", joints=comp.joints, values={})
-    with pytest.raises(PluginError, match="fourier"):
-        vb.apply(other, b, 1.0, {})
+    with pytest.raises(UsdemoError, match="fourier"):
+        usdemo.apply(other, b, estimator="variance-bbox")
 
 
 def test_drift_containment_keeps_identity_and_pulls_the_mean_back():
     b = walker()
     target = walker(n=300, cycles=10, speed=250.0)
-    same = vb.apply(vb.estimate(b, b, {}), target, 1.0, {"drift_window": 1.0})
+    same = vb.apply(vb.estimate(b, b, P({})), target, 1.0, P({"drift_window": 1.0}))
     assert rot.angle_between(same.rotations, target.rotations).max() < 1e-5
     e = walker(scale={"l_upleg": 1.5, "l_foot": 0.6, "chest": 1.8})
-    comp = vb.estimate(b, e, {})
-    plain = vb.apply(comp, target, 1.0, {"timing": "none"})
-    held = vb.apply(comp, target, 1.0, {"timing": "none", "drift_window": 1.0})
+    comp = vb.estimate(b, e, P({}))
+    plain = vb.apply(comp, target, 1.0, P({"timing": "none"}))
+    held = vb.apply(comp, target, 1.0, P({"timing": "none", "drift_window": 1.0}))
     assert np.all(np.isfinite(held.rotations))
     for name in ("l_upleg", "l_foot", "chest"):
         j = NAMES.index(name)
@@ -256,7 +263,7 @@ def test_through_the_public_api():
     comp = usdemo.extract(b, e)
     assert comp.estimator == "variance-bbox"
     out = usdemo.apply(comp, target, intensity=1.0)
-    direct = vb.apply(vb.estimate(b, e, {}), target, 1.0, {})
+    direct = vb.apply(vb.estimate(b, e, P({})), target, 1.0, P({}))
     assert out.n_frames == direct.n_frames == round(1.1 * 90)
     assert rot.angle_between(out.rotations, direct.rotations).max() < 1e-6  # arccos resolution
 
@@ -270,8 +277,8 @@ def test_bandai_walk_styles_onto_the_normal_run(data_file, style):
     neutral = usdemo.read_clip(data_file(_D2.format("walk", "normal")))
     emotional = usdemo.read_clip(data_file(_D2.format("walk", style)))
     target = usdemo.read_clip(data_file(_D2.format("run", "normal")))
-    comp = vb.estimate(neutral, emotional, {})
-    out = vb.apply(comp, target, 1.0, {})
+    comp = vb.estimate(neutral, emotional, P({}))
+    out = vb.apply(comp, target, 1.0, P({}))
     for name in ("alpha", "beta", "gamma"):
         v = comp.value(name)
         assert np.all(np.isfinite(v)) and np.all(v > 0), name

@@ -1,9 +1,13 @@
 """Extract an emotion component, apply it, or both, through whichever estimator plugin is named.
 
-Everything estimator-independent lives here: parameter validation, joint matching between
-clips of different skeletons, the minimum-length checks, the intensity check, and filling in
-the component's provenance (params, sources). The estimator plugin only ever sees clips whose
-joints it can use directly:
+The host's side of the estimator contract (:class:`usdemo.records.Estimator`) lives here, the
+same for every estimator: parameters resolved once and handed over typed
+(:mod:`usdemo.params`), the record's ``min_frames`` for every clip, the intensity check,
+intensity 0 returning the target itself, the version rule (a component is applied by the
+estimator that made it, installed with the same MAJOR version number; another is refused with
+"extract it again"), joint matching between clips of different skeletons, and the component's
+provenance (params, sources). The estimator only ever sees clips whose joints it can use
+directly:
 
 - ``estimate(neutral, emotional, params)`` gets the two clips restricted to their common
   joints, in the neutral's order and with the neutral's names, and both in the neutral's up axis;
@@ -37,80 +41,58 @@ from .clip_ops import to_up_axis
 from .component.model import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
 from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target
-from .params import check_intensity, parse_value
 from .plugins import get_host
 from .records import EstimatorSpec
 
 DEFAULT_ESTIMATOR = "variance-bbox"
-#: The method measures frame-to-frame rotations and their spread: two frames give one sample.
-MIN_FRAMES = 3
-
-def _coerce(key: str, value: Any, default: Any, estimator: str) -> Any:
-    def bad(expected: str) -> UsdemoError:
-        return UsdemoError(f"estimator {estimator!r} parameter {key!r} expects {expected}, got {value!r}")
-
-    if default is None:
-        return value
-    if isinstance(value, str) and not isinstance(default, str):
-        value = parse_value(value)  # "0.1" from a job file or a script means the number
-    if isinstance(default, bool):
-        if isinstance(value, bool):
-            return value
-        raise bad("true or false")
-    if isinstance(default, int):
-        if isinstance(value, bool):
-            raise bad("an integer")
-        if isinstance(value, int):
-            return value
-        if isinstance(value, float) and value.is_integer():
-            return int(value)
-        raise bad("an integer")
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise bad("a number")
-        if not math.isfinite(value):
-            raise bad("a finite number")
-        return float(value)
-    if isinstance(default, str):
-        return value if isinstance(value, str) else str(value)
-    return value
 
 
+# -- the contract the host keeps for every estimator --------------------------------------------
 def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
                    base: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """``spec.default_params`` updated by ``base`` (a component's) then ``params``, validated.
-
-    An unknown key is an error listing the known ones; values are coerced to the default's
-    type (an int or a numeric string where a float is expected is fine, a word is not); then
-    the estimator's own ``check_params`` (ranges, choices) runs, if it has one.
-    """
-    defaults = dict(spec.default_params)
-    out = dict(defaults)
-    for source in (base or {}), (params or {}):
-        for key, value in source.items():
-            if key not in defaults:
-                known = ", ".join(sorted(defaults)) or "none"
-                raise UsdemoError(f"estimator {spec.name!r} has no parameter {key!r} (known: {known})")
-            out[key] = _coerce(key, value, defaults[key], spec.name)
-    if spec.check_params is not None:
-        out = dict(spec.check_params(out))
-    return out
+    """Every parameter of ``spec``, typed: its defaults, then ``base`` (a component's recorded
+    params; keys the estimator no longer declares are ignored), then ``params`` (an unknown key
+    is an error listing the known ones; a bad value an error naming the estimator and the key)."""
+    return spec.resolve(params, stored=base)
 
 
 def check_params(estimator: str, params: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The merged params ``estimator`` would use for ``params`` (for failing before reading inputs)."""
+    """The params ``estimator`` would use for ``params`` (for failing before reading inputs)."""
     return resolve_params(_estimator(estimator), params)
 
 
-# -- helpers ----------------------------------------------------------------------------------
+def check_intensity(intensity: Any) -> float:
+    """``intensity`` as a finite float (strings are parsed); UsdemoError otherwise."""
+    value = intensity
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise UsdemoError(f"intensity must be a number, got {intensity!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise UsdemoError(f"intensity must be a number, got {intensity!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise UsdemoError(f"intensity must be a finite number, got {intensity!r}")
+    return value
+
+
 def _estimator(name: str) -> EstimatorSpec:
     return get_host().by_name("estimator", name)
 
 
-def _check_length(clip: Clip, role: str) -> None:
-    if clip.n_frames < MIN_FRAMES:
+def _check_length(clip: Clip, role: str, spec: EstimatorSpec) -> None:
+    """The estimator's ``min_frames``, for the ``role`` clip; InputError naming the file."""
+    if clip.n_frames < spec.min_frames:
+        reason = f" ({spec.min_frames_reason})" if spec.min_frames_reason else ""
         raise InputError(f"the {role} clip has {clip.n_frames} frame{'s' if clip.n_frames != 1 else ''}; "
-                         f"the emotion transfer needs at least {MIN_FRAMES}", path=clip.source.path)
+                         f"{spec.name} needs at least {spec.min_frames}{reason}", path=clip.source.path)
+
+
+def _major(version: str) -> str:
+    """The MAJOR of a ``MAJOR[.MINOR...]`` version string (the whole string when it has none)."""
+    m = re.match(r"\s*(\d+)", str(version))
+    return m.group(1) if m else str(version).strip()
 
 
 def _source_entry(clip: Clip, role: str) -> dict[str, str]:
@@ -128,11 +110,6 @@ def _source_entry(clip: Clip, role: str) -> dict[str, str]:
     return entry
 
 
-def _major(version: str) -> str:
-    m = re.match(r"\s*(\d+)", str(version))
-    return m.group(1) if m else str(version).strip()
-
-
 # -- the three operations ---------------------------------------------------------------------
 def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
             params: Mapping[str, Any] | None = None,
@@ -146,8 +123,8 @@ def extract(neutral: Clip, emotional: Clip, estimator: str = DEFAULT_ESTIMATOR,
     spec = _estimator(estimator)
     merged = resolve_params(spec, params)
     jm = as_joint_map(joint_map)
-    _check_length(neutral, "neutral")
-    _check_length(emotional, "emotional")
+    _check_length(neutral, "neutral", spec)
+    _check_length(emotional, "emotional", spec)
     # a Y-up and a Z-up take of one action: compare them in one world (the roots' rotations
     # would otherwise differ by the 90 deg between the axes, and that would become the emotion)
     n_sub, e_sub, match = match_pair(neutral, to_up_axis(emotional, neutral.up_axis), jm)
@@ -195,7 +172,7 @@ def _component_estimator(component: EmotionComponent, estimator: str | None,
     except PluginError as exc:
         raise PluginError(f"the component was made by estimator {component.estimator!r}, which is not "
                           f"available: {exc.message}", path=path) from None
-    if _major(component.estimator_version) != _major(spec.version):
+    if _major(component.estimator_version) != spec.major_version:
         raise UsdemoError(f"the component was made by {spec.name} version {component.estimator_version}, "
                           f"but version {spec.version} is installed; extract it again", path=path)
     return spec
@@ -227,7 +204,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
     spec = _component_estimator(component, estimator)
     merged = resolve_params(spec, params, base=component.params)
-    _check_length(target, "target")
+    _check_length(target, "target", spec)
     jm = as_joint_map(joint_map)
     match = match_target(component.joints, target, jm)
     notes = []
@@ -271,6 +248,6 @@ def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFA
     """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
     intensity = check_intensity(intensity)
     jm = as_joint_map(joint_map)
-    _check_length(target, "target")
+    _check_length(target, "target", _estimator(estimator))
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
     return apply(component, target, intensity=intensity, joint_map=jm), component

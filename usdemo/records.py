@@ -16,16 +16,23 @@ write options
   ``over``: path of an asset the output layer sublayers instead of holding the skeleton;
   ``warn``: as above.
 estimator params
-  a ``dict[str, str | float | int | bool]``; each estimator documents its keys and defaults.
+  declared on the record as :class:`~usdemo.params.Param` (bool, int, float or choice); the host
+  resolves them once and hands ``estimate`` and ``apply`` a complete ``dict`` of typed values.
+
+Every callable a record holds is checked when the record is made: ``inspect.signature`` must
+accept the arguments the host passes (the :class:`Estimator` protocol for estimators), so a
+plugin with a wrong signature is refused at registration, naming it, not at its first use.
 """
 from __future__ import annotations
 
+import inspect
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from .errors import PluginError
+from .params import Param, defaults, resolve
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -33,12 +40,34 @@ if TYPE_CHECKING:
     from .clip import Clip
     from .component.model import EmotionComponent
 
+__all__ = ["Estimator", "EstimatorSpec", "Param", "ReaderSpec", "WriterSpec"]
+
 _NAME = re.compile(r"^[a-z0-9][a-z0-9._-]*$")
 
 
 def _check_name(kind: str, name: str) -> None:
     if not isinstance(name, str) or not _NAME.match(name):
         raise PluginError(f"{kind} name {name!r} must be lower-case letters, digits, '.', '_' or '-'")
+
+
+def _check_callable(kind: str, name: str, attr: str, fn: Any, args: tuple[str, ...]) -> None:
+    """PluginError unless ``fn`` is callable with the positional arguments ``args``."""
+    if not callable(fn):
+        raise PluginError(f"{kind} {name!r}: {attr} must be callable")
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):  # a builtin without a signature: nothing to check
+        return
+    try:
+        sig.bind(*args)
+    except TypeError as exc:
+        raise PluginError(f"{kind} {name!r}: {attr}{sig} cannot be called as {attr}({', '.join(args)}): "
+                          f"{exc}") from None
+
+
+def _protocol_args(method: Callable) -> tuple[str, ...]:
+    """The positional parameter names of a protocol method, without ``self``."""
+    return tuple(inspect.signature(method).parameters)[1:]
 
 
 def _check_extensions(kind: str, name: str, extensions: Any) -> tuple[str, ...]:
@@ -64,8 +93,7 @@ class ReaderSpec:
     def __post_init__(self) -> None:
         _check_name("reader", self.name)
         object.__setattr__(self, "extensions", _check_extensions("reader", self.name, self.extensions))
-        if not callable(self.read):
-            raise PluginError(f"reader {self.name!r}: read must be callable")
+        _check_callable("reader", self.name, "read", self.read, ("path", "options"))
 
 
 @dataclass(frozen=True)
@@ -83,25 +111,46 @@ class WriterSpec:
     def __post_init__(self) -> None:
         _check_name("writer", self.name)
         object.__setattr__(self, "extensions", _check_extensions("writer", self.name, self.extensions))
-        if not callable(self.write):
-            raise PluginError(f"writer {self.name!r}: write must be callable")
+        _check_callable("writer", self.name, "write", self.write, ("clip", "path", "options"))
+
+
+class Estimator(Protocol):
+    """What an estimator provides: the two functions its :class:`EstimatorSpec` holds.
+
+    The host calls them only with what the record promises to handle: clips of at least
+    ``min_frames`` frames, ``params`` complete and typed (every declared :class:`Param`), a
+    component this estimator made with a version of the same major number, and an intensity
+    other than 0 (the host returns the target itself for 0).
+    """
+
+    def estimate(self, neutral: "Clip", emotional: "Clip", params: Mapping[str, Any]) -> "EmotionComponent":
+        """The component of ``emotional`` relative to ``neutral``: Clips of one action with the
+        same joints in the same order and the same up axis (the host matches them first)."""
+        ...
+
+    def apply(self, component: "EmotionComponent", target: "Clip", intensity: float,
+              params: Mapping[str, Any]) -> "Clip":
+        """``target`` with ``component`` added at ``intensity`` (1: the estimator's full effect;
+        the component is re-keyed to the target's joint names, target joints it lacks keep their
+        motion); the result has the target's joints."""
+        ...
+
+
+_VERSION = re.compile(r"^\d+(\.\d+)*$")
 
 
 @dataclass(frozen=True)
 class EstimatorSpec:
     """An emotion-component estimator.
 
-    estimate(neutral, emotional, params) -> EmotionComponent
-        neutral and emotional are Clips of one action with the same joint names (the host
-        matches joints before calling).
-    apply(component, target, intensity, params) -> Clip
-        the target with the component added; intensity 0 must return the target unchanged,
-        1 the estimator's full effect.
-    default_params: the parameter names the estimator accepts, with their defaults.
-    check_params: optional ``check_params(merged) -> merged``: the estimator's own checks
-        (ranges, choices), raising UsdemoError; the host calls it before any input is read,
-        so a bad ``--param`` fails at once rather than after reading the clips.
-    version: recorded in every component; ``apply`` refuses components of another estimator.
+    estimate, apply: the :class:`Estimator` protocol's functions (signatures checked here).
+    version: ``MAJOR[.MINOR...]``, recorded in every component. The host applies a component
+      with the estimator that made it when the installed version has the same MAJOR number
+      (``1.1`` applies components of ``1`` and ``1.2``); another major number is refused with
+      "extract it again". Raise the major number when old components would be misread.
+    params: ``{name: Param}``, every parameter the estimator takes (:mod:`usdemo.params`).
+    min_frames: the fewest frames the estimator can use in each clip (neutral, emotional,
+      target); the host refuses shorter clips, naming the file and ``min_frames_reason``.
     """
 
     name: str
@@ -109,13 +158,39 @@ class EstimatorSpec:
     estimate: Callable[["Clip", "Clip", Mapping[str, Any]], "EmotionComponent"]
     apply: Callable[["EmotionComponent", "Clip", float, Mapping[str, Any]], "Clip"]
     version: str = "1"
-    default_params: Mapping[str, Any] = field(default_factory=dict)
-    check_params: Callable[[Mapping[str, Any]], Mapping[str, Any]] | None = None
+    params: Mapping[str, Param] = field(default_factory=dict)
+    min_frames: int = 3
+    min_frames_reason: str = ""
 
     def __post_init__(self) -> None:
         _check_name("estimator", self.name)
-        if not callable(self.estimate) or not callable(self.apply):
-            raise PluginError(f"estimator {self.name!r}: estimate and apply must be callable")
-        if self.check_params is not None and not callable(self.check_params):
-            raise PluginError(f"estimator {self.name!r}: check_params must be callable")
-        object.__setattr__(self, "default_params", dict(self.default_params))
+        _check_callable("estimator", self.name, "estimate", self.estimate, _protocol_args(Estimator.estimate))
+        _check_callable("estimator", self.name, "apply", self.apply, _protocol_args(Estimator.apply))
+        if not isinstance(self.version, str) or not _VERSION.match(self.version):
+            raise PluginError(f"estimator {self.name!r}: version {self.version!r} must be MAJOR[.MINOR...], "
+                              "e.g. '1' or '2.1'")
+        if isinstance(self.min_frames, bool) or not isinstance(self.min_frames, int) or self.min_frames < 1:
+            raise PluginError(f"estimator {self.name!r}: min_frames must be a positive integer")
+        if not isinstance(self.params, Mapping):
+            raise PluginError(f"estimator {self.name!r}: params must be a mapping of names to Param")
+        for key, p in self.params.items():
+            if not isinstance(p, Param):
+                raise PluginError(f"estimator {self.name!r}: parameter {key!r} must be a usdemo.params.Param, "
+                                  f"not {type(p).__name__}")
+            p.check(self.name, key)
+        object.__setattr__(self, "params", dict(self.params))
+
+    @property
+    def default_params(self) -> dict[str, Any]:
+        """``{name: default}`` of every parameter."""
+        return defaults(self.params)
+
+    @property
+    def major_version(self) -> str:
+        return self.version.split(".")[0]
+
+    def resolve(self, *layers: Mapping[str, Any] | None, stored: Mapping[str, Any] | None = None
+                ) -> dict[str, Any]:
+        """Every parameter's typed value (:func:`usdemo.params.resolve`): defaults, then
+        ``stored`` (a component's), then each layer."""
+        return resolve(self.name, self.params, *layers, stored=stored)

@@ -13,7 +13,9 @@
   (one with a pyproject.toml declaring ``[project.entry-points.usdemo]``) visible to
   ``importlib.metadata`` exactly as ``pip install`` would, so that the host loads it through
   its entry point like a third party's;
-- :func:`assert_valid_layer`: a UsdSkel layer opens and passes USD's validators.
+- :func:`assert_valid_layer`: a UsdSkel layer opens and passes USD's validators;
+- :func:`check_estimator`: an estimator record keeps the contract: its parameters parse back
+  from their command-line text, it labels its components, and apply returns the target's joints.
 
 Example, a pytest test of a writer plugin::
 
@@ -46,7 +48,7 @@ from .clip import Clip, ClipSource, Skeleton
 from .plugins import PluginHost, reset_host
 
 __all__ = ["swinging_chain", "humanoid_clips", "assert_clips_close", "registered_plugin", "entry_point_distribution",
-           "assert_valid_layer", "rotation_angles"]
+           "assert_valid_layer", "rotation_angles", "check_estimator"]
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -167,6 +169,45 @@ def assert_clips_close(actual: Clip, expected: Clip, *, rotation_atol: float = 1
     if diff[f, j] > translation_atol:
         raise AssertionError(f"translation of joint {expected.joints[j]!r} at frame {f} differs by "
                              f"{diff[f, j]:.3g} units (> {translation_atol:g})")
+
+
+def check_estimator(spec: Any, neutral: Clip, emotional: Clip, target: Clip,
+                    params: dict[str, Any] | None = None) -> tuple[Any, Clip]:
+    """Run an :class:`~usdemo.records.EstimatorSpec` the way the host does, checking the contract;
+    returns (component, output at intensity 1). AssertionError naming what is wrong.
+
+    Checks: every parameter's default comes back unchanged, and with its type, from its
+    command-line text (``--param KEY=VALUE``); ``estimate`` gets the resolved params (``params``
+    over the defaults, typed) and returns an EmotionComponent labelled with the record's name
+    and version, over the neutral's joints; ``apply`` returns a Clip with the target's joints.
+    The clips must already be what the host hands over (same joints in the neutral and the
+    emotional clip, at least ``min_frames`` frames each).
+    """
+    from .component.model import EmotionComponent
+
+    for key, p in spec.params.items():
+        text = str(p.default).lower() if isinstance(p.default, bool) else str(p.default)
+        back = spec.resolve({key: text})[key]
+        if back != p.default or type(back) is not type(p.default):
+            raise AssertionError(f"{spec.name} parameter {key}: --param {key}={text} gives {back!r}, "
+                                 f"not its default {p.default!r}")
+    resolved = spec.resolve(params)
+    for clip, role in ((neutral, "neutral"), (emotional, "emotional"), (target, "target")):
+        if clip.n_frames < spec.min_frames:
+            raise AssertionError(f"the {role} clip has {clip.n_frames} frames; {spec.name} declares "
+                                 f"min_frames={spec.min_frames}")
+    component = spec.estimate(neutral, emotional, resolved)
+    if not isinstance(component, EmotionComponent):
+        raise AssertionError(f"{spec.name}.estimate returned {type(component).__name__}, not an EmotionComponent")
+    if (component.estimator, component.estimator_version) != (spec.name, spec.version):
+        raise AssertionError(f"{spec.name}.estimate labelled its component {component.estimator!r} version "
+                             f"{component.estimator_version!r}, not {spec.name!r} version {spec.version!r}")
+    if component.joints != neutral.joints:
+        raise AssertionError(f"{spec.name}.estimate's component joints are not the neutral clip's")
+    out = spec.apply(component, target, 1.0, resolved)
+    if not isinstance(out, Clip) or out.joints != target.joints:
+        raise AssertionError(f"{spec.name}.apply must return a Clip with the target's joints")
+    return component, out
 
 
 @contextlib.contextmanager

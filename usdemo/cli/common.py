@@ -35,10 +35,9 @@ from ..atomic import check_output_path
 from ..clip import Clip
 from ..component.file import USD_SUFFIXES, check_component_name, is_component_file
 from ..component.model import EmotionComponent
-from ..emotion_transfer import DEFAULT_ESTIMATOR
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity
 from ..errors import InputError, OutputError, UsdemoError
 from ..joint_map import JointMap, load_joint_map
-from ..params import check_intensity, parse_params
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
 
@@ -182,8 +181,8 @@ def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
         g.add_argument("--estimator", metavar="NAME", default=None,
                        help=estimator_help or f"estimator plugin (default {DEFAULT_ESTIMATOR}; see 'usdemo plugins')")
     g.add_argument("--param", metavar="KEY=VALUE", action="append", default=[],
-                   help="estimator parameter (repeatable); numbers and true/false are parsed; "
-                        "unknown keys are refused with the list of known ones")
+                   help="estimator parameter (repeatable), parsed by the estimator's declaration "
+                        "('usdemo plugins' lists them); unknown keys are refused with the known ones")
     if joint_map:
         g.add_argument("--joint-map", metavar="MAP.json",
                        help='JSON joint mapping: {"neutral name": "target name"} or '
@@ -196,7 +195,22 @@ def add_intensity_option(p: argparse.ArgumentParser) -> None:
                         "component, > 1 exaggerates (default 1)")
 
 
-def params_of(args: argparse.Namespace) -> dict[str, Any]:
+def parse_params(items: Iterable[str] | None) -> dict[str, str]:
+    """``["KEY=VALUE", ...]`` (from ``--param``) -> ``{KEY: "VALUE"}``; the estimator's
+    :class:`~usdemo.params.Param` declarations type the values (:mod:`usdemo.params`)."""
+    out: dict[str, str] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise UsdemoError(f"--param {key} is given twice")
+        out[key] = value
+    return out
+
+
+def params_of(args: argparse.Namespace) -> dict[str, str]:
     return parse_params(getattr(args, "param", None))
 
 

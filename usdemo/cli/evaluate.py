@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
             seen[c.name] = c.source
             cases.append(c)
     if args.intensity is not None:
-        from ..params import check_intensity
+        from ..emotion_transfer import check_intensity
         s = check_intensity(args.intensity)
         cases = [dataclasses.replace(c, intensity=s) for c in cases]
     if args.relation:

@@ -10,15 +10,19 @@ from ..plugins import get_host
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plugins", help="list readers, writers and estimators",
                        description="List every reader, writer and estimator with the plugin and "
-                                   "distribution that provides it.")
+                                   "distribution that provides it, each estimator's parameters "
+                                   "(for --param KEY=VALUE), and any plugin that failed to load.")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    rows = get_host().listing()
+    host = get_host()
+    rows = host.listing()
     if args.json:
-        print(json.dumps(rows, indent=2))
+        failed = [{"plugin": f.plugin, "distribution": f.distribution, "error": f.message}
+                  for f in host.failures.values()]
+        print(json.dumps({"plugins": rows, "failed": failed} if failed else rows, indent=2))
         return 0
     headers = ["kind", "name", "extensions", "distribution", "version", "description"]
     table = [[r["kind"], r["name"], " ".join(r["extensions"]), r["distribution"], r["version"],
@@ -28,4 +32,17 @@ def run(args: argparse.Namespace) -> int:
     print("  ".join(h.ljust(w) for h, w in zip(headers, widths)).rstrip())
     for row in table:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
+    for r in rows:
+        if r["kind"] != "estimator":
+            continue
+        print(f"\nestimator {r['name']} (version {r['estimator_version']}, clips of at least "
+              f"{r['min_frames']} frames), --param KEY=VALUE:")
+        if not r["params"]:
+            print("  (no parameters)")
+        for key, p in r["params"].items():
+            d = p["default"]
+            default = str(d).lower() if p["kind"] == "bool" else f"{d:g}" if p["kind"] == "float" else d
+            print(f"  {key} = {default}   {p['expected']}: {p['description']}")
+    for f in host.failures.values():
+        print(f"\nfailed to load: {f.message}")
     return 0

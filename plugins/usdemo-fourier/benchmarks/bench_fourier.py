@@ -14,7 +14,9 @@ from pathlib import Path
 
 import usdemo
 from usdemo import testing
-from usdemo_fourier import estimator, period
+from usdemo_fourier import SPEC, estimator, period
+
+P = SPEC.resolve  # every parameter, typed, as the host hands them over
 
 DETECT = {"min_period": 0.25, "max_period": 4.0, "min_periodicity": 0.6}
 
@@ -45,8 +47,8 @@ def main() -> None:
           f"{'estimate ms':>11s} {'apply ms':>8s}")
     for name, b, e, t in cases:
         t_det, _ = _best(lambda: period.detect_cycle(b, **DETECT))
-        t_est, comp = _best(lambda: estimator.estimate(b, e, {}))
-        t_app, _ = _best(lambda: estimator.apply(comp, t, 1.0, {}))
+        t_est, comp = _best(lambda: estimator.estimate(b, e, P({})))
+        t_app, _ = _best(lambda: estimator.apply(comp, t, 1.0, P({})))
         print(f"{name:30s} {b.n_frames:6d} {e.n_frames:6d} {t.n_frames:6d} {b.n_joints:4d} "
               f"{t_det * 1e3:9.1f} {t_est * 1e3:11.1f} {t_app * 1e3:8.1f}")
 

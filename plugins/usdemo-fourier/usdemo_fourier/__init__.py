@@ -3,7 +3,7 @@
 A usdemo plugin distribution, registered through the ``usdemo`` entry-point group (see this
 folder's pyproject.toml). It provides one estimator, ``fourier``::
 
-    usdemo transfer walk.bvh tired_walk.bvh run.bvh --estimator fourier -o tired_run.usda
+    usdemo transfer --neutral walk.bvh --emotional tired_walk.bvh run.bvh --estimator fourier -o tired_run.usda
 
 The method and the component's values are described in :mod:`usdemo_fourier.estimator`.
 Only usdemo's public API is imported, so this package is a template for estimator plugins.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import usdemo
 from usdemo.records import EstimatorSpec
 
-from .estimator import DEFAULT_PARAMS, NAME, VERSION, apply, estimate
+from .estimator import NAME, PARAMS, VERSION, apply, estimate
 
 __version__ = "0.1.0"
 
@@ -21,7 +21,10 @@ DESCRIPTION = ("Unuma, Anjyo & Takeuchi 1995: per-joint Fourier series over whol
                "coefficient differences and frequency ratio (periodic motion only)")
 
 
+SPEC = EstimatorSpec(name=NAME, description=DESCRIPTION, estimate=estimate, apply=apply, version=VERSION,
+                     params=PARAMS)
+
+
 @usdemo.hookimpl
 def usdemo_estimators():
-    return [EstimatorSpec(name=NAME, description=DESCRIPTION, estimate=estimate, apply=apply,
-                          version=VERSION, default_params=DEFAULT_PARAMS)]
+    return [SPEC]

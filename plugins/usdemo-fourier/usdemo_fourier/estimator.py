@@ -41,6 +41,7 @@ from usdemo import rotations as rot
 from usdemo.clip import Clip
 from usdemo.component import EmotionComponent
 from usdemo.errors import UsdemoError
+from usdemo.params import Param
 
 from . import series
 from .period import Cycle, detect_cycle
@@ -48,12 +49,15 @@ from .period import Cycle, detect_cycle
 NAME = "fourier"
 VERSION = "1"
 
-DEFAULT_PARAMS: dict[str, Any] = {
-    "harmonics": 3,          # K; the constant term is extra (3: see README, Evaluation)
-    "cycles": 0,             # cycles fitted, centred in the clip; 0 = every whole cycle
-    "min_periodicity": 0.6,  # lowest autocorrelation peak accepted as a repeating cycle
-    "min_period": 0.25,      # seconds, the cycle search range
-    "max_period": 4.0,
+#: the parameters (``--param KEY=VALUE``); the host parses and checks them before estimate/apply
+PARAMS: dict[str, Param] = {
+    "harmonics": Param(3, "K, harmonics per joint (the constant term is extra; below half the period in "
+                          "frames)", minimum=1),
+    "cycles": Param(0, "cycles fitted, centred in the clip; 0 = every whole cycle", minimum=0),
+    "min_periodicity": Param(0.6, "the lowest autocorrelation peak accepted as a repeating cycle",
+                             minimum=-1.0, maximum=1.0),
+    "min_period": Param(0.25, "seconds: the shortest cycle searched", minimum=0.0, above=True),
+    "max_period": Param(4.0, "seconds: the longest cycle searched (above min_period)", minimum=0.0, above=True),
 }
 
 # a translation that moves less than this fraction of the skeleton's height is not animated
@@ -62,33 +66,11 @@ _STILL = 1e-6
 _SLOW = 1e-2
 
 
-def _params(params: Mapping[str, Any] | None) -> dict[str, Any]:
-    out = dict(DEFAULT_PARAMS)
-    for key, value in (params or {}).items():
-        if key not in DEFAULT_PARAMS:
-            continue  # other estimators' keys are ignored, as the records module says
-        default = DEFAULT_PARAMS[key]
-        try:
-            if isinstance(value, bool):
-                raise ValueError
-            conv = int(value) if isinstance(default, int) else float(value)
-            if isinstance(default, int) and float(value) != conv:
-                raise ValueError
-        except (TypeError, ValueError):
-            kind = "an integer" if isinstance(default, int) else "a number"
-            raise UsdemoError(f"fourier parameter {key}={value!r} must be {kind}") from None
-        out[key] = conv
-    if out["harmonics"] < 1:
-        raise UsdemoError(f"fourier parameter harmonics={out['harmonics']} must be at least 1")
-    if out["cycles"] < 0:
-        raise UsdemoError(f"fourier parameter cycles={out['cycles']} must be 0 (all) or more")
-    if not 0 < out["min_period"] < out["max_period"]:
-        raise UsdemoError("fourier parameters need 0 < min_period < max_period (seconds), got "
-                          f"{out['min_period']:g} and {out['max_period']:g}")
-    if not -1 <= out["min_periodicity"] <= 1:
-        raise UsdemoError("fourier parameter min_periodicity must lie in [-1, 1], got "
-                          f"{out['min_periodicity']:g}")
-    return out
+def _check_periods(p: Mapping[str, Any]) -> None:
+    """The one check a single parameter's range cannot make: min_period < max_period."""
+    if not p["min_period"] < p["max_period"]:
+        raise UsdemoError("fourier parameters need min_period < max_period (seconds), got "
+                          f"{p['min_period']:g} and {p['max_period']:g}")
 
 
 def _fit(clip: Clip, p: Mapping[str, Any], harmonics: int) -> series.SeriesFit:
@@ -115,11 +97,10 @@ def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
-    """The Fourier emotion component of the pair (see the module docstring)."""
-    p = _params(params)
-    if neutral.joints != emotional.joints:
-        raise UsdemoError("the fourier estimator needs the neutral and emotional clips to have the "
-                          "same joints in the same order (match them first)")
+    """The Fourier emotion component of the pair (see the module docstring); ``params``: every
+    parameter of :data:`PARAMS`, typed (the host resolves them)."""
+    p = dict(params)
+    _check_periods(p)
     k = p["harmonics"]
     fb = _fit(neutral, p, k)
     fe = _fit(emotional, p, k)
@@ -180,10 +161,8 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
     Joints of the component missing from the target are ignored; target joints the component
     does not name are left as they are. The output has the target's frame count and fps.
     """
-    if component.estimator != NAME:
-        raise UsdemoError(f"a {component.estimator!r} component cannot be applied by the fourier "
-                          "estimator; use --estimator " + component.estimator)
-    p = _params({**component.params, **dict(params or {})})
+    p = dict(params)
+    _check_periods(p)
     s = float(intensity)
     dc = component.value("delta_coeffs")
     k = dc.shape[1] - 1

@@ -19,16 +19,13 @@ from typing import Any
 from ...clip import Clip
 from ...component.model import EmotionComponent
 from ...hookspecs import hookimpl
-from ...params import (Param, check_component, check_intensity, defaults, require_frames, require_same_joints,
-                       stored_params)
-from ...params import resolve_params as _resolve
+from ...params import Param
 from ...records import EstimatorSpec
 from .component import estimate_component
 from .synthesis import apply_component
 
 NAME = "posture-amplitude"
 VERSION = "1"
-MIN_FRAMES = 3
 
 #: parameter -> Param(default, description, checks)
 PARAMS: dict[str, Param] = {
@@ -52,44 +49,27 @@ PARAMS: dict[str, Param] = {
                            minimum=0.0, above=True),
     "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
 }
-DEFAULT_PARAMS = defaults(PARAMS)
 
 
-def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Defaults overridden by each layer in turn, coerced and checked (a UsdemoError names the key)."""
-    return _resolve(NAME, PARAMS, *layers)
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
+    """The component of ``emotional`` relative to ``neutral`` (same joints, same order);
+    ``params``: every parameter, typed (the host's, or ``SPEC.resolve(...)``)."""
+    return estimate_component(NAME, VERSION, neutral, emotional, dict(params))
 
 
-def _check_frames(clip: Clip, role: str) -> None:
-    require_frames(NAME, clip, role, MIN_FRAMES)
+def apply(component: EmotionComponent, target: Clip, intensity: float, params: Mapping[str, Any]) -> Clip:
+    """``target`` with ``component`` added at ``intensity``; ``params`` as for :func:`estimate`."""
+    return apply_component(component, target, float(intensity), params)
 
 
-def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
-    """The component of ``emotional`` relative to ``neutral`` (same joints, same order)."""
-    p = resolve_params(params)
-    _check_frames(neutral, "neutral")
-    _check_frames(emotional, "emotional")
-    require_same_joints(NAME, neutral, emotional)
-    return estimate_component(NAME, VERSION, neutral, emotional, p)
-
-
-def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
-          params: Mapping[str, Any] | None = None) -> Clip:
-    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
-    check_component(NAME, component)
-    s = check_intensity(intensity)
-    if s == 0.0:
-        return target
-    p = resolve_params(stored_params(PARAMS, component.params), params)
-    _check_frames(target, "target")
-    return apply_component(component, target, s, p)
+SPEC = EstimatorSpec(
+    name=NAME,
+    description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
+                "the gait-period ratio, planted feet kept planted",
+    estimate=estimate, apply=apply, version=VERSION, params=PARAMS, min_frames=3,
+    min_frames_reason="the deviations and the speed ratio need frame-to-frame motion")
 
 
 @hookimpl
 def usdemo_estimators():
-    return [EstimatorSpec(
-        name=NAME,
-        description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
-                    "the gait-period ratio, planted feet kept planted",
-        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
-        check_params=resolve_params)]
+    return [SPEC]
