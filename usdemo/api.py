@@ -9,6 +9,7 @@ from typing import Any
 from .atomic import atomic_output
 from .clip import Clip
 from .errors import InputError, OutputError, UsdemoError
+from .paths import check_input_file
 from .plugins import get_host
 
 
@@ -19,11 +20,9 @@ def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any
     skeleton, warn) and any the reader documents.
     """
     p = Path(path)
+    # before the reader is chosen: a directory has no file type to name ("is a directory")
+    check_input_file(p, "file", expected="a file to read")
     spec = get_host().by_extension("reader", p, reader)
-    if not p.exists():
-        raise InputError("no such file", path=p)
-    if p.is_dir():
-        raise InputError("is a directory, expected a file", path=p)
     try:
         return spec.read(p, options)
     except UsdemoError as exc:

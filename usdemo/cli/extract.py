@@ -13,6 +13,7 @@ from .. import api
 from ..component.file import USD_SUFFIXES, is_component_file
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..provenance import make_provenance
+from .. import output_paths as paths
 from . import common
 from .common import COMPONENT_SUFFIX, add_estimator_options, check_component_output, joint_map_of, params_of, \
     read_clip_input
@@ -32,6 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help=f"component file to write (*{COMPONENT_SUFFIX})")
     p.add_argument("--force", action="store_true", help="replace the output if it exists")
+    paths.add_mkdir_option(p)
     add_estimator_options(p)
     common.add_read_options(p)
     p.set_defaults(func=run)
@@ -39,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     inputs = [args.neutral, args.emotional]
-    out = check_component_output(args.output, inputs=inputs, force=args.force)
+    out = check_component_output(args.output, inputs=inputs, force=args.force, mkdir=args.mkdir)
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
     jm = joint_map_of(args)
