@@ -465,13 +465,13 @@ def test_a_wave_pair_onto_another_wave_changes_only_the_waving():
     b, _ = _wave(period=0.5, amplitude=20.0)
     e, _ = _wave(period=0.6, amplitude=30.0, lift=70.0)          # slower, wider, lower arms
     t, (start, stop) = _wave(period=0.5, amplitude=20.0, rest=1.5)
-    c = estimator.estimate(b, e, {})
+    c = estimator.estimate(b, e, P({}))
     assert c.extra["frequency_ratio"] == pytest.approx(0.5 / 0.6, rel=1e-2)
     assert c.extra["periodic_span_neutral_s"][1] - c.extra["periodic_span_neutral_s"][0] > 3.0
     # the arms are 10 degrees lower while waving; the stretch also holds the lift and lowering,
     # where the two differ less, so the posture change is between
     assert -10.5 < np.degrees(c.values["delta_posture"][1, 0]) < -4.0
-    out = estimator.apply(c, t, 1.0, {})
+    out = estimator.apply(c, t, 1.0, P({}))
     assert out.n_frames == t.n_frames
     # standing at rest a cycle and more away from the waving: T exactly as it was (float precision)
     p = period.detect_cycle(t, **DETECT)
@@ -490,7 +490,7 @@ def test_a_wave_pair_onto_another_wave_changes_only_the_waving():
     assert (waving.max() - waving.min()) / 2 == pytest.approx(30.0, rel=0.1)     # T's 20 became E's 30
     assert 70.0 < waving.mean() < 80.0 - 3.0        # T's 80 lowered towards E's 70
     # intensity 0 and E = B give T back
-    for o in (estimator.apply(c, t, 0.0, {}), estimator.apply(estimator.estimate(b, b, {}), t, 1.0, {})):
+    for o in (estimator.apply(c, t, 0.0, P({})), estimator.apply(estimator.estimate(b, b, P({})), t, 1.0, P({}))):
         np.testing.assert_allclose(rot.angle_between(np.asarray(o.rotations), np.asarray(t.rotations)), 0.0,
                                    atol=1e-9)
         np.testing.assert_allclose(o.translations, t.translations, atol=1e-9)
@@ -538,11 +538,11 @@ def test_real_wave_pair_onto_another_take(data_file):
     b = usdemo.read_clip(data_file(D2.format("wave-both-hands_normal_001")))
     e = usdemo.read_clip(data_file(D2.format("wave-both-hands_elderly_001")))
     t = usdemo.read_clip(data_file(D2.format("wave-both-hands_normal_002")))
-    c = est.estimate(b, e, {})
+    c = est.estimate(b, e, P({}))
     # the elderly wave is slower: 1.3 s against 0.48 s a cycle
     assert c.extra["period_neutral_s"] == pytest.approx(0.48, abs=0.03)
     assert c.extra["period_emotional_s"] == pytest.approx(1.29, abs=0.05)
-    out = est.apply(c, t, 1.0, {})
+    out = est.apply(c, t, 1.0, P({}))
     assert out.n_frames == t.n_frames
     # the output waves at the elderly pace: T's 0.52 s a cycle divided by the frequency ratio
     # (what T's own series do not hold stays at T's pace, so not exactly)
