@@ -40,7 +40,8 @@ def table(headers, rows) -> str:
 def one_case(estimator: str) -> None:
     from usdemo import api
     from usdemo.evaluate.cases import load_cases
-    from usdemo.metrics import alignment, common, distance, plausibility, style, timing
+    from usdemo.metrics import alignment, distance, plausibility, style, timing
+    from usdemo.motion import landmarks as common
 
     case = next(c for c in load_cases(REPO / "benchmarks" / "cases" / "bandai-dataset-2.toml")
                 if c.name == "d2-walk-run-exhausted-1")
