@@ -20,8 +20,9 @@ def read_clip(path: str | os.PathLike, reader: str | None = None, **options: Any
     skeleton, warn) and any the reader documents.
     """
     p = Path(path)
-    spec = get_host().by_extension("reader", p, reader)
+    # before the reader is chosen: a directory has no file type to name ("is a directory")
     check_input_file(p, "file", expected="a file to read")
+    spec = get_host().by_extension("reader", p, reader)
     try:
         return spec.read(p, options)
     except UsdemoError as exc:
