@@ -54,8 +54,8 @@ ABLATION: dict[str, dict] = {
     "full strength, no profile (shape off)": {**FULL, "relation": 0.0, "shape_base": 0.0},
     "full strength, no amplitude map": {**FULL, "relation": 0.0, "amplitude_base": 0.0},
     "full strength, no timing": {**FULL, "relation": 0.0, "timing_base": 0.0},
-    "harmonics=2": {"harmonics": 2.0},
-    "harmonics=6": {"harmonics": 6.0},
+    "harmonics=2": {"harmonics": 2},
+    "harmonics=6": {"harmonics": 6},
     "foot_ik_max=0.05 (posture-amplitude's cap)": {"foot_ik_max": 0.05},
     "foot_lock=off, foot_ik=false": {"foot_lock": "off", "foot_ik": False},
 }

@@ -7,6 +7,7 @@ import pytest
 from usdemo import api
 from usdemo import rotations as rot
 from usdemo.clip import Clip
+from usdemo.errors import UsdemoError
 from usdemo.estimators.relation_aware import phase, plugin as ra, profile, relation, synthesis, tangent
 from usdemo.metrics import plausibility
 from usdemo.plugins import get_host
@@ -34,12 +35,12 @@ def take(data_file):
 
 def test_registered_with_its_defaults():
     spec = get_host().by_name("estimator", ra.NAME)
-    assert spec.default_params == ra.DEFAULT_PARAMS
-    assert set(ra.DEFAULT_PARAMS) == set(ra.PARAMS)
+    assert spec is ra.SPEC and spec.params == ra.PARAMS and spec.min_frames == 3
+    assert spec.default_params["relation"] == -1.0 and spec.params["harmonics"].kind == "int"
 
 
 def test_weights_run_from_the_base_to_full_strength():
-    p = ra.resolve_params()
+    p = ra.SPEC.resolve()
     assert synthesis.weights(1.0, p) == {k: 1.0 for k in synthesis.PARTS}
     w0 = synthesis.weights(0.0, p)
     assert w0 == {k: p[f"{k}_base"] for k in synthesis.PARTS}
@@ -69,7 +70,7 @@ def test_same_neutral_and_emotional_gives_the_target_exactly(clips):
 def test_intensity_zero_is_the_target(clips):
     b, e, t = clips
     c = api.extract(b, e, estimator=ra.NAME)
-    assert ra.apply(c, t, 0.0) is t
+    assert ra.apply(c, t, 0.0, ra.SPEC.resolve()) is t
     assert api.apply(c, t, intensity=0.0) is t
 
 
@@ -112,17 +113,19 @@ def test_progress_does_not_advance_while_still():
 
 def test_bad_params_and_foreign_components(clips):
     b, e, t = clips
-    with pytest.raises(Exception, match="relation-aware parameter d_half"):
+    with pytest.raises(UsdemoError, match="parameter d_half=0: expected a number > 0"):
         api.extract(b, e, estimator=ra.NAME, params={"d_half": 0})
+    with pytest.raises(UsdemoError, match="expected one of"):
+        ra.SPEC.resolve({"phase": "spiral"})
     c = api.extract(b, e, estimator="posture-amplitude")
-    with pytest.raises(Exception):
-        ra.apply(c, t, 1.0)
+    with pytest.raises(UsdemoError, match="posture-amplitude"):
+        api.apply(c, t, estimator=ra.NAME)
 
 
 # -- real data ------------------------------------------------------------------------------------
 def _relation(take, b, t) -> tuple[float, str]:
     c = api.extract(take(*b), take(*b), estimator=ra.NAME)
-    rel, _ = synthesis.measured_relation(c, take(*t), ra.resolve_params())
+    rel, _ = synthesis.measured_relation(c, take(*t), ra.SPEC.resolve())
     return rel, relation.label(rel)
 
 
@@ -167,7 +170,7 @@ def test_real_other_action_is_shrunk(take):
     b, e, t = take("walk", "normal", 1), take("walk", "elderly", 1), take("run", "normal", 3)
     o, _ = api.transfer(b, e, t, estimator=ra.NAME)
     rep = o.metadata["estimator_report"]
-    p = ra.resolve_params()
+    p = ra.SPEC.resolve()
     assert rep["label"] == "other action"
     assert rep["weights"]["shape"] < 0.1 and rep["weights"]["posture"] < p["posture_base"] + 0.1
 

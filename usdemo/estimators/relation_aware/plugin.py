@@ -19,19 +19,17 @@ from typing import Any
 from ...clip import Clip
 from ...component.model import EmotionComponent
 from ...hookspecs import hookimpl
-from ...params import (Param, check_component, check_intensity, defaults, require_frames, require_same_joints,
-                       stored_params)
-from ...params import resolve_params as _resolve
+from ...params import Param
 from ...records import EstimatorSpec
 from .component import estimate_component
 from .synthesis import apply_component
 
 NAME = "relation-aware"
 VERSION = "1"
-MIN_FRAMES = 3
 #: the key of the output clip's metadata that reports the relation and the weights
 REPORT_KEY = "estimator_report"
 
+#: parameter -> Param(default, description, checks)
 PARAMS: dict[str, Param] = {
     "d_half": Param(0.7, "style distance d(B, T) at which the relation is 0.5", minimum=0.0, above=True),
     "relation": Param(-1.0, "-1 = measure the relation of B to T; a number in [0, 1] fixes it (for ablations)",
@@ -44,8 +42,8 @@ PARAMS: dict[str, Param] = {
     "phase": Param("hilbert", "a cycle's phase: 'hilbert' = of the analytic signal of the projection on B's "
                               "first principal axis, 'plane' = the angle in B's principal plane",
                    choices=("hilbert", "plane")),
-    "harmonics": Param(4.0, "harmonics of a cycle's profile", minimum=1.0),
-    "progress_harmonics": Param(6.0, "cosine terms of a one-off motion's profile", minimum=1.0),
+    "harmonics": Param(4, "harmonics of a cycle's profile", minimum=1),
+    "progress_harmonics": Param(6, "cosine terms of a one-off motion's profile", minimum=1),
     "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
                                   "T plants them, 'off' = the root keeps T's path",
                        choices=("planted", "target", "off")),
@@ -57,44 +55,34 @@ PARAMS: dict[str, Param] = {
                            minimum=0.0, above=True),
     "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
 }
-DEFAULT_PARAMS = defaults(PARAMS)
 
 
-def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Defaults overridden by each layer in turn, coerced and checked (a UsdemoError names the key)."""
-    return _resolve(NAME, PARAMS, *layers)
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
+    """The component of ``emotional`` relative to ``neutral`` (same joints, same order);
+    ``params``: every parameter, typed (the host's, or ``SPEC.resolve(...)``)."""
+    return estimate_component(neutral, emotional, dict(params), NAME, VERSION)
 
 
-def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
-    """The component of ``emotional`` relative to ``neutral`` (same joints, same order)."""
-    p = resolve_params(params)
-    require_frames(NAME, neutral, "neutral", MIN_FRAMES)
-    require_frames(NAME, emotional, "emotional", MIN_FRAMES)
-    require_same_joints(NAME, neutral, emotional)
-    return estimate_component(neutral, emotional, p, NAME, VERSION)
-
-
-def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
-          params: Mapping[str, Any] | None = None) -> Clip:
-    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
-    check_component(NAME, component)
-    s = check_intensity(intensity)
+def apply(component: EmotionComponent, target: Clip, intensity: float, params: Mapping[str, Any]) -> Clip:
+    """``target`` with ``component`` added at ``intensity``; ``params`` as for :func:`estimate`."""
+    s = float(intensity)
     if s == 0.0:
         return target
-    p = resolve_params(stored_params(PARAMS, component.params), params)
-    require_frames(NAME, target, "target", MIN_FRAMES)
-    out, report = apply_component(component, target, s, p)
+    out, report = apply_component(component, target, s, params)
     meta = dict(target.metadata)
     meta[REPORT_KEY] = report
     return out.replace(metadata=meta)
 
 
+SPEC = EstimatorSpec(
+    name=NAME,
+    description="posture, lean, amplitude, period and the phase-aligned profile of each joint's swing, "
+                "each carried as far as the target's action is related to the neutral's (measured from "
+                "the clips); planted feet kept planted",
+    estimate=estimate, apply=apply, version=VERSION, params=PARAMS, min_frames=3,
+    min_frames_reason="the deviations, the phase and the speed ratio need frame-to-frame motion")
+
+
 @hookimpl
 def usdemo_estimators():
-    return [EstimatorSpec(
-        name=NAME,
-        description="posture, lean, amplitude, period and the phase-aligned profile of each joint's swing, "
-                    "each carried as far as the target's action is related to the neutral's (measured from "
-                    "the clips); planted feet kept planted",
-        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
-        check_params=resolve_params)]
+    return [SPEC]

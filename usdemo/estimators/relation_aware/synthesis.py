@@ -52,7 +52,7 @@ def measured_relation(component: EmotionComponent, target: Clip, p: Mapping[str,
     return rel, d
 
 
-def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, clip: Clip
+def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, clip: Clip, method: str
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(u, gate) of the target's flattened swing deviations x (F, 3K) on the component joints cidx,
     a cycle's phase shifted to B's profile (:func:`.profile.aligned_fit`)."""
@@ -67,7 +67,7 @@ def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, 
     if not phase.is_cyclic(period_t, clip.n_frames, clip.fps):
         period_t = ref_s
     plane = component.value("phase_plane")[cidx].transpose(1, 0, 2).reshape(2, -1)
-    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps, component.params.get("phase", "hilbert"))
+    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps, method)
     profile.aligned_fit(x, u, kind, (n - 1) // 2, g, ref)
     return u, g
 
@@ -103,7 +103,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         if np.any(joint_shape):
             kind = component.extra.get("phase_kind", "progress")
             x_t = e_t.reshape(len(e_t), -1)
-            u, g = _target_phase(component, cidx, x_t, src)
+            u, g = _target_phase(component, cidx, x_t, src, p["phase"])
             delta = (s_e - np.einsum("jik,jnk->jni", k, s_b)).transpose(1, 0, 2).reshape(s_b.shape[1], -1)
             e_o += (shape * g[:, None] * profile.evaluate(delta, u, kind)).reshape(e_o.shape)
         q = np.array(pf.q)
