@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from ...clip import Clip
 from ...errors import UsdemoError
@@ -48,6 +47,8 @@ def is_cyclic(period_s: float, n_frames: int, fps: float) -> bool:
 def bandpass(x: np.ndarray, period_frames: float) -> np.ndarray:
     """(F, D) x with its mean removed, band-passed around the cycle's frequency: Gaussian-smoothed
     over frames with sigma = P / 2 pi, minus the same with sigma = P / 2 (the slow part)."""
+    from scipy.ndimage import gaussian_filter1d  # here: building the plugin host stays light
+
     x = x - x.mean(axis=0)
     fine = gaussian_filter1d(x, sigma=max(period_frames / (2 * np.pi), 0.5), axis=0, mode="nearest")
     return fine - gaussian_filter1d(x, sigma=max(period_frames / 2, 1.0), axis=0, mode="nearest")
@@ -100,27 +101,31 @@ def progress(x: np.ndarray) -> np.ndarray:
     return c / c[-1] if c[-1] > 0 else np.linspace(0.0, 1.0, len(x))
 
 
-def period_near(clip: Clip, reference_s: float, *, min_corr: float = 0.3) -> float:
-    """The clip's cycle period (seconds) within a factor 2 of ``reference_s``, NaN if none.
+def period_near(clip: Clip, reference_s: float, *, min_corr: float = 0.3, factor: float = 3.0,
+                share: float = 0.8) -> float:
+    """The clip's cycle period (seconds) within ``factor`` of ``reference_s``, NaN if none.
 
     The same autocorrelation as :func:`usdemo.motion.gait.gait_period` (root-relative joint
-    velocities in the heading frame), its highest peak between reference / 2 and 2 reference
-    (at most 2/3 of the clip). The unconstrained search can take a multiple of the period on a
-    short take (a three-cycle turn's emotional take gave 3.46 s against its neutral's 1.12 s).
+    velocities in the heading frame): of its peaks between reference / factor and factor x
+    reference (at most 2/3 of the clip) with rho >= ``min_corr``, the first (shortest lag) whose
+    rho is at least ``share`` of the best one there: multiples of a period correlate about as
+    well as the period, and an unconstrained search can take one on a short take (a three-cycle
+    turn's emotional take gave 3.46 s against its neutral's 1.12 s), while an emotion can slow a
+    gesture a lot (the elderly wave: 1.27 s against 0.48 s).
     """
     if not (math.isfinite(reference_s) and reference_s > 0) or clip.n_frames < 5:
         return math.nan
     rho = autocorrelation(np.diff(heading_frame_positions(clip), axis=0))
     f = len(rho)
-    lo = max(1, int(np.floor(0.5 * reference_s * clip.fps)))
-    hi = min(int(np.ceil(2.0 * reference_s * clip.fps)), int(np.floor(MAX_PERIOD_SHARE * f)))
+    lo = max(1, int(np.floor(reference_s * clip.fps / factor)))
+    hi = min(int(np.ceil(factor * reference_s * clip.fps)), int(np.floor(MAX_PERIOD_SHARE * f)))
     if hi <= lo + 1:
         return math.nan
     peaks = local_maxima(rho[:hi + 1])
     peaks = peaks[(peaks >= lo) & (rho[peaks] >= min_corr)]
     if not len(peaks):
         return math.nan
-    p = int(peaks[np.argmax(rho[peaks])])
+    p = int(peaks[np.flatnonzero(rho[peaks] >= share * rho[peaks].max())[0]])
     y0, y1, y2 = rho[p - 1], rho[p], rho[min(p + 1, f - 1)]
     den = y0 - 2 * y1 + y2
     shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
