@@ -35,23 +35,42 @@ from ...errors import UsdemoError
 from ...motion.gait import autocorrelation, gait_period, local_maxima
 from ...motion.heading import heading_frame_positions
 
+#: periods are measured on at most this many frames from the middle of a clip (a 20,000-frame
+#: take holds hundreds of cycles; the autocorrelation of all of them costs a large FFT for nothing)
+PERIOD_WINDOW = 4096
+
 #: a clip holds a cycle when its period is at most this share of its length (1.5 cycles seen)
 MAX_PERIOD_SHARE = 2.0 / 3.0
 
 
+def window(clip: Clip, n: int = PERIOD_WINDOW) -> Clip:
+    """The clip's middle ``n`` frames (the clip itself when it is no longer)."""
+    if clip.n_frames <= n:
+        return clip
+    a = (clip.n_frames - n) // 2
+    return clip.replace(translations=clip.translations[a:a + n], rotations=clip.rotations[a:a + n],
+                        scales=None if clip.scales is None else clip.scales[a:a + n])
+
+
 def is_cyclic(period_s: float, n_frames: int, fps: float) -> bool:
-    """Whether a period (seconds, NaN if none) makes the clip a repeated cycle."""
-    return bool(math.isfinite(period_s) and 0 < period_s * fps <= MAX_PERIOD_SHARE * n_frames)
+    """Whether a period (seconds, NaN if none; measured on at most PERIOD_WINDOW frames) makes the
+    clip a repeated cycle."""
+    seen = min(n_frames, PERIOD_WINDOW)
+    return bool(math.isfinite(period_s) and 0 < period_s * fps <= MAX_PERIOD_SHARE * seen)
 
 
 def bandpass(x: np.ndarray, period_frames: float) -> np.ndarray:
-    """(F, D) x with its mean removed, band-passed around the cycle's frequency: Gaussian-smoothed
-    over frames with sigma = P / 2 pi, minus the same with sigma = P / 2 (the slow part)."""
-    from scipy.ndimage import gaussian_filter1d  # here: building the plugin host stays light
-
+    """(F, D) x with its mean removed, band-passed around the cycle's frequency: smoothed by a
+    Gaussian of sigma = P / 2 pi frames minus the same with sigma = P / 2 (the slow part), done
+    as one product in the frequency domain (x zero-padded to a power of two at least twice its
+    length, so the ends do not wrap onto each other)."""
     x = x - x.mean(axis=0)
-    fine = gaussian_filter1d(x, sigma=max(period_frames / (2 * np.pi), 0.5), axis=0, mode="nearest")
-    return fine - gaussian_filter1d(x, sigma=max(period_frames / 2, 1.0), axis=0, mode="nearest")
+    n = 1 << int(np.ceil(np.log2(2 * max(len(x), 1))))
+    w = 2 * np.pi * np.fft.rfftfreq(n)                       # rad per frame
+    s1 = max(period_frames / (2 * np.pi), 0.5)
+    s2 = max(period_frames / 2, 1.0)
+    h = np.exp(-0.5 * (w * s1) ** 2) - np.exp(-0.5 * (w * s2) ** 2)
+    return np.fft.irfft(np.fft.rfft(x, n=n, axis=0) * h[:, None], n=n, axis=0)[:len(x)]
 
 
 def analytic(y: np.ndarray) -> np.ndarray:
@@ -68,8 +87,11 @@ def analytic(y: np.ndarray) -> np.ndarray:
 
 
 def cycle_plane(x: np.ndarray, period_frames: float) -> np.ndarray:
-    """(2, D) the principal plane of B's low-passed deviations x (F, D), oriented so that the
-    phase it gives B increases."""
+    """(2, D) the principal plane of B's band-passed deviations x (F, D) (its middle
+    PERIOD_WINDOW frames), oriented so that the phase it gives B increases."""
+    if len(x) > PERIOD_WINDOW:  # the middle frames hold enough cycles to find the plane
+        a = (len(x) - PERIOD_WINDOW) // 2
+        x = x[a:a + PERIOD_WINDOW]
     y = bandpass(x, period_frames)
     w, v = np.linalg.eigh(np.einsum("fi,fj->ij", y, y))
     plane = v[:, [-1, -2]].T.copy()
@@ -85,7 +107,7 @@ def cycle_phase(x: np.ndarray, plane: np.ndarray, period_frames: float, method: 
     """(u (F,) cycles, non-decreasing; rho (F,) the cycle's amplitude) of deviations x (F, D):
     the angle in B's plane (``plane``) or that of the analytic signal of the projection on its
     first axis (``hilbert``)."""
-    y = np.einsum("fd,kd->fk", bandpass(x, period_frames), plane)
+    y = bandpass(np.einsum("fd,kd->fk", x, plane), period_frames)   # linear: project, then filter
     if method == "plane":
         u, rho = np.unwrap(np.arctan2(y[:, 1], y[:, 0])), np.hypot(y[:, 0], y[:, 1])
     else:
@@ -115,6 +137,7 @@ def period_near(clip: Clip, reference_s: float, *, min_corr: float = 0.3, factor
     """
     if not (math.isfinite(reference_s) and reference_s > 0) or clip.n_frames < 5:
         return math.nan
+    clip = window(clip)
     rho = autocorrelation(np.diff(heading_frame_positions(clip), axis=0))
     f = len(rho)
     lo = max(1, int(np.floor(reference_s * clip.fps / factor)))
@@ -153,9 +176,10 @@ def phase_of(x: np.ndarray, kind: str, plane: np.ndarray, period_frames: float, 
 
 
 def period_of(clip: Clip) -> float:
-    """The clip's gait period (:func:`usdemo.motion.gait.gait_period`), seconds; NaN when there is
-    none or the skeleton has no legs to find it from."""
+    """The clip's gait period (:func:`usdemo.motion.gait.gait_period`, on its middle
+    :data:`PERIOD_WINDOW` frames), seconds; NaN when there is none or the skeleton has no legs to
+    find it from."""
     try:
-        return gait_period(clip)
+        return gait_period(window(clip))
     except UsdemoError:
         return math.nan

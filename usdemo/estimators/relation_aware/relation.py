@@ -18,7 +18,8 @@ On the Bandai captures two takes of one action are at d = 0.1-0.3 (relation near
 walk turning left at about 0.3, a walk and a run, or a walk and a wave, at 1.3-2.5 (relation near
 0). The fourth power keeps the relation flat near both ends, so take-to-take noise does not move
 the weights; ``d_half`` (where it is 0.5) sits between the two. B's signature is stored in the
-component so that ``apply`` needs no clip but the target. Every step is vectorised over frames.
+component so that ``apply`` needs no clip but the target. Every step is vectorised over frames;
+a clip longer than 4096 frames is measured on its middle 4096.
 
 Labels, for messages only: "same action" (relation >= 0.9), "related action" (>= 0.5),
 "loosely related" (>= 0.1), "other action".
@@ -33,6 +34,7 @@ from ... import rotations as rot
 from ...clip import Clip
 from ...motion.swing import features
 from ..posture_amplitude import frames
+from .phase import window
 
 SWING_FLOOR = 0.1                 # rad/s: slower joints count as still
 RATIO_SCALE = math.log(1.5)
@@ -42,7 +44,9 @@ LABELS = ((0.9, "same action"), (0.5, "related action"), (0.1, "loosely related"
 
 def signature(clip: Clip) -> dict[str, np.ndarray]:
     """Component values of the clip's signature: ``relation_sigma`` (J,) rad/s and
-    ``relation_posture`` (J, 4) (a zero quaternion for the pelvis's ancestors: not posture)."""
+    ``relation_posture`` (J, 4) (a zero quaternion for the pelvis's ancestors: not posture),
+    measured on the clip's middle :data:`.phase.PERIOD_WINDOW` frames."""
+    clip = window(clip)
     theta = features(clip).theta
     sigma = np.sqrt(np.mean(theta ** 2, axis=0)) * clip.fps if len(theta) else np.zeros(clip.n_joints)
     pf = frames.posture_frames(clip)
