@@ -64,3 +64,16 @@ def test_sin_cos_from_one_tangent_matches_numpy():
     with np.errstate(invalid="ignore"):
         s, c = rot.sin_cos(np.array([np.nan, np.inf]))
     assert np.all(np.isnan(s)) and np.all(np.isnan(c))
+
+
+def test_numpy_slerp_matches_scipy_and_extrapolates():
+    # rot.slerp is the method's numpy kernel (retiming, q^s of the posture offset for s > 1)
+    a = Rotation.random(200, random_state=1)
+    b = Rotation.random(200, random_state=2)
+    t = np.linspace(-0.5, 2.5, 200)
+    ref = (a * Rotation.from_rotvec((a.inv() * b).as_rotvec() * t[:, None])).as_quat()
+    out = rot.slerp(a.as_quat(), -b.as_quat(), t)  # either sign of q1: the short way
+    assert np.all(rot.angle_between(out, ref) < 1e-7)
+    assert np.all(np.sum(out * a.as_quat(), axis=-1) >= 0)  # q0's hemisphere
+    same = rot.slerp(a.as_quat(), a.as_quat(), t)
+    assert np.all(np.isfinite(same)) and np.all(rot.angle_between(same, a.as_quat()) < 1e-7)

@@ -18,7 +18,7 @@ from usdemo.cli import main
 from usdemo.clip import Skeleton
 from usdemo.errors import UsdemoError, UsdemoWarning
 
-PROJECT = Path(__file__).resolve().parents[1] / "plugins" / "usdemo-bvh-writer"
+PROJECT = Path(__file__).resolve().parents[1]  # this plugin distribution's folder
 QUIRKS = ["20tab__test_freebvh.bvh", "20tab__test_mocapbank.bvh", "assimp__01_01.bvh",
           "assimp__Boxing_Toes.bvh", "bandai__dataset-1_dash_normal_001.bvh", "bvhanim__test_simple.bvh",
           "bvhio__example.bvh", "bvhtoolbox__walk01.bvh", "deepmotionediting__xia_rest.bvh",

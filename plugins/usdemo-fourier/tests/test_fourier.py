@@ -16,7 +16,7 @@ from usdemo.component.file import load_component, save_component
 from usdemo.errors import InputError, UsdemoError
 from usdemo.plugins import get_host
 
-PROJECT = Path(__file__).resolve().parents[1] / "plugins" / "usdemo-fourier"
+PROJECT = Path(__file__).resolve().parents[1]  # this plugin distribution's folder
 
 
 @pytest.fixture(autouse=True)

@@ -1,17 +1,15 @@
-"""The component-major kernels agree with scipy and with the interleaved (..., 4) functions."""
+"""usdemo.rotations._kernels: the component-major kernels agree with scipy and with the
+interleaved (..., 4) functions; the blocked prefix product equals the sequential one."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usdemo.rotations import _kernels as qk
 from usdemo import rotations as rot
-from usdemo import clip_ops
+from usdemo.rotations import _kernels as qk
 
-
-def _quats(n, k, seed):
-    return Rotation.random(n * k, random_state=seed).as_quat().reshape(n, k, 4)
+from quat_support import random_quats
 
 
 def test_gather_and_scatter_are_transposes_of_chosen_joints():
@@ -31,7 +29,7 @@ def test_gather_and_scatter_are_transposes_of_chosen_joints():
 
 
 def test_compose_and_rotate_match_scipy():
-    a, b = _quats(30, 2, 1), _quats(30, 2, 2)
+    a, b = random_quats(30, 2, 1), random_quats(30, 2, 2)
     v = np.random.default_rng(0).normal(size=(30, 2, 3))
     want = (Rotation.from_quat(a.reshape(-1, 4)) * Rotation.from_quat(b.reshape(-1, 4))).as_quat()
     got = np.moveaxis(qk.compose(qk.gather(a), qk.gather(b)), 0, -1).reshape(-1, 4)
@@ -51,11 +49,11 @@ def test_normalize_in_place_and_zero_is_identity():
 
 
 def test_slerp_and_continuity_match_the_interleaved_functions():
-    a, b = _quats(50, 3, 3), _quats(50, 3, 4)
+    a, b = random_quats(50, 3, 3), random_quats(50, 3, 4)
     t = np.random.default_rng(1).uniform(size=(50, 3))
     got = np.moveaxis(qk.slerp(qk.gather(a), qk.gather(-b), t), 0, -1)
     np.testing.assert_allclose(got, rot.slerp_unit(a, -b, t), atol=1e-15)
-    seq = _quats(40, 2, 5)
+    seq = random_quats(40, 2, 5)
     seq[::3] *= -1.0  # sign flips to undo
     c = qk.gather(seq)
     assert qk.make_continuous(c) is c
@@ -73,21 +71,11 @@ def test_from_axis_angle_is_the_rotation_vector():
 
 @pytest.mark.parametrize("n", [1, 2, 37])
 def test_left_cumprod_may_write_over_its_right_factor(n):
-    q, right = qk.gather(_quats(n, 2, 6)), qk.gather(_quats(n, 2, 7))
+    q, right = qk.gather(random_quats(n, 2, 6)), qk.gather(random_quats(n, 2, 7))
     want = qk.left_cumprod(q, right.copy())
     got = qk.left_cumprod(q, right, block=4, out=right)
     assert got is right
     np.testing.assert_allclose(got, want, atol=1e-15)
-
-
-def test_resample_rotations_slerps_each_output_between_its_frames():
-    q = rot.make_continuous(_quats(30, 4, 8))
-    q[:, 2] = q[0, 2]  # a joint that never turns: copied
-    pts = clip_ops.sample_points(30, 47)
-    out = clip_ops.resample_rotations(q, pts, chunk=3)
-    want = rot.slerp_unit(q[pts.i0], q[pts.i1], np.broadcast_to(pts.w[:, None], (47, 4)))
-    np.testing.assert_allclose(out, rot.make_continuous(want), atol=1e-15)
-    assert np.array_equal(out[:, 2], np.broadcast_to(q[0, 2], (47, 4)))
 
 
 def test_slerp_weights_are_the_sine_ratios():
@@ -123,19 +111,19 @@ def test_gather_of_a_non_contiguous_array_is_the_same():
     np.testing.assert_array_equal(qk.gather(x), np.moveaxis(x, -1, 0))
 
 
-def test_axis_frames_stay_precise_when_the_axes_hug_the_pole():
-    """Axes within 1e-8 rad of the pole, spread mostly along one direction: e1 is that direction
-    (the axes are projected before they are summed; summing first left rounding noise)."""
-    from usdemo.estimators.variance_bbox import axes
-    rng = np.random.default_rng(0)
-    f = 2000
-    turn = Rotation.from_euler("xyz", [0.7, 0.4, 1.1]).as_matrix()
-    ax = np.zeros((f - 1, 1, 3))
-    ax[..., 2] = 1.0
-    ax[..., 0] = 1e-8 * (1 + 0.1 * rng.normal(size=(f - 1, 1)))
-    ax[..., 1] = 3e-9 * rng.normal(size=(f - 1, 1))
-    ax /= np.linalg.norm(ax, axis=-1, keepdims=True)
-    v = np.zeros((f, 1, 3))
-    v[..., 2] = 1.0
-    frames = axes.axis_frames(qk.gather(v @ turn.T), qk.gather(ax @ turn.T), np.ones((f - 1, 1), bool))
-    assert abs((frames[0, 0] @ turn)[0]) > 0.999
+def test_left_cumprod_equals_the_sequential_product():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 64, 300):
+        q = Rotation.random(n * 2, random_state=rng.integers(1 << 30)).as_quat().reshape(n, 2, 4)
+        ref = np.empty_like(q)
+        ref[0] = q[0]
+        for i in range(1, n):
+            ref[i] = (Rotation.from_quat(q[i]) * Rotation.from_quat(ref[i - 1])).as_quat()
+        scan = np.moveaxis(qk.left_cumprod(qk.gather(q)), 0, -1)  # component-major in and out
+        assert np.all(rot.angle_between(scan, ref) < 1e-7)
+        right = Rotation.random(n * 2, random_state=5).as_quat().reshape(n, 2, 4)
+        want = rot.compose_unit(ref, right)
+        for block in (1, 5, 1024):  # the join runs in blocks of output frames: any size is exact
+            got = np.moveaxis(qk.left_cumprod(qk.gather(q), qk.gather(right), block=block), 0, -1)
+            assert np.all(rot.angle_between(got, want) < 1e-7)
+            np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-12)
