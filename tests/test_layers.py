@@ -34,7 +34,7 @@ def test_the_contracts_are_kept():
      "metrics and estimators build on motion, never on each other"),
     ("motion/gait.py", "from ..metrics import timing  # noqa: F401",
      "metrics and estimators build on motion, never on each other"),
-    ("estimators/posture_amplitude/timing.py", "from ..variance_bbox import axes  # noqa: F401",
+    ("estimators/posture_amplitude/component.py", "from ..variance_bbox import axes  # noqa: F401",
      "each built-in estimator stands alone"),
     ("component/file.py", "import pxr  # noqa: F401", "pxr is imported only in usdemo.usd"),
 ])

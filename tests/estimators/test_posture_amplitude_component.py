@@ -10,7 +10,7 @@ import pytest
 from usdemo import api
 from usdemo import rotations as rot
 from usdemo.clip import Clip
-from usdemo.estimators.posture_amplitude import deviation
+from usdemo.motion import deviation
 from usdemo.estimators.posture_amplitude import plugin as pa
 from usdemo.metrics import style
 

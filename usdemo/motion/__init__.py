@@ -6,6 +6,11 @@
 - :mod:`.heading`     which way the body faces, poses in the heading frame
 - :mod:`.contacts`    when a foot is planted
 - :mod:`.gait`        the gait cycle period
+- :mod:`.cycle_timing`  the speed ratio of two clips (gait periods, else motion-energy durations)
+- :mod:`.posture_frames`  joint-local rotations with the pelvis heading-free, and the way back
+- :mod:`.deviation`   mean posture, deviations from it, amplitude maps in principal axes
+- :mod:`.footlock`    the root's path corrected so that planted feet do not slide
+- :mod:`.footik`      two-bone leg IK that holds planted ankles
 
 Resampling, the change of up axis and joint subsets are operations on a whole Clip:
 :mod:`usdemo.clip_ops`.

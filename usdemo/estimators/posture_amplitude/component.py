@@ -17,7 +17,7 @@ import numpy as np
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from . import deviation, frames, timing
+from ...motion import cycle_timing as timing, deviation, posture_frames as frames
 
 
 def estimate_component(name: str, version: str, neutral: Clip, emotional: Clip, p: Mapping[str, Any]

@@ -20,7 +20,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from . import deviation, footik, footlock, frames
+from ...motion import deviation, footik, footlock, posture_frames as frames
 
 
 def _retimed(component: EmotionComponent, target: Clip, s: float, mode: str) -> Clip:

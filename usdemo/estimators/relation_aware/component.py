@@ -1,12 +1,12 @@
 """estimate: the relation-aware component of an emotional clip E relative to a neutral B.
 
-Per joint, on the rotations of :mod:`usdemo.estimators.posture_amplitude.frames` (joint-local,
+Per joint, on the rotations of :mod:`usdemo.motion.posture_frames` (joint-local,
 the pelvis heading-free), split into swing and twist (:mod:`.tangent`):
 
   offset (J, 4)           P = M_E M_B^-1, the change of mean swing posture (parent frame)
   twist_offset (J,)       the change of mean twist about the bone, rad
   amp (J, 3, 3)           K, the swing-amplitude map in B's principal axes; gains (J, 3) beside it
-                          (posture-amplitude's :func:`deviation.amplitude_map`, on the swing)
+                          (:func:`usdemo.motion.deviation.amplitude_map`, on the swing)
   phase_plane (J, 2, 3)   B's cycle plane (:mod:`.phase`), to put E and any target on B's phase
   profile_neutral,        S_B, S_E (J, N, 3): the swing deviations as functions of that phase
   profile_emotional       (:mod:`.profile`; a cycle's harmonics, or a one-off's cosine terms)
@@ -26,7 +26,7 @@ import numpy as np
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from ..posture_amplitude import deviation, frames, timing
+from ...motion import cycle_timing as timing, deviation, posture_frames as frames
 from . import phase, profile, relation, tangent
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])

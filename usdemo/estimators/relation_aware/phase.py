@@ -4,7 +4,7 @@ Two kinds of motion:
 
 ``cycle``     a periodic motion (a gait, a wave): the phase u_f counts cycles (u = 1.5 is half way
               through the second cycle). B's deviations x_f (F, D) (every joint's rotation vector
-              about its mean posture, :mod:`usdemo.styletransfer.deviation`, flattened) are
+              about its mean swing, :mod:`.tangent`, flattened) are
               low-passed (Gaussian, sigma = P / (2 pi) frames for a period of P frames: the
               fundamental keeps 61 % of its amplitude, the second harmonic 14 %) and their two
               principal directions e1, e2 span the plane the cycle turns in. Any clip's phase

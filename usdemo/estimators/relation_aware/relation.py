@@ -5,7 +5,7 @@ An action signature per joint, from :mod:`usdemo.motion`:
     sigma_j   RMS over frames of the joint vector's frame-to-frame turn (the paper's eq. 1, 4),
               times fps: how fast the joint swings, rad/s
     M_j       the mean posture (chordal mean of the rotations of
-              :mod:`usdemo.estimators.posture_amplitude.frames`: joint-local, the pelvis heading-free)
+              :mod:`usdemo.motion.posture_frames`: joint-local, the pelvis heading-free)
 
 and the distance between two signatures, two dimensionless terms averaged (1 = a clearly visible
 difference, the scales of the evaluation's style distance):
@@ -33,7 +33,7 @@ import numpy as np
 from ... import rotations as rot
 from ...clip import Clip
 from ...motion.swing import features
-from ..posture_amplitude import frames
+from ...motion import posture_frames as frames
 from .phase import window
 
 SWING_FLOOR = 0.1                 # rad/s: slower joints count as still

@@ -6,7 +6,7 @@
       e_O,f = K^a e_f + s w_shape g_f (S_E(u_f) - K^a S_B(u_f))          a = s w_amplitude
       O_f   = R exp(e_O,f) P^(s w_P) M_T'  twist(a_f + s w_P dtwist)        w_P = w_lean on the trunk, else w_posture
     then the root's path is corrected so that planted feet do not slide, and a two-bone leg IK holds
-    what is left (posture-amplitude's footlock and footik).
+    what is left (:mod:`usdemo.motion.footlock`, :mod:`usdemo.motion.footik`).
 
 u_f is T''s phase on B's cycle plane, shifted to B's profile (or its progress through a one-off
 motion), g_f in [0, 1] how much of a cycle frame f holds (0 while standing). Every step is per
@@ -24,7 +24,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from ..posture_amplitude import deviation, footik, footlock, frames
+from ...motion import deviation, footik, footlock, posture_frames as frames
 from . import phase, profile, relation, tangent
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])

@@ -1,6 +1,6 @@
 """Each joint's motion as a mean posture and a swing about it, in the PARENT's frame.
 
-For one joint with rotations q_f (F, 4) (:mod:`usdemo.estimators.posture_amplitude.frames`):
+For one joint with rotations q_f (F, 4) (:mod:`usdemo.motion.posture_frames`):
 
     M    = mean_f q_f                       chordal mean: the posture
     e_f  = log(q_f M^-1)                     (3,) rotation vector in the parent's frame, rad

@@ -1,4 +1,4 @@
-"""usdemo.estimators.posture_amplitude.timing: the speed ratio from gait periods or motion energy."""
+"""usdemo.motion.cycle_timing: the speed ratio from gait periods or motion energy."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 
 from usdemo import api, clip_ops
 from usdemo.estimators.posture_amplitude import plugin as pa
-from usdemo.estimators.posture_amplitude import timing
+from usdemo.motion import cycle_timing as timing
 from usdemo.testing import humanoid_clips
 
 

@@ -1,4 +1,4 @@
-"""usdemo.estimators.posture_amplitude.frames: joint-local rotations, the pelvis heading-free."""
+"""usdemo.motion.posture_frames: joint-local rotations, the pelvis heading-free."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 
 from usdemo import api
 from usdemo import rotations as rot
-from usdemo.estimators.posture_amplitude import frames
+from usdemo.motion import posture_frames as frames
 from usdemo.estimators.posture_amplitude import plugin as pa
 
 from posture_support import max_angle

@@ -11,15 +11,9 @@ from usdemo.errors import UsdemoError
 from usdemo.estimators.relation_aware import phase, plugin as ra, profile, relation, synthesis, tangent
 from usdemo.metrics import plausibility
 from usdemo.plugins import get_host
-from usdemo.testing import humanoid_clips
 
 D2 = "bandai/dataset-2/dataset-2_{}_{}_{:03d}.bvh"
 _READ: dict[str, Clip] = {}
-
-
-@pytest.fixture(scope="module")
-def clips() -> tuple[Clip, Clip, Clip]:
-    return humanoid_clips()
 
 
 @pytest.fixture

@@ -18,10 +18,10 @@ import math
 
 import numpy as np
 
-from ... import rotations as rot
-from ...clip import Clip
-from ...errors import UsdemoError
-from ...motion.gait import gait_period
+from .. import rotations as rot
+from ..clip import Clip
+from ..errors import UsdemoError
+from .gait import gait_period
 
 ENERGY_SHARE = 0.25
 

@@ -1,10 +1,10 @@
-"""usdemo.estimators.posture_amplitude.footik: two-bone leg IK holds the planted ankles."""
+"""usdemo.motion.footik: two-bone leg IK holds the planted ankles."""
 from __future__ import annotations
 
 import numpy as np
 
 from usdemo import api
-from usdemo.estimators.posture_amplitude import footik
+from usdemo.motion import footik
 from usdemo.estimators.posture_amplitude import plugin as pa
 from usdemo.metrics import plausibility
 

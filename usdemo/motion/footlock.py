@@ -23,11 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...clip import Clip
-from ...kinematics import forward_kinematics
-from ... import rotations as rot
-from ...motion import directions, landmarks
-from ...motion.contacts import contacts_of_heights, foot_contacts
+from ..clip import Clip
+from ..kinematics import forward_kinematics
+from .. import rotations as rot
+from . import directions, landmarks
+from .contacts import contacts_of_heights, foot_contacts
 
 MODES = ("planted", "target")
 

@@ -30,11 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import rotations as rot
-from ...clip import Clip
-from ...kinematics import forward_kinematics
-from ...motion import directions, landmarks
-from ...motion.contacts import contacts_of_heights
+from .. import rotations as rot
+from ..clip import Clip
+from ..kinematics import forward_kinematics
+from . import directions, landmarks
+from .contacts import contacts_of_heights
 
 RELEASE = 4
 

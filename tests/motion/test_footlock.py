@@ -1,10 +1,10 @@
-"""usdemo.estimators.posture_amplitude.footlock: planted feet stay planted."""
+"""usdemo.motion.footlock: planted feet stay planted."""
 from __future__ import annotations
 
 import numpy as np
 
 from usdemo import api
-from usdemo.estimators.posture_amplitude import footlock
+from usdemo.motion import footlock
 from usdemo.estimators.posture_amplitude import plugin as pa
 from usdemo.metrics import plausibility
 

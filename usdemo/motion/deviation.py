@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import rotations as rot
+from .. import rotations as rot
 
 
 def mean_posture(q: np.ndarray) -> np.ndarray:

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...clip import Clip
-from ...errors import UsdemoError
-from ... import rotations as rot
-from ...motion import landmarks
-from ...motion.heading import heading_yaw
+from ..clip import Clip
+from ..errors import UsdemoError
+from .. import rotations as rot
+from . import landmarks
+from .heading import heading_yaw
 
 
 @dataclass(frozen=True)
