@@ -189,7 +189,7 @@ def test_params_are_checked():
     with pytest.raises(UsdemoError, match="estimator 'fourier' has no parameter 'harmonic'"):  # once silently dropped
         P({"harmonic": 4})
     assert type(P({"cycles": "4"})["cycles"]) is int                       # once 4.0
-    with pytest.raises(UsdemoError, match="min_period < max_period"):
+    with pytest.raises(UsdemoError, match=r"^estimator .fourier. parameter min_period=2.0: must be below max_period=1.0 \(seconds\)$"):
         estimator.estimate(b, e, P({"min_period": 2.0, "max_period": 1.0}))
     c = estimator.estimate(b, e, P({"harmonics": 3, "cycles": 2}))
     assert c.values["delta_coeffs"].shape[1] == 4 and c.params["cycles"] == 2

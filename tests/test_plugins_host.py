@@ -418,9 +418,12 @@ def test_usdemo_plugins_lists_builtins_and_first_party_plugins(capsys, monkeypat
     assert by[("reader", "bvh")]["distribution"] == "usdemo"
     assert main(["plugins"]) == 0
     table = capsys.readouterr().out.splitlines()
-    assert table[0].split() == ["kind", "name", "extensions", "distribution", "version", "description"]
+    # the plugin column is the entry point's name (what USDEMO_DISABLED_PLUGINS takes; issue 15 item 11)
+    assert table[0].split() == ["kind", "name", "plugin", "extensions", "distribution", "version", "description"]
     fourier = next(line for line in table if line.split()[:2] == ["estimator", "fourier"])
-    assert "usdemo-fourier" in fourier and "0.1.0" in fourier
+    assert fourier.split()[2] == "fourier" and "usdemo-fourier" in fourier and "0.1.0" in fourier
+    writer = next(line for line in table if line.split()[:2] == ["writer", "bvh"])
+    assert writer.split()[2] == "bvh-writer"
 
 
 def test_usdemo_plugins_without_autoload_shows_only_builtins(capsys, monkeypatch):

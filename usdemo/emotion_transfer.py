@@ -77,6 +77,12 @@ def check_intensity(intensity: Any) -> float:
     return value
 
 
+def check_intensity_for(estimator: str, intensity: Any) -> float:
+    """``intensity`` as a float within ``estimator``'s declared range (for failing before reading
+    inputs); UsdemoError otherwise."""
+    return _estimator(estimator).check_intensity(check_intensity(intensity))
+
+
 def _estimator(name: str) -> EstimatorSpec:
     return get_host().by_name("estimator", name)
 
@@ -206,6 +212,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     if not isinstance(component, EmotionComponent):
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
     spec = _component_estimator(component, estimator)
+    spec.check_intensity(intensity)
     merged = resolve_params(spec, params, base=component.params)
     _check_length(target, "target", spec)
     jm = as_joint_map(joint_map)
@@ -250,7 +257,7 @@ def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFA
              joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
              min_match: float = DEFAULT_MIN_MATCH) -> tuple[Clip, EmotionComponent]:
     """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
-    intensity = check_intensity(intensity)
+    intensity = _estimator(estimator).check_intensity(check_intensity(intensity))
     jm = as_joint_map(joint_map)
     _check_length(target, "target", _estimator(estimator))
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)

@@ -104,7 +104,7 @@ class Param:
     def parse(self, estimator: str, key: str, raw: Any) -> Any:
         """``raw`` (a string from the command line or a file, or a Python value) as this
         parameter's type; a UsdemoError naming the estimator and the key otherwise."""
-        where = f"estimator {estimator!r} parameter {key}={raw!r}"
+        where = param_where(estimator, key, raw)
         kind = self.kind
         if kind == "choice":
             if not isinstance(raw, str) or raw not in (self.choices or ()):
@@ -130,6 +130,18 @@ class Param:
         if not ok:
             raise UsdemoError(f"{where}: expected {self.expected()}")
         return int(val) if kind == "int" else val
+
+
+def param_where(estimator: str, key: str, value: Any) -> str:
+    """``estimator 'NAME' parameter KEY=VALUE``: how every parameter error starts."""
+    return f"estimator {estimator!r} parameter {key}={value!r}"
+
+
+def param_error(estimator: str, key: str, value: Any, message: str) -> UsdemoError:
+    """The error for a parameter value an estimator refuses itself (a check one ``Param``'s
+    range cannot express, e.g. one parameter below another): the same one-line shape as the
+    host's, ``estimator 'NAME' parameter KEY=VALUE: message``. Raise it."""
+    return UsdemoError(f"{param_where(estimator, key, value)}: {message}")
 
 
 def defaults(params: Mapping[str, Param]) -> dict[str, Any]:

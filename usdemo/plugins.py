@@ -228,6 +228,7 @@ class PluginHost:
                 if kind == "estimator":
                     row["estimator_version"] = rec.version
                     row["min_frames"] = rec.min_frames
+                    row["intensity_range"] = list(rec.intensity_range)
                     row["params"] = {k: {"kind": p.kind, "default": p.default, "expected": p.expected(),
                                          "description": p.description} for k, p in rec.params.items()}
                 out.append(row)

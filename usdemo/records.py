@@ -26,12 +26,13 @@ plugin with a wrong signature is refused at registration, naming it, not at its 
 from __future__ import annotations
 
 import inspect
+import math
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
-from .errors import PluginError
+from .errors import PluginError, UsdemoError
 from .params import Param, defaults, resolve
 
 if TYPE_CHECKING:
@@ -137,6 +138,8 @@ class Estimator(Protocol):
 
 
 _VERSION = re.compile(r"^\d+(\.\d+)*$")
+#: The intensities an estimator takes when its record does not say: none below 0, up to double.
+DEFAULT_INTENSITY_RANGE = (0.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -151,6 +154,11 @@ class EstimatorSpec:
     params: ``{name: Param}``, every parameter the estimator takes (:mod:`usdemo.params`).
     min_frames: the fewest frames the estimator can use in each clip (neutral, emotional,
       target); the host refuses shorter clips, naming the file and ``min_frames_reason``.
+    intensity_range: ``(lowest, highest)`` intensity the estimator's output stays meaningful
+      at, both included; it must hold 0 (the target unchanged) and 1 (the full component).
+      The host refuses any other intensity with one line before reading a clip, and
+      ``usdemo plugins`` lists it. A range below 0 says the estimator documents what a
+      negative intensity does (the emotion taken away); the built-ins do not.
     """
 
     name: str
@@ -161,6 +169,7 @@ class EstimatorSpec:
     params: Mapping[str, Param] = field(default_factory=dict)
     min_frames: int = 3
     min_frames_reason: str = ""
+    intensity_range: tuple[float, float] = DEFAULT_INTENSITY_RANGE
 
     def __post_init__(self) -> None:
         _check_name("estimator", self.name)
@@ -179,6 +188,23 @@ class EstimatorSpec:
                                   f"not {type(p).__name__}")
             p.check(self.name, key)
         object.__setattr__(self, "params", dict(self.params))
+        try:
+            lo, hi = (float(x) for x in self.intensity_range)
+        except (TypeError, ValueError):
+            raise PluginError(f"estimator {self.name!r}: intensity_range must be (lowest, highest)") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= 0.0 and hi >= 1.0):
+            raise PluginError(f"estimator {self.name!r}: intensity_range {self.intensity_range!r} must be "
+                              "finite and hold 0 and 1")
+        object.__setattr__(self, "intensity_range", (lo, hi))
+
+    def check_intensity(self, intensity: float) -> float:
+        """``intensity`` if it lies in :attr:`intensity_range`; a UsdemoError in one line otherwise."""
+        lo, hi = self.intensity_range
+        if not lo <= intensity <= hi:
+            neg = "" if lo < 0 else "; negative values are refused"
+            raise UsdemoError(f"estimator {self.name!r} takes an intensity from {lo:g} to {hi:g} (0 = the "
+                              f"target unchanged, 1 = the full component, more exaggerates){neg}; got {intensity:g}")
+        return intensity
 
     @property
     def default_params(self) -> dict[str, Any]:

@@ -6,7 +6,7 @@ import argparse
 from .. import api
 from ..joint_map import DEFAULT_MIN_MATCH
 from ..provenance import component_summary
-from ..emotion_transfer import effective_params
+from ..emotion_transfer import check_intensity_for, effective_params
 from . import common
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
     intensity_of, joint_map_of, params_of, read_clip_input
@@ -55,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     jm = joint_map_of(args)
     component = api.load_component(args.component)
     merged = effective_params(component, params, estimator=args.estimator, path=args.component)
+    check_intensity_for(component.estimator, intensity)  # before the target is read
     target = read_clip_input(args, args.target, "target")
     result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
                        estimator=args.estimator, min_match=args.min_match)

@@ -223,7 +223,9 @@ def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
 def add_intensity_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--intensity", metavar="S", default="1",
                    help="how much of the emotion to add: 0 = the target unchanged, 1 = the full "
-                        "component, > 1 exaggerates (default 1)")
+                        "component, > 1 exaggerates (default 1); each estimator declares its range "
+                        "(variance-bbox 0 to 2; see 'usdemo plugins'), and retiming stays within "
+                        "x8 of the target's length")
 
 
 def parse_params(items: Iterable[str] | None) -> dict[str, str]:

@@ -15,7 +15,7 @@ from ..atomic import sha256_file
 from ..clip import ClipSource
 from ..errors import UsdemoError
 from ..provenance import component_summary
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity_for, check_params
 from ..provenance import make_provenance
 from .. import output_paths as paths_module
 from .common import add_estimator_options, add_intensity_option, check_component_output, \
@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     params = params_of(args)
     estimator = args.estimator or DEFAULT_ESTIMATOR
     check_params(estimator, params)
+    check_intensity_for(estimator, intensity)
     argv = getattr(args, "argv", None)
 
     clips = {name: make() for name, make in samples.SAMPLES.items()}

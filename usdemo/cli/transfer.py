@@ -9,7 +9,7 @@ from .. import api
 from ..atomic import atomic_output, sha256_file
 from ..component.file import export_component
 from ..provenance import component_summary
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity_for, check_params
 from ..errors import OutputError
 from ..provenance import make_provenance
 from . import common
@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
+    check_intensity_for(args.estimator or DEFAULT_ESTIMATOR, intensity)
     jm = joint_map_of(args)
     neutral = read_clip_input(args, args.neutral, "neutral")
     emotional = read_clip_input(args, args.emotional, "emotional")

@@ -21,8 +21,10 @@ DESCRIPTION = ("Unuma, Anjyo & Takeuchi 1995: per-joint Fourier series over whol
                "coefficient differences and frequency ratio (periodic motion only)")
 
 
+# harmonic gains raised to s: about 20 degrees of joint change per unit on the Bandai exhausted
+# walk; at 3 the largest is 110 degrees, at 6 172 (usdemo's benchmarks/bench_intensity.py)
 SPEC = EstimatorSpec(name=NAME, description=DESCRIPTION, estimate=estimate, apply=apply, version=VERSION,
-                     params=PARAMS)
+                     params=PARAMS, intensity_range=(0.0, 3.0))
 
 
 @usdemo.hookimpl

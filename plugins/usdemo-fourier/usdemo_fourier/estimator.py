@@ -46,7 +46,7 @@ from usdemo import rotations as rot
 from usdemo.clip import Clip
 from usdemo.component import EmotionComponent
 from usdemo.errors import UsdemoError
-from usdemo.params import Param
+from usdemo.params import Param, param_error
 
 from . import series
 from .period import Cycle, detect_cycle
@@ -74,8 +74,8 @@ _SLOW = 1e-2
 def _check_periods(p: Mapping[str, Any]) -> None:
     """The one check a single parameter's range cannot make: min_period < max_period."""
     if not p["min_period"] < p["max_period"]:
-        raise UsdemoError("fourier parameters need min_period < max_period (seconds), got "
-                          f"{p['min_period']:g} and {p['max_period']:g}")
+        raise param_error("fourier", "min_period", p["min_period"],
+                          f"must be below max_period={p['max_period']!r} (seconds)")
 
 
 def _fit(clip: Clip, p: Mapping[str, Any], harmonics: int) -> series.SeriesFit:

@@ -64,10 +64,13 @@ def apply(component: EmotionComponent, target: Clip, intensity: float, params: M
 
 SPEC = EstimatorSpec(
     name=NAME,
-    description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
-                "the gait-period ratio, planted feet kept planted",
+    description="per-joint mean-posture offset and deviation amplitude (no integration), planted "
+                "feet kept planted; the target's timing kept unless timing=period or eq9 retimes it",
     estimate=estimate, apply=apply, version=VERSION, params=PARAMS, min_frames=3,
-    min_frames_reason="the deviations and the speed ratio need frame-to-frame motion")
+    min_frames_reason="the deviations and the speed ratio need frame-to-frame motion",
+    # offsets and gains scale about linearly with s (9 degrees per unit on the Bandai exhausted
+    # walk): at 4 the largest joint change is 59 degrees, at 6 107 (benchmarks/bench_intensity.py)
+    intensity_range=(0.0, 4.0))
 
 
 @hookimpl

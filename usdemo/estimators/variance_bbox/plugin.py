@@ -77,7 +77,10 @@ SPEC = EstimatorSpec(
     description="Higashi et al.: per-joint rotation-amount RMS ratio and rotation-axis "
                 "latitude/longitude box ratios, rebuilt frame by frame, retimed by n_E/n_B",
     estimate=estimate, apply=apply, version=VERSION, params=PARAMS,
-    min_frames=3, min_frames_reason="eq. 1 measures motion between consecutive frames")
+    min_frames=3, min_frames_reason="eq. 1 measures motion between consecutive frames",
+    # ratios of variances and boxes raised to s: at 2 the Bandai exhausted walk already turns a
+    # run's joints by 87 degrees (95th percentile), at 3 by 142 (benchmarks/bench_intensity.py)
+    intensity_range=(0.0, 2.0))
 
 
 @hookimpl
