@@ -36,7 +36,10 @@ def test_4_retiming_is_bounded_by_a_documented_factor():
         clip_ops.output_frames(68, 1.059, 100.0)
 
 
-def test_4_retiming_bound_through_the_command(tmp_path, capsys):
+def test_4_retiming_bound_through_the_command(tmp_path, capsys, monkeypatch):
+    """The bound holds for any estimator, whatever intensity range it declares (here: none)."""
+    from usdemo.records import EstimatorSpec
+    monkeypatch.setattr(EstimatorSpec, "check_intensity", lambda self, intensity: intensity)
     b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
     for path, clip in zip((b, e, t), (samples.neutral_walk(), samples.tired_walk(), samples.neutral_run())):
         api.write_clip(clip, path)
@@ -167,3 +170,96 @@ def test_9_printed_lines_say_what_was_done(tmp_path, capsys):
     assert main(["convert", str(t), "-o", str(tmp_path / "c.usda"), "--start-frame", "1001"]) == 0
     assert f"time codes 1001 .. {1000 + n_target}" in capsys.readouterr().out
     assert math.isfinite(n_out)
+
+
+# -- 4. intensity range per estimator ---------------------------------------------------------
+
+def test_4_intensity_range_is_declared_on_the_record_and_enforced_by_the_host(tmp_path, capsys):
+    from usdemo.plugins import get_host
+    host = get_host()
+    declared = {n: host.by_name("estimator", n).intensity_range for n in host.names("estimator")}
+    assert declared["variance-bbox"] == (0.0, 2.0) and declared["posture-amplitude"] == (0.0, 4.0)
+    assert all(lo <= 0.0 and hi >= 1.0 for lo, hi in declared.values())
+    b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
+    for path, clip in zip((b, e, t), (samples.neutral_walk(), samples.tired_walk(), samples.neutral_run())):
+        api.write_clip(clip, path)
+    comp = tmp_path / "c.emotion.usda"
+    assert main(["extract", "--neutral", str(b), "--emotional", str(e), "-o", str(comp)]) == 0
+    capsys.readouterr()
+    missing = str(tmp_path / "missing.usda")  # refused before any clip is read
+    for s, what in (("-5", "negative values are refused; got -5"), ("1e6", "got 1e+06"), ("2.5", "got 2.5")):
+        for argv in (["apply", str(comp), missing], ["transfer", "--neutral", missing, "--emotional", missing, missing]):
+            assert main(argv + ["-o", str(tmp_path / "o.usda"), "--intensity", s]) == 1
+            line = _one_error_line(capsys.readouterr().err)
+            assert "estimator 'variance-bbox' takes an intensity from 0 to 2" in line and what in line, line
+    # the same limit for the Python API, and another estimator's own range
+    with pytest.raises(UsdemoError, match="takes an intensity from 0 to 2"):
+        api.apply(api.load_component(comp), samples.neutral_run(), intensity=3.0)
+    out = api.transfer(samples.neutral_walk(), samples.tired_walk(), samples.neutral_run(),
+                       estimator="posture-amplitude", intensity=3.0)[0]
+    assert out.n_frames == samples.neutral_run().n_frames
+
+
+def test_4_a_malformed_intensity_range_is_a_plugin_error():
+    from usdemo.errors import PluginError
+    from usdemo.records import EstimatorSpec
+    from usdemo.estimators.variance_bbox.plugin import apply as vb_apply, estimate as vb_estimate
+    for bad in ((0.5, 2.0), (0.0, 0.5), (0.0, math.inf), "wide"):
+        with pytest.raises(PluginError, match="intensity_range"):
+            EstimatorSpec(name="x", description="", estimate=vb_estimate, apply=vb_apply, intensity_range=bad)
+    assert EstimatorSpec(name="x", description="", estimate=vb_estimate, apply=vb_apply).intensity_range == (0.0, 2.0)
+
+
+# -- 9. parameters listed from the declaration the host checks -------------------------------
+
+def test_9_plugins_params_lists_the_declaration_the_host_checks(capsys):
+    from usdemo.plugins import get_host
+    assert main(["plugins", "--params", "posture-amplitude"]) == 0
+    text = capsys.readouterr().out
+    spec = get_host().by_name("estimator", "posture-amplitude")
+    assert text.startswith("estimator posture-amplitude (version 1, clips of at least 3 frames, "
+                           "--intensity 0 to 4), --param KEY=VALUE:")
+    for key, p in spec.params.items():  # every parameter: default, type and range, meaning
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"  {key} = "))
+        assert p.expected() in line and p.description in line
+    # what it lists is what the host enforces
+    with pytest.raises(UsdemoError, match=r"estimator 'posture-amplitude' parameter max_ratio=0.5: expected "
+                                          + spec.params["max_ratio"].expected().replace("[", r"\[")):
+        spec.resolve({"max_ratio": 0.5})
+    assert main(["plugins", "--params", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["name"] for r in rows} == set(get_host().names("estimator"))
+    assert all(r["kind"] == "estimator" and "intensity_range" in r for r in rows)
+    assert main(["plugins", "--params", "nope"]) == 1
+    assert "unknown estimator 'nope'" in capsys.readouterr().err
+
+
+def test_9_descriptions_say_what_the_defaults_do():
+    from usdemo.plugins import get_host
+    pa = get_host().by_name("estimator", "posture-amplitude")
+    assert pa.default_params["timing"] == "none"
+    assert "timing kept unless timing=period or eq9" in pa.description
+    vb = get_host().by_name("estimator", "variance-bbox")
+    assert vb.default_params["timing"] == "eq9" and "retimed by n_E/n_B" in vb.description
+
+
+# -- 11. docs -------------------------------------------------------------------------------
+
+def test_11_docs_exit_codes_public_modules_and_param_errors(capsys):
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    assert "Usage errors" in readme and "exit 2" in readme and "exit\ncode 1" in readme.replace("with exit code 1", "exit\ncode 1")
+    plugins_md = (root / "docs" / "plugins.md").read_text()
+    for module in ("usdemo.params", "usdemo.rotations", "usdemo.records", "usdemo.placement"):
+        assert f"| `{module}` |" in plugins_md, module
+    assert "the entry point's name" in plugins_md
+    # a usage error really exits 2, a failure 1
+    with pytest.raises(SystemExit) as info:
+        main(["convert"])
+    assert info.value.code == 2
+    capsys.readouterr()
+    # a plugin's own parameter check reads like the host's
+    from usdemo.params import param_error
+    err = param_error("fourier", "min_period", 2.0, "must be below max_period=1.0 (seconds)")
+    assert str(err) == "estimator 'fourier' parameter min_period=2.0: must be below max_period=1.0 (seconds)"
