@@ -171,7 +171,7 @@ def test_an_output_dir_below_a_file_is_an_error_before_any_work(tree, capsys):
     job.write_text(job.read_text().replace('dir = "out"', 'dir = "data/run_c.bvh/out"'))
     assert main(["batch", str(job), "--workers", "1"]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("usdemo: error: output ") and "run_c.bvh is a file, not a directory" in err
+    assert err.startswith("usdemo: error: ") and "run_c.bvh is a file, not a directory" in err
     assert len(err.strip().splitlines()) == 1
 
 

@@ -92,6 +92,11 @@ def test_3_unwritable_output_directory_is_one_line_before_any_input(tmp_path, un
     line = _one_error_line(capsys.readouterr().err)
     assert "--report" in line and f"cannot write into {unwritable}" in line
     assert not (tmp_path / "out").exists()
+    # the job's output directory itself unwritable: one line before any item is read or run
+    job.write_text(job.read_text().replace('dir = "out"', f'dir = "{unwritable / "out"}"'))
+    assert main(["batch", str(job), "--workers", "1"]) == 1
+    line = _one_error_line(capsys.readouterr().err)
+    assert f"cannot write into {unwritable}" in line, line
 
 
 def test_3_every_output_goes_through_the_one_helper():

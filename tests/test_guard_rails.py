@@ -23,6 +23,14 @@ def _one_error_line(err: str) -> str:
     return lines[0]
 
 
+def _sample_layers(tmp_path, target=None):
+    """Neutral walk, tired walk and a run (or ``target``) written as b.usda, e.usda, t.usda."""
+    paths = tuple(tmp_path / f"{n}.usda" for n in "bet")
+    for path, clip in zip(paths, (samples.neutral_walk(), samples.tired_walk(), target or samples.neutral_run())):
+        api.write_clip(clip, path)
+    return paths
+
+
 # -- 4. retiming bound ----------------------------------------------------------------------
 
 def test_4_retiming_is_bounded_by_a_documented_factor():
@@ -40,9 +48,7 @@ def test_4_retiming_bound_through_the_command(tmp_path, capsys, monkeypatch):
     """The bound holds for any estimator, whatever intensity range it declares (here: none)."""
     from usdemo.records import EstimatorSpec
     monkeypatch.setattr(EstimatorSpec, "check_intensity", lambda self, intensity: intensity)
-    b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
-    for path, clip in zip((b, e, t), (samples.neutral_walk(), samples.tired_walk(), samples.neutral_run())):
-        api.write_clip(clip, path)
+    b, e, t = _sample_layers(tmp_path)
     comp = tmp_path / "c.emotion.usda"
     assert main(["extract", "--neutral", str(b), "--emotional", str(e), "-o", str(comp)]) == 0
     capsys.readouterr()
@@ -76,10 +82,7 @@ def test_7_min_match_share_of_the_target_animated_joints():
 
 
 def test_7_min_match_in_apply_and_transfer(tmp_path, capsys):
-    b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
-    api.write_clip(samples.neutral_walk(), b)
-    api.write_clip(samples.tired_walk(), e)
-    api.write_clip(_renamed(samples.neutral_run(), 5), t)
+    b, e, t = _sample_layers(tmp_path, target=_renamed(samples.neutral_run(), 5))
     comp = tmp_path / "c.emotion.usda"
     assert main(["extract", "--neutral", str(b), "--emotional", str(e), "-o", str(comp)]) == 0
     capsys.readouterr()
@@ -154,9 +157,7 @@ def test_7_min_match_bad_value_in_a_job_is_refused_at_its_line(tmp_path):
 # -- 9. printed lines say what was done -------------------------------------------------------
 
 def test_9_printed_lines_say_what_was_done(tmp_path, capsys):
-    b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
-    for path, clip in zip((b, e, t), (samples.neutral_walk(), samples.tired_walk(), samples.neutral_run())):
-        api.write_clip(clip, path)
+    b, e, t = _sample_layers(tmp_path)
     n_target = samples.neutral_run().n_frames
     assert main(["transfer", "--neutral", str(b), "--emotional", str(e), str(t), "-o", str(tmp_path / "v.usda")]) == 0
     out = capsys.readouterr().out
@@ -180,9 +181,7 @@ def test_4_intensity_range_is_declared_on_the_record_and_enforced_by_the_host(tm
     declared = {n: host.by_name("estimator", n).intensity_range for n in host.names("estimator")}
     assert declared["variance-bbox"] == (0.0, 2.0) and declared["posture-amplitude"] == (0.0, 4.0)
     assert all(lo <= 0.0 and hi >= 1.0 for lo, hi in declared.values())
-    b, e, t = (tmp_path / f"{n}.usda" for n in "bet")
-    for path, clip in zip((b, e, t), (samples.neutral_walk(), samples.tired_walk(), samples.neutral_run())):
-        api.write_clip(clip, path)
+    b, e, t = _sample_layers(tmp_path)
     comp = tmp_path / "c.emotion.usda"
     assert main(["extract", "--neutral", str(b), "--emotional", str(e), "-o", str(comp)]) == 0
     capsys.readouterr()

@@ -30,7 +30,7 @@ from typing import Any, TextIO
 
 from ..atomic import check_output_path
 from ..errors import OutputError
-from ..output_paths import output_file
+from ..output_paths import output_dir, output_file
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
 from .manifest import Manifests, stale_temporaries_of
@@ -298,6 +298,10 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
             to_run.append(it)
         outcomes[it.id] = o
     _check_composed(job, to_run)
+    if to_run and not opts.dry_run:
+        # the output directory (created with its parents: the job names it) must be writable,
+        # or every item would fail the same way after its inputs were read
+        output_dir(plan.output_dir)
     stream = opts.stream or sys.stderr
     progress = Progress(len(to_run), stream, opts.tty)
     for w in manifests.warnings():
