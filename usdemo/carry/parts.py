@@ -23,7 +23,6 @@ import numpy as np
 from .. import rotations as rot
 from ..clip import Clip
 from ..component.model import EmotionComponent
-from ..estimators.relation_aware import plugin as relation_aware
 
 PARTS = ("posture", "lean", "amplitude", "timing")
 
@@ -62,4 +61,5 @@ def measure(neutral: Clip, emotional: Clip) -> Parts:
 
     The profile terms (shape) are measured but not mapped: across actions the phase of one
     action says nothing about another's."""
-    return of_component(relation_aware.estimate(neutral, emotional))
+    from ..emotion_transfer import extract
+    return of_component(extract(neutral, emotional, estimator="relation-aware"))

@@ -6,7 +6,7 @@
       e_O,f = K^a e_f + s w_shape g_f (S_E(u_f) - K^a S_B(u_f))          a = s w_amplitude
       O_f   = R exp(e_O,f) P^(s w_P) M_T'  twist(a_f + s w_P dtwist)        w_P = w_lean on the trunk, else w_posture
     then the root's path is corrected so that planted feet do not slide, and a two-bone leg IK holds
-    what is left (posture-amplitude's footlock and footik).
+    what is left (:mod:`usdemo.motion.footlock`, :mod:`usdemo.motion.footik`).
 
 u_f is T''s phase on B's cycle plane, shifted to B's profile (or its progress through a one-off
 motion), g_f in [0, 1] how much of a cycle frame f holds (0 while standing). Every step is per
@@ -24,7 +24,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from ..posture_amplitude import deviation, footik, footlock, frames
+from ...motion import deviation, footik, footlock, posture_frames as frames
 from . import phase, profile, relation, tangent
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -52,11 +52,14 @@ def measured_relation(component: EmotionComponent, target: Clip, p: Mapping[str,
     return rel, d
 
 
-def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, clip: Clip
+def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, clip: Clip, method: str
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(u, gate) of the target's flattened swing deviations x (F, 3K) on the component joints cidx,
-    u shifted to B's profile."""
+    a cycle's phase shifted to B's profile (:func:`.profile.aligned_fit`)."""
     kind = component.extra.get("phase_kind", "progress")
+    s_b = component.value("profile_neutral")[cidx]
+    ref = s_b.transpose(1, 0, 2).reshape(s_b.shape[1], -1)
+    n = s_b.shape[1]
     if kind != "cycle":
         return phase.phase_of(x, kind, np.zeros((2, x.shape[1])), 0.0)
     ref_s = float(component.extra["period_neutral_s"])
@@ -64,9 +67,8 @@ def _target_phase(component: EmotionComponent, cidx: np.ndarray, x: np.ndarray, 
     if not phase.is_cyclic(period_t, clip.n_frames, clip.fps):
         period_t = ref_s
     plane = component.value("phase_plane")[cidx].transpose(1, 0, 2).reshape(2, -1)
-    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps)
-    s_b = component.value("profile_neutral")[cidx]
-    profile.aligned_fit(x, u, kind, (s_b.shape[1] - 1) // 2, g, s_b.transpose(1, 0, 2).reshape(s_b.shape[1], -1))
+    u, g = phase.phase_of(x, kind, plane, period_t * clip.fps, method)
+    profile.aligned_fit(x, u, kind, (n - 1) // 2, g, ref)
     return u, g
 
 
@@ -101,7 +103,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         if np.any(joint_shape):
             kind = component.extra.get("phase_kind", "progress")
             x_t = e_t.reshape(len(e_t), -1)
-            u, g = _target_phase(component, cidx, x_t, src)
+            u, g = _target_phase(component, cidx, x_t, src, p["phase"])
             delta = (s_e - np.einsum("jik,jnk->jni", k, s_b)).transpose(1, 0, 2).reshape(s_b.shape[1], -1)
             e_o += (shape * g[:, None] * profile.evaluate(delta, u, kind)).reshape(e_o.shape)
         q = np.array(pf.q)

@@ -219,7 +219,7 @@ def test_recognition_of_real_clips(data_dir, tmp_path):
 
 
 def test_shipped_library_parses(data_dir):
-    lib = library.load_library(Path(__file__).parents[1] / "benchmarks/library/bandai.toml")
+    lib = library.load_library(Path(__file__).parents[2] / "benchmarks/library/bandai.toml")
     assert {"walk", "run", "dash", "walk-turn-left", "wave-both-hands", "raise-up-both-hands"} <= set(lib.actions)
     assert len(lib.styles) == 20 and len(lib.files()) > 300
 
