@@ -259,3 +259,16 @@ carry = "c.carry.usda"
     assert main(["batch", str(job), "--no-progress-bar"]) == 1
     err = capsys.readouterr().err
     assert f"{job}:" in err and "carry" in err and "not a carry layer" in err
+
+
+def test_related_action_keeps_relation_aware(synthetic, monkeypatch):
+    """At or above MAX_RELATION (relation-aware's measure of B to T) no layer is used."""
+    root, _, measured = synthetic
+    model = learn.fit_model(measured)
+    comp = api.extract(api.read_clip(root / "walk_normal.usda"), samples.neutral_walk(n_cycles=3.0, amplitude=1.9),
+                       estimator="relation-aware")
+    run = api.read_clip(root / "run_normal.usda")
+    assert carry_transfer.decide(model, comp, run).pair is not None
+    monkeypatch.setattr(carry_transfer, "MAX_RELATION", 0.0)
+    d = carry_transfer.decide(model, comp, run)
+    assert d.pair is None and "related action" in d.message

@@ -12,8 +12,12 @@
    the phase-aligned profile difference is dropped (a walk's phase says nothing about a run's),
    and the result is applied at full weight (the estimator's ``relation`` parameter fixed at 1:
    the layer, not the relation measure, says how much of each part carries).
-3. Otherwise (the same action, an action the layer does not hold, recognition unsure, no pair)
-   the component is applied as it is: the relation-aware behaviour, and the reason is reported.
+3. Otherwise (the same action, a related one: the relation measure of B to T at least
+   :data:`MAX_RELATION`, an action the layer does not hold, recognition unsure, no pair) the
+   component is applied as it is: the relation-aware behaviour, and the reason is reported.
+   Related actions stay with relation-aware because it carried them better: on the shared data's
+   related cases (walk -> walk-left, -right, -back, -turn-left) the layer fitted without the
+   case's style closed 0.14 of the gap (median), relation-aware alone 0.20 (docs/evaluation.md).
 
 The output's ``metadata["estimator_report"]["carry"]`` says which happened and why.
 """
@@ -31,10 +35,15 @@ from ..component.model import EmotionComponent
 from ..errors import UsdemoError
 from .model import CarryModel, PairMap
 from .parts import PARTS, of_component
-from .recognise import Recognition, recognise, recognise_signature
+from ..estimators.relation_aware import relation
+from .recognise import Recognition, recognise_signature
 
 ESTIMATOR = "relation-aware"
 REPORT_KEY = "estimator_report"
+#: at this relation of B's action to T's (relation-aware's measure) and above, no layer is used
+MAX_RELATION = 0.5
+#: relation-aware's d_half when the component does not record one
+D_HALF = 0.7
 
 
 def layer_parts(component: EmotionComponent, model: CarryModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -106,10 +115,16 @@ def decide(model: CarryModel, component: EmotionComponent, target: Clip) -> Deci
         raise UsdemoError(f"--carry maps the parts of a {ESTIMATOR!r} component (posture, lean, amplitude, "
                           f"timing); this component was made by {component.estimator!r}: extract with "
                           f"--estimator {ESTIMATOR}")
-    src = recognise_signature(model, component.joints, {k: component.value(k) for k in
-                                                        ("relation_sigma", "relation_posture")})
-    tgt = recognise(model, target)
+    sig_b = {k: component.value(k) for k in ("relation_sigma", "relation_posture")}
+    sig_t = relation.signature(target)
+    src = recognise_signature(model, component.joints, sig_b)
+    tgt = recognise_signature(model, target.joints, sig_t)
     fallback = "; relation-aware weights used"
+    pos = {n: i for i, n in enumerate(target.joints)}
+    shared = [i for i, n in enumerate(component.joints) if n in pos]
+    d = relation.distance({k: v[shared] for k, v in sig_b.items()},
+                          {k: v[[pos[component.joints[i]] for i in shared]] for k, v in sig_t.items()})
+    rel = relation.relation_of(d, float(component.params.get("d_half", D_HALF)))
     if not src.ok:
         return Decision(src, tgt, None, f"carry: the neutral clip's action is {src.describe()}{fallback}")
     if not tgt.ok:
@@ -117,6 +132,9 @@ def decide(model: CarryModel, component: EmotionComponent, target: Clip) -> Deci
     if src.action == tgt.action:
         return Decision(src, tgt, None, f"carry: both clips are {src.action} ({src.describe()}; target "
                                         f"{tgt.describe()}): the same action, relation-aware weights used")
+    if rel >= MAX_RELATION:
+        return Decision(src, tgt, None, f"carry: {src.action} -> {tgt.action} is a related action (relation "
+                                        f"{rel:.2f} >= {MAX_RELATION:g}){fallback}")
     pair = model.pair(src.action, tgt.action)
     if pair is None:
         return Decision(src, tgt, None, f"carry: the layer has no style in both {src.action} and {tgt.action}"
