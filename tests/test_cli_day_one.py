@@ -147,6 +147,7 @@ MINIMAL_ARGV = {
     "demo": ["demo", "-o", "d"],
     "batch": ["batch", "job.toml"],
     "evaluate": ["evaluate", "c.toml"],
+    "learn": ["learn", "lib.toml", "-o", "c.carry.usda"],
     "preview": ["preview", "a.bvh", "-o", "p.png"],
 }
 

@@ -15,9 +15,9 @@
 3. Otherwise (the same action, a related one: the relation measure of B to T at least
    :data:`MAX_RELATION`, an action the layer does not hold, recognition unsure, no pair) the
    component is applied as it is: the relation-aware behaviour, and the reason is reported.
-   Related actions stay with relation-aware because it carried them better: on the shared data's
-   related cases (walk -> walk-left, -right, -back, -turn-left) the layer fitted without the
-   case's style closed 0.14 of the gap (median), relation-aware alone 0.20 (docs/evaluation.md).
+   Related actions stay with relation-aware because it carried them better than a layer fitted
+   without the case's style on the shared data's related cases (docs/evaluation.md, "Across
+   actions with a carry layer").
 
 The output's ``metadata["estimator_report"]["carry"]`` says which happened and why.
 """
