@@ -2,23 +2,19 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
 import usdemo
 from usdemo import testing
 from usdemo.errors import UsdemoError
+from usdemo.pytest_fixtures import entry_point_fixture
 
 ESTIMATORS = ["variance-bbox", "posture-amplitude", "fourier"]
 
 
-@pytest.fixture(autouse=True)
-def _with_fourier(monkeypatch):
-    from pathlib import Path
-    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-    monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
-    with testing.plugin_distribution(Path(__file__).resolve().parents[1] / "plugins" / "usdemo-fourier"):
-        yield
+with_fourier = entry_point_fixture(Path(__file__).resolve().parents[1] / "plugins" / "usdemo-fourier")
 
 
 def _pair():

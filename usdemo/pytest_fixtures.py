@@ -3,6 +3,10 @@
 Import them into a ``conftest.py``::
 
     from usdemo.pytest_fixtures import data_dir, data_file, fresh_plugin_host  # noqa: F401
+    from usdemo.pytest_fixtures import entry_point_fixture
+
+    # every test of this plugin sees it loaded through its entry point
+    this_plugin = entry_point_fixture(Path(__file__).resolve().parents[1])
 
 Real-data rule: tests that need the shared motion data take ``data_dir`` (or ``data_file``).
 When ``USDEMO_DATA`` is unset they skip, saying so; when it is set but a file is missing they
@@ -17,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from .plugins import reset_host
+from .testing import plugin_distribution
 
 
 @pytest.fixture(autouse=True)
@@ -49,3 +54,16 @@ def data_file(data_dir: Path) -> Callable[[str], Path]:
             pytest.fail(f"USDEMO_DATA is set but {p} is missing")
         return p
     return get
+
+
+def entry_point_fixture(project: str | os.PathLike, *, autouse: bool = True) -> Callable:
+    """A fixture that makes the plugin project folder ``project`` load through its entry point
+    (the installed distribution, else the folder as one: :func:`usdemo.testing.plugin_distribution`),
+    with ``USDEMO_DISABLE_PLUGIN_AUTOLOAD`` and ``USDEMO_DISABLED_PLUGINS`` cleared."""
+    @pytest.fixture(autouse=autouse)
+    def installed(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+        monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+        monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
+        with plugin_distribution(project):
+            yield
+    return installed

@@ -18,7 +18,6 @@ from usdemo.cli import main
 from usdemo.clip import Skeleton
 from usdemo.errors import UsdemoError, UsdemoWarning
 
-PROJECT = Path(__file__).resolve().parents[1]  # this plugin distribution's folder
 QUIRKS = ["20tab__test_freebvh.bvh", "20tab__test_mocapbank.bvh", "assimp__01_01.bvh",
           "assimp__Boxing_Toes.bvh", "bandai__dataset-1_dash_normal_001.bvh", "bvhanim__test_simple.bvh",
           "bvhio__example.bvh", "bvhtoolbox__walk01.bvh", "deepmotionediting__xia_rest.bvh",
@@ -26,15 +25,6 @@ QUIRKS = ["20tab__test_freebvh.bvh", "20tab__test_mocapbank.bvh", "assimp__01_01
           "pybvh__bvh_test2.bvh", "pybvh__bvh_test3.bvh", "pybvh__cmu_12_01_walk.bvh",
           "pybvh__full_precision_frame_time.bvh", "pybvh__rotation_first_root.bvh",
           "pybvh__standard_skeleton.bvh", "pymo__AV_8Walk_Meredith_HVHA_Rep1.bvh"]
-
-
-@pytest.fixture(autouse=True)
-def _writer_installed(monkeypatch):
-    """The plugin through its entry point: the installed one, else the project folder as one."""
-    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-    monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
-    with testing.plugin_distribution(PROJECT):
-        yield
 
 
 def _quat_close(a, b, atol):

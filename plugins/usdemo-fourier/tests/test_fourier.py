@@ -16,16 +16,6 @@ from usdemo.component.file import load_component, save_component
 from usdemo.errors import InputError, UsdemoError
 from usdemo.plugins import get_host
 
-PROJECT = Path(__file__).resolve().parents[1]  # this plugin distribution's folder
-
-
-@pytest.fixture(autouse=True)
-def _fourier_installed(monkeypatch):
-    """The plugin through its entry point: the installed one, else the project folder as one."""
-    monkeypatch.delenv("USDEMO_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-    monkeypatch.delenv("USDEMO_DISABLED_PLUGINS", raising=False)
-    with testing.plugin_distribution(PROJECT):
-        yield
 
 
 def _modules():
