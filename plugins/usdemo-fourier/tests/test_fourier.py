@@ -3,7 +3,6 @@ values on synthetic chains, apply at intensity 0/0.5/1, non-periodic input, join
 the component file, and the CLI (extract/apply/transfer --estimator fourier) on real data."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
