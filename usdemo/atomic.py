@@ -13,6 +13,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from .errors import OutputError, UsdemoError
+from .usd.formats import READ_EXTENSIONS
 
 
 def _default_file_mode() -> int:
@@ -57,7 +58,7 @@ def check_output_path(path: str | os.PathLike, *, inputs: Iterable[str | os.Path
 
 
 #: the suffixes of USD files, whose stage may compose other files
-_USD_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
+_USD_SUFFIXES = READ_EXTENSIONS
 
 
 def _refuse_composed(out: Path, inputs: Iterable[str | os.PathLike]) -> None:

@@ -89,7 +89,7 @@ def points_at(f: int, frames: np.ndarray) -> SamplePoints:
 def hold_first(out: np.ndarray, x: np.ndarray, held: np.ndarray) -> None:
     """``out[:, held] = x[0, held]`` for out (N, J, k), x (F, J, k), held (J,) bool.
 
-    Done as one broadcast fill of every joint when any is held (5x faster than the masked
+    Done as one broadcast fill of every joint when any is held (cheaper than the masked
     assignment, which gathers joint by joint); the caller writes the other joints afterwards.
     """
     if held.any():

@@ -11,10 +11,10 @@ processes set it to 1 so that N workers do not each start N threads).
 
 Work made of many small operations (the method's joint groups: thousands of numpy calls on
 cache-sized blocks each) runs in the calling thread unless ``USDEMO_THREADS`` is set: every
-call hands the GIL over, and on the 2-vCPU machine this project is measured on, two threads
-made the method 15-30% slower in wall time (and 1.7-1.8x the CPU time) than one, in four
-interleaved experiments (docs/method.md, Speed). Large operations (Euler conversion and forward
-kinematics over spans of frames, a few calls of ~1M elements each) gain there and stay threaded.
+call hands the GIL over, and two threads made it slower than one on the 2-vCPU machine this
+project is measured on (``bench_method.py --threads 1,2``, benchmarks/README.md). Large
+operations (Euler conversion and forward kinematics over spans of frames, a few calls of ~1M
+elements each) gain there and stay threaded.
 """
 from __future__ import annotations
 

@@ -32,12 +32,13 @@ from ..errors import OutputError, UsdemoError
 from ..joint_map import DEFAULT_MIN_MATCH
 from ..paths import check_input_file, contained_output, path_text_problem
 from ..plugins import PluginHost, get_host
+from ..usd.formats import LAYER_EXTENSIONS, READ_EXTENSIONS
 from .jobfile import APPLICATION_FIELDS, COMPONENT_FIELDS, ApplySpec, ComponentSpec, Job, Options
 from .templates import render
 
 DEFAULT_ESTIMATOR = "variance-bbox"
-COMPONENT_SUFFIXES = (".usda", ".usdc", ".usd")
-OVER_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
+COMPONENT_SUFFIXES = LAYER_EXTENSIONS
+OVER_SUFFIXES = READ_EXTENSIONS
 
 
 def fingerprint_key(fp: Mapping[str, Any]) -> str:

@@ -31,6 +31,7 @@ from typing import Any, TextIO
 from ..atomic import check_output_path
 from ..errors import OutputError
 from ..output_paths import output_file
+from ..usd.formats import READ_EXTENSIONS
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
 from .manifest import Manifests, stale_temporaries_of
@@ -354,7 +355,7 @@ def _check_composed(job: Job, to_run: list[Item]) -> None:
     if not existing:
         return
     usd_inputs = {i.path for it in to_run for i in it.inputs
-                  if Path(i.path).suffix.lower() in (".usda", ".usdc", ".usd", ".usdz")}
+                  if Path(i.path).suffix.lower() in READ_EXTENSIONS}
     if not usd_inputs:
         return
     from ..usd.dependencies import composed_files

@@ -34,8 +34,8 @@ from ..motion import heading, landmarks
 def cost_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(Fa, Fb) mean joint distance between frames of a (Fa, K, 3) and b (Fb, K, 3).
 
-    One scipy ``cdist`` per joint (a loop over joints, vectorised over both frame axes): about
-    50 times faster than one (Fa, Fb, K, 3) difference tensor for 400-frame clips.
+    One scipy ``cdist`` per joint (a loop over joints, vectorised over both frame axes), so no
+    (Fa, Fb, K, 3) difference tensor is ever built.
     """
     from scipy.spatial.distance import cdist  # imported on use: it costs start-up time of every command
     out = np.zeros((a.shape[0], b.shape[0]))

@@ -36,7 +36,7 @@ def _flat(q: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
 
 
 def _scipy_rotation() -> type["Rotation"]:
-    # imported on first use: scipy.spatial costs ~0.2 s, most of ``import usdemo``
+    # imported on first use: importing scipy.spatial would be most of ``import usdemo``
     from scipy.spatial.transform import Rotation
 
     return Rotation

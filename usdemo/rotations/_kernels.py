@@ -156,7 +156,7 @@ def rotate(q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.nd
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Component sums of a * b, (n, ...) x (n, ...) -> (...), broadcast."""
-    # einsum sums the planes without a temporary per component: 3x faster than adding products
+    # einsum sums the planes without a temporary per component (adding products makes one each)
     return np.einsum("i...,i...->...", a, b)
 
 

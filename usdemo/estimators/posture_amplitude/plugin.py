@@ -8,7 +8,7 @@ apply is :mod:`.synthesis` (no integration; planted feet kept planted).
 
 w_P = ``posture_weight``, w_A = ``amplitude_weight``: one pair of captures is a noisy estimate
 of an emotion, so the estimate is shrunk toward "no change"; the defaults were chosen on the
-shipped case files (docs/method.md gives the reason, benchmarks/README.md the ablation).
+shipped case files (docs/method.md: the reason and the ablation).
 s = 0 returns T; E = B gives P = identity, K = I and ratio 1, so O = T exactly.
 """
 from __future__ import annotations

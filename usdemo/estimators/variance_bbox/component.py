@@ -127,7 +127,7 @@ def measure(clip: Clip, *, axis_min_ratio: float, box_trim: float,
                    box=np.stack([lat_lo, lat_hi, lon_lo, lon_hi], axis=-1), count=count)
 
 
-#: joints measured at a time: arrays of (frames x CHUNK) stay in cache (25-30% faster than all at once)
+#: joints measured at a time: arrays of (frames x CHUNK) stay in cache (benchmarks/README.md, bench_method)
 CHUNK = 16
 
 
