@@ -64,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
         over_asset=args.target,
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
-                          "component": component_summary(component, path=args.component)})
+                          "component": component_summary(component, path=args.component),
+                          "applied": common.estimator_report(result)})
+    common.print_estimator_report(common.estimator_report(result))
     print(common.wrote_line(args, result, out, target=target,
                             details=f"{component.estimator}, intensity {intensity:g}"))
     return 0
