@@ -2,99 +2,15 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from usdemo import rotations as rot
-from usdemo.clip import Clip, Skeleton
 from usdemo.metrics import alignment, distance, plausibility, style, timing  # noqa: F401
-from usdemo.motion import gait, heading, landmarks
+from usdemo.motion import heading, landmarks
 
-# name, parent, offset (metres, Y up, facing +Z: left is +X)
-BIPED = [
-    ("Hips", -1, (0.0, 0.0, 0.0)),
-    ("Spine", 0, (0.0, 0.2, 0.0)),
-    ("Neck", 1, (0.0, 0.3, 0.0)),
-    ("Head", 2, (0.0, 0.15, 0.0)),
-    ("UpperArm_L", 1, (0.2, 0.25, 0.0)),
-    ("LowerArm_L", 4, (0.0, -0.3, 0.0)),
-    ("UpperArm_R", 1, (-0.2, 0.25, 0.0)),
-    ("LowerArm_R", 6, (0.0, -0.3, 0.0)),
-    ("UpperLeg_L", 0, (0.1, 0.0, 0.0)),
-    ("LowerLeg_L", 8, (0.0, -0.45, 0.0)),
-    ("Foot_L", 9, (0.0, -0.4, 0.0)),
-    ("Toes_L", 10, (0.0, -0.05, 0.12)),
-    ("UpperLeg_R", 0, (-0.1, 0.0, 0.0)),
-    ("LowerLeg_R", 12, (0.0, -0.45, 0.0)),
-    ("Foot_R", 13, (0.0, -0.4, 0.0)),
-    ("Toes_R", 14, (0.0, -0.05, 0.12)),
-]
-HIP_HEIGHT = 0.9
-
-
-def _about(angle, axis):
-    """Quaternions (..., 4) of rotations by ``angle`` (..., radians) about coordinate axis ``axis``."""
-    q = np.zeros(np.shape(angle) + (4,))
-    q[..., axis] = np.sin(np.asarray(angle) / 2)
-    q[..., 3] = np.cos(np.asarray(angle) / 2)
-    return q
-
-
-def biped(n=90, fps=30.0, swing_deg=25.0, period=1.0, lean_deg=0.0, speed=0.0, scale=1.0,
-          mpu=1.0, yaw_deg=0.0, phase=0.0) -> Clip:
-    """A stick biped swinging legs and arms about X with ``period`` seconds per cycle.
-
-    ``scale`` scales every bone (and the hip height) in metres; ``mpu`` is the clip unit in metres;
-    ``speed`` m/s moves the hips along the facing; ``yaw_deg`` turns the whole clip about Y.
-    """
-    names = [b[0] for b in BIPED]
-    parents = np.array([b[1] for b in BIPED])
-    off = np.array([b[2] for b in BIPED]) * scale / mpu
-    J = len(BIPED)
-    t = np.arange(n) / fps
-    ph = 2 * np.pi * t / period + phase
-    ang = np.zeros((n, J))
-    a = math.radians(swing_deg)
-    ang[:, 8] = a * np.sin(ph)
-    ang[:, 12] = -a * np.sin(ph)
-    ang[:, 9] = -0.5 * a * (1 - np.cos(ph))
-    ang[:, 13] = -0.5 * a * (1 + np.cos(ph))
-    ang[:, 4] = -0.8 * a * np.sin(ph)
-    ang[:, 6] = 0.8 * a * np.sin(ph)
-    ang[:, 0] = math.radians(lean_deg)  # the whole body tilts forward about the hips
-    q = _about(ang, 0)
-    yaw = _about(np.full(n, math.radians(yaw_deg)), 1)
-    q[:, 0] = rot.compose(yaw, q[:, 0])
-    q = rot.make_continuous(q, axis=0)
-    tr = np.broadcast_to(off, (n, J, 3)).copy()
-    fwd = rot.rotate(yaw[0], np.array([0.0, 0.0, 1.0]))
-    tr[:, 0] = (np.array([0.0, HIP_HEIGHT * scale, 0.0]) + np.outer(speed * t, fwd)) / mpu
-    skel = Skeleton(joints=tuple(names), parents=parents, rest_translations=off,
-                    rest_rotations=np.tile(rot.IDENTITY, (J, 1)))
-    return Clip(skeleton=skel, translations=tr, rotations=q, fps=fps, meters_per_unit=mpu)
-
-
-def test_landmarks_found_by_name_and_structure():
-    b = landmarks.body(biped())
-    names = biped().joints
-    assert names[b.pelvis] == "Hips" and names[b.head] == "Head"
-    assert (names[b.hip_l], names[b.hip_r]) == ("UpperLeg_L", "UpperLeg_R")
-    assert {names[f] for f in b.feet} == {"Foot_L", "Toes_L", "Foot_R", "Toes_R"}
-    assert b.sided
-    assert landmarks.side_of("LHipJoint") == "L" and landmarks.side_of("LowerBack") is None
-    assert landmarks.side_of("RightFoot") == "R" and landmarks.side_of("mixamorig:LeftArm") == "L"
-
-
-def test_unnamed_sides_take_the_facing_from_the_travel():
-    c = biped(speed=1.0, lean_deg=10.0)
-    renamed = c.replace(skeleton=c.skeleton.__class__(
-        joints=tuple(f"j{i}" for i in range(c.n_joints)), parents=c.skeleton.parents,
-        rest_translations=c.skeleton.rest_translations, rest_rotations=c.skeleton.rest_rotations))
-    assert not landmarks.body(renamed).sided
-    assert math.degrees(style.mean_trunk_lean(renamed)) == pytest.approx(10.0, abs=1e-6)
+from biped_support import BIPED, biped, z_up
 
 
 def test_clip_against_itself_is_zero_everywhere():
@@ -216,16 +132,6 @@ def test_gap_closed_and_noise_floor():
     assert math.isnan(distance.gap_closed(0.3, 0.0))
 
 
-def test_gait_period_from_autocorrelation():
-    for period in (0.8, 1.1):
-        c = biped(n=150, period=period, speed=1.0)
-        assert timing.gait_period(c) == pytest.approx(period, abs=0.5 / c.fps)
-    # one in-place cycle (a loop) is its own period; a fragment is not periodic
-    loop = biped(n=30, period=1.0)
-    assert timing.gait_period(loop) == pytest.approx(1.0)
-    assert math.isnan(timing.gait_period(biped(n=12, period=1.0)))
-
-
 def test_root_speed_in_metres_per_second():
     assert timing.root_speed(biped(speed=1.5, mpu=0.01)) == pytest.approx(1.5, rel=1e-6)
 
@@ -274,19 +180,9 @@ def test_metrics_use_only_shared_joints():
         distance.style_distance(c, other)
 
 
-def _z_up(clip: Clip) -> Clip:
-    """The same motion in a Z-up frame (Y -> Z, Z -> -Y: a quarter turn about X)."""
-    r = _about(np.array(math.pi / 2), 0)
-    q = np.array(clip.rotations)
-    t = np.array(clip.translations)
-    q[:, 0] = rot.compose(r, q[:, 0])
-    t[:, 0] = rot.rotate(r, t[:, 0])
-    return clip.replace(rotations=q, translations=t, up_axis="Z")
-
-
 def test_metrics_do_not_depend_on_the_up_axis():
     y = biped(lean_deg=9.0, speed=1.1, yaw_deg=30.0)
-    z = _z_up(y)
+    z = z_up(y)
     assert landmarks.body(z).sided and landmarks.body(z).hip_l == landmarks.body(y).hip_l
     assert np.allclose(heading.heading_frame_positions(z), heading.heading_frame_positions(y), atol=1e-9)
     assert style.mean_trunk_lean(z) == pytest.approx(style.mean_trunk_lean(y), abs=1e-9)
@@ -294,31 +190,3 @@ def test_metrics_do_not_depend_on_the_up_axis():
     assert timing.gait_period(z) == pytest.approx(timing.gait_period(y))
     assert plausibility.foot_skating(z) == pytest.approx(plausibility.foot_skating(y))
     assert alignment.align(y, z).position_error < 1e-9
-
-
-def test_local_maxima_is_find_peaks_without_scipy_signal():
-    from scipy.signal import find_peaks
-    rng = np.random.default_rng(7)
-    for n in range(0, 30):
-        for x in (rng.normal(size=n), rng.integers(0, 3, n).astype(float)):  # plateaus in the second
-            np.testing.assert_array_equal(gait.local_maxima(x), find_peaks(x)[0])
-    code = "import sys, usdemo.metrics; print('scipy.signal' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"  # ~0.4 s of imports for one function
-
-
-def test_world_positions_follow_the_usd_skeleton_placement():
-    """A USD Skeleton under a transform (glTF rigs stood up by -90 deg about X) is measured as the stage shows it."""
-    import numpy as np
-    from usdemo import Clip, Skeleton
-    from usdemo.motion.landmarks import world_m
-    skel = Skeleton(("root", "tip"), [-1, 0], [[0, 0, 0], [0, 0, 1.0]], [[0, 0, 0, 1.0]] * 2)
-    t = np.broadcast_to(skel.rest_translations, (3, 2, 3))
-    q = np.tile([0, 0, 0, 1.0], (3, 2, 1))
-    plain = Clip(skel, t, q, fps=24, meters_per_unit=1.0)
-    # row-vector matrix: rotate -90 deg about X (z -> y), scale 2, move up by 5
-    m = np.array([[2, 0, 0, 0], [0, 0, -2, 0], [0, 2, 0, 0], [0, 5, 0, 1.0]])
-    placed = plain.replace(placement=m)
-    np.testing.assert_allclose(world_m(plain)[0][0, 1], [0, 0, 1])
-    np.testing.assert_allclose(world_m(placed)[0][0, 1], [0, 7, 0], atol=1e-12)
-    np.testing.assert_allclose(world_m(placed)[0][0, 0], [0, 5, 0], atol=1e-12)
