@@ -7,15 +7,16 @@
 Synthetic: the 22-joint humanoid of :mod:`usdemo.samples` (neutral walk B, tired walk E, neutral
 run T) with ``--cycles`` gait cycles each (400 cycles: about 13,000 frames for B). --bandai adds
 the real dataset-2 case walk normal/exhausted 001 -> run normal 001 (273, 289 and 68 frames).
-For each estimator: extract (B, E), apply (onto T) and, for posture-amplitude, apply without the
-foot lock and leg IK, its costliest steps (forward kinematics of O, once for the root and once
-per leg). Wall-clock seconds, best of
-``--repeat``; the ratio column is posture-amplitude's extract + apply over variance-bbox's.
+For each estimator: extract (B, E), apply (onto T, through the host: the feet stage included)
+and apply with ``feet="off"`` (the estimator alone; benchmarks/bench_feet.py measures the stage).
+Wall-clock seconds, best of ``--repeat``; the ratio column is posture-amplitude's extract +
+apply over variance-bbox's.
 
 --ablation: the quality table of docs/method.md. The shipped case files
 (benchmarks/cases/bandai-dataset-*.toml; ``--subset N`` of them, spread over groups and styles
 as ``usdemo evaluate --subset`` does) are run through ``usdemo.evaluate.runner`` with
-posture-amplitude at its defaults and with one parameter changed per row (:data:`ABLATION`).
+posture-amplitude at its defaults and with one parameter changed per row (:data:`ABLATION`);
+the feet stage's own choices are ablated by benchmarks/bench_feet.py.
 Columns: median share of the gap closed (all cases and per group), the median distance terms,
 the median foot skating and jerk of O (T's beside) and the median |ln(period_O / period_G)|.
 """
@@ -43,12 +44,6 @@ ABLATION: dict[str, dict] = {
     "posture_weight=1, amplitude_weight=1": {"posture_weight": 1.0, "amplitude_weight": 1.0},
     "timing=period": {"timing": "period"},
     "timing=eq9": {"timing": "eq9"},
-    "foot_lock=off, foot_ik=false": {"foot_lock": "off", "foot_ik": False},
-    "foot_lock=target, foot_ik=false": {"foot_lock": "target", "foot_ik": False},
-    "foot_ik=false": {"foot_ik": False},
-    "foot_smoothing=0": {"foot_smoothing": 0.0},
-    "foot_smoothing=4": {"foot_smoothing": 4.0},
-    "foot_ik_max=1 (uncapped)": {"foot_ik_max": 1.0},
 }
 
 
@@ -113,9 +108,7 @@ def measure(label: str, b, e, t, repeat: int) -> list[str]:
         ex = best(lambda: api.extract(b, e, estimator=est), repeat)
         ap = best(lambda: api.apply(c, t), repeat)
         times[est] = ex + ap
-        extra = ""
-        if est == "posture-amplitude":
-            extra = f"{best(lambda: api.apply(c, t, params={'foot_lock': 'off', 'foot_ik': False}), repeat):.3f}"
+        extra = f"{best(lambda: api.apply(c, t, feet='off'), repeat):.3f}"
         rows.append((label, est, ex, ap, extra))
     ratio = times["posture-amplitude"] / times["variance-bbox"]
     return [f"| {lab} | {est} | {ex:.3f} | {ap:.3f} | {extra or '–'} | "
@@ -136,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             print("--ablation needs USDEMO_DATA", file=sys.stderr)
             return 1
         return ablation(args.subset)
-    print("| clips (frames B/E/T) | estimator | extract (s) | apply (s) | apply, no foot lock or IK (s) | ratio |")
+    print("| clips (frames B/E/T) | estimator | extract (s) | apply (s) | apply, --feet off (s) | ratio |")
     print("|---|---|---:|---:|---:|---:|")
     for n in args.cycles:
         b, e, t = humanoid_clips(n_cycles=n)

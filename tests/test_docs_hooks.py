@@ -43,7 +43,7 @@ def _module(name: str, source: str) -> types.ModuleType:
 
 
 def test_there_are_hooks():
-    assert _hooks() == ["usdemo_estimators", "usdemo_readers", "usdemo_writers"]
+    assert _hooks() == ["usdemo_estimators", "usdemo_postprocesses", "usdemo_readers", "usdemo_writers"]
 
 
 @pytest.mark.parametrize("hook", _hooks())
@@ -67,7 +67,7 @@ def test_every_hook_is_exercised_by_a_test(hook):
 
 
 @pytest.mark.parametrize("cls", [records.ReaderSpec, records.WriterSpec, records.EstimatorSpec,
-                                 emotion.EmotionComponent])
+                                 records.PostProcessSpec, emotion.EmotionComponent])
 def test_every_record_field_is_documented(cls):
     for f in dataclasses.fields(cls):
         assert re.search(rf"\b{f.name}\b", DOC), f"docs/plugins.md does not mention {cls.__name__}.{f.name}"

@@ -13,10 +13,11 @@ from usdemo.clip import Clip
 from usdemo.errors import PluginError, UsdemoError
 from usdemo.metrics import plausibility, style
 from usdemo.plugins import get_host
-from usdemo.estimators.posture_amplitude import deviation, footik, footlock, frames, timing
+from usdemo.estimators.posture_amplitude import deviation, frames, timing
 from usdemo.testing import humanoid_clips
 
-PLAIN = {"timing": "none", "foot_lock": "off", "foot_ik": False, "posture_weight": 1.0, "amplitude_weight": 1.0}
+#: the estimator alone: its own timing, full weights (the feet stage is turned off with feet="off")
+PLAIN = {"timing": "none", "posture_weight": 1.0, "amplitude_weight": 1.0}
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +69,7 @@ def test_posture_offset_is_the_change_of_mean_posture(clips):
     assert rot.angle_between(c.value("offset")[j], r) < 1e-6
     others = np.delete(np.arange(b.n_joints), j)
     assert _max_angle(c.value("offset")[others], np.array([0, 0, 0, 1.0])) < 1e-9
-    o = api.apply(c, t, params={**PLAIN, "amplitude": "none"})
+    o = api.apply(c, t, feet="off", params={**PLAIN, "amplitude": "none"})
     m_t = rot.mean_rotation(t.rotations[:, j])
     assert rot.angle_between(rot.mean_rotation(o.rotations[:, j]), rot.compose_unit(r, m_t)) < 1e-6
     # the deviations about the mean are the target's own: no drift, frame by frame
@@ -87,7 +88,7 @@ def test_posture_weight_and_intensity_scale_the_offset_angle(clips):
     c = api.extract(b, _with_rotations(b, q), estimator=pa.NAME)
     m_t = rot.mean_rotation(t.rotations[:, j])
     for weight, s in ((1.0, 0.5), (0.5, 1.0), (0.5, 2.0)):
-        o = api.apply(c, t, intensity=s, params={**PLAIN, "amplitude": "none", "posture_weight": weight})
+        o = api.apply(c, t, intensity=s, feet="off", params={**PLAIN, "amplitude": "none", "posture_weight": weight})
         got = rot.angle_between(rot.mean_rotation(o.rotations[:, j]), m_t)
         assert math.degrees(got) == pytest.approx(24.0 * weight * s, abs=1e-3)
 
@@ -107,7 +108,7 @@ def test_amplitude_gain_along_the_principal_axis(clips):
     moving = np.sqrt(lam) >= pa.DEFAULT_PARAMS["min_amplitude"]
     np.testing.assert_allclose(gains[moving], 2.0, rtol=1e-6)
     np.testing.assert_allclose(gains[~moving], 1.0)
-    o = api.apply(c, b, params={**PLAIN, "posture": False})
+    o = api.apply(c, b, feet="off", params={**PLAIN, "posture": False})
     if np.all(moving):
         assert _max_angle(o.rotations[:, j], e.rotations[:, j]) < 1e-6
     # the joint's swing speed doubles (the metric's sigma), the others are untouched
@@ -177,62 +178,19 @@ def test_frames_round_trip(clips):
     assert _max_angle(back, t.rotations) < 1e-6  # arccos resolution near 0
 
 
-def test_planted_feet_stay_planted(clips):
+def test_the_estimator_leaves_the_feet_to_the_host(clips):
+    """posture-amplitude's own apply keeps T's root path; the host's feet stage (tests/test_feet.py)
+    then plants the feet, once: the host's output is the stage run on the estimator's."""
+    from usdemo.feet import plant
     b, e, t = clips
     c = api.extract(b, e, estimator=pa.NAME)
-    o_off = api.apply(c, t, params={"foot_lock": "off"})
+    raw = api.apply(c, t, feet="off")
+    np.testing.assert_array_equal(raw.translations, t.translations)
     o = api.apply(c, t)
-    exact = api.apply(c, t, params={"foot_smoothing": 0.0})
-    # the synthetic run skates (0.41 m/s); planted feet stay nearly put (double support averages two feet)
-    assert plausibility.foot_skating(exact) < 0.25 * plausibility.foot_skating(t)
-    # (<= up to rounding: on this clip smoothing moves no planted frame, so the two can tie)
-    assert plausibility.foot_skating(exact) <= plausibility.foot_skating(o) + 1e-12
-    assert plausibility.foot_skating(o) < plausibility.foot_skating(o_off)
-    assert plausibility.foot_skating(o) <= plausibility.foot_skating(t)
-    # smoothing trades a little sliding for a smoother root: less jerk than the exact lock
-    assert plausibility.jerk(o) < plausibility.jerk(exact)
-    # only the root's horizontal travel changes
-    r = footlock.root_joint(t)
-    others = np.delete(np.arange(t.n_joints), r)
-    np.testing.assert_array_equal(o.translations[:, others], o_off.translations[:, others])
-    np.testing.assert_allclose(o.translations[:, r, 1], o_off.translations[:, r, 1])
-
-
-def test_hold_targets_pivot_and_release():
-    """A foot sliding +x at 1 cm/frame: held from landing (ankle pivot, then toe), released over 4 frames."""
-    f = 12
-    ankle = np.zeros((f, 3))
-    ankle[:, 0] = 0.01 * np.arange(f)
-    toe = ankle + [0.1, 0.0, 0.0]
-    c_ankle = np.zeros(f, bool)
-    c_ankle[2:6] = True
-    c_toe = np.zeros(f, bool)
-    c_toe[4:8] = True
-    delta = footik.hold_targets(ankle, toe, c_ankle, c_toe, np.array([0.0, 1.0, 0.0]), release=4)
-    held = ankle + delta
-    np.testing.assert_allclose(held[2:8, 0], held[2, 0])      # frames 2-7: no horizontal motion
-    np.testing.assert_allclose(delta[:2], 0.0)
-    np.testing.assert_allclose(delta[8:12, 0], delta[7, 0] * np.array([4, 3, 2, 1]) / 5)
-    np.testing.assert_allclose(delta[:, 1:], 0.0)
-
-
-def test_leg_ik_reaches_and_keeps_bones(clips):
-    b, e, t = clips
-    c = api.extract(b, e, estimator=pa.NAME)
-    with_ik = api.apply(c, t)
-    without = api.apply(c, t, params={"foot_ik": False})
-    assert plausibility.foot_skating(with_ik) <= plausibility.foot_skating(without)
-    assert plausibility.bone_length_deviation(with_ik, t)[0] < 1e-9
-    legs = footik.legs(t)
-    assert [t.joints[j] for j in legs[0]] == ["LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"]
-    leg_joints = {j for leg in legs for j in leg[:3]}
-    others = [j for j in range(t.n_joints) if j not in leg_joints]
-    np.testing.assert_array_equal(with_ik.rotations[:, others], without.rotations[:, others])
-    # the feet keep their world orientation
-    _, wq_a = with_ik.world()
-    _, wq_b = without.world()
-    ankles = [leg[2] for leg in legs]
-    assert _max_angle(wq_a[:, ankles], wq_b[:, ankles]) < 1e-6
+    staged = plant(t, raw)
+    np.testing.assert_array_equal(o.rotations, staged.rotations)
+    np.testing.assert_array_equal(o.translations, staged.translations)
+    assert not any(k.startswith("foot") for k in pa.PARAMS)
 
 
 def test_tired_walk_leans_the_run_forward(clips):
@@ -259,6 +217,8 @@ def test_bad_params_and_foreign_components(clips):
     b, e, t = clips
     with pytest.raises(UsdemoError, match="no parameter 'alpha'"):
         api.extract(b, e, estimator=pa.NAME, params={"alpha": 1})
+    with pytest.raises(UsdemoError, match="no parameter 'foot_lock'"):  # moved to the feet stage
+        api.extract(b, e, estimator=pa.NAME, params={"foot_lock": "off"})
     with pytest.raises(UsdemoError, match="expected one of"):
         pa.resolve_params({"timing": "fast"})
     with pytest.raises(UsdemoError, match="expected a number >= 1"):

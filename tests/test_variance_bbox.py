@@ -255,7 +255,7 @@ def test_through_the_public_api():
     target = walker(n=90, cycles=3, speed=250.0)
     comp = usdemo.extract(b, e)
     assert comp.estimator == "variance-bbox"
-    out = usdemo.apply(comp, target, intensity=1.0)
+    out = usdemo.apply(comp, target, intensity=1.0, feet="off")  # the method alone: no feet stage
     direct = vb.apply(vb.estimate(b, e, {}), target, 1.0, {})
     assert out.n_frames == direct.n_frames == round(1.1 * 90)
     assert rot.angle_between(out.rotations, direct.rotations).max() < 1e-6  # arccos resolution

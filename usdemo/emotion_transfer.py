@@ -16,7 +16,9 @@ a root's rotation is a world orientation, so the emotional clip is brought into 
 axis before estimating, and a target of the other axis is turned into it for ``apply`` and the
 result turned back (:func:`usdemo.clip_ops.to_up_axis`). Intensity 0 returns the target itself
 (exactly, whatever the estimator would do); joints without a component are reported in one
-:class:`~usdemo.errors.UsdemoWarning`.
+:class:`~usdemo.errors.UsdemoWarning`. After the estimator's ``apply`` the host runs the
+post-processes (:mod:`usdemo.postprocess`; by default the feet stage, :mod:`usdemo.feet`) on
+the output and the target in the component's up axis, before turning the output back.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +41,7 @@ from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
 from .joint_map import JointMap, as_joint_map, describe_names, match_pair, match_target
 from .params import check_intensity, parse_value
 from .plugins import get_host
+from .postprocess import DEFAULT_FEET, resolve_chain, run_chain
 from .records import EstimatorSpec
 
 DEFAULT_ESTIMATOR = "variance-bbox"
@@ -80,13 +83,16 @@ def resolve_params(spec: EstimatorSpec, params: Mapping[str, Any] | None,
                    base: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """``spec.default_params`` updated by ``base`` (a component's) then ``params``, validated.
 
-    An unknown key is an error listing the known ones; values are coerced to the default's
-    type (an int or a numeric string where a float is expected is fine, a word is not); then
-    the estimator's own ``check_params`` (ranges, choices) runs, if it has one.
+    An unknown key in ``params`` is an error listing the known ones (keys of ``base`` the
+    estimator no longer declares are ignored: a component made before a parameter moved, e.g.
+    posture-amplitude's foot_* to the feet stage, still applies); values are coerced to the
+    default's type (an int or a numeric string where a float is expected is fine, a word is
+    not); then the estimator's own ``check_params`` (ranges, choices) runs, if it has one.
     """
     defaults = dict(spec.default_params)
     out = dict(defaults)
-    for source in (base or {}), (params or {}):
+    stored = {k: v for k, v in (base or {}).items() if k in defaults}
+    for source in stored, (params or {}):
         for key, value in source.items():
             if key not in defaults:
                 known = ", ".join(sorted(defaults)) or "none"
@@ -215,14 +221,20 @@ def effective_params(component: EmotionComponent, params: Mapping[str, Any] | No
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None,
           joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
-          estimator: str | None = None) -> Clip:
+          estimator: str | None = None, feet: str = DEFAULT_FEET, post: Sequence[str] = (),
+          post_params: Mapping[str, Mapping[str, Any]] | None = None) -> Clip:
     """``target`` with ``component`` added at ``intensity`` (0: the target, 1: the full effect).
 
     The estimator is the one that made the component; ``estimator``, if given, must agree.
     Its params are the component's, updated by ``params``. A component whose estimator
     version has another major number than the installed estimator's is refused.
+
+    Then the post-processes run (:mod:`usdemo.postprocess`): the feet stage in mode ``feet``
+    (``"planted"``, ``"target"``, or ``"off"`` for the estimator's own output), then each one
+    named in ``post``, with ``post_params[name]``; the output's metadata records them.
     """
     intensity = check_intensity(intensity)
+    stages = resolve_chain(feet, post, post_params)
     if not isinstance(component, EmotionComponent):
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
     spec = _component_estimator(component, estimator)
@@ -248,6 +260,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise PluginError(f"estimator {spec.name!r} returned {type(out).__name__} from apply(), expected a Clip")
     if out.joints != target.joints:
         raise PluginError(f"estimator {spec.name!r} returned a clip with other joints than the target's")
+    out = run_chain(posed, out, stages)
     if posed is not target:
         out = to_up_axis(out, target.up_axis).replace(skeleton=target.skeleton)
     return out
@@ -266,11 +279,17 @@ def _in_component_world(component: EmotionComponent, target: Clip) -> Clip:
 
 def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFAULT_ESTIMATOR,
              params: Mapping[str, Any] | None = None, intensity: float = 1.0,
-             joint_map: JointMap | Mapping | str | os.PathLike | None = None
+             joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
+             feet: str = DEFAULT_FEET, post: Sequence[str] = (),
+             post_params: Mapping[str, Mapping[str, Any]] | None = None
              ) -> tuple[Clip, EmotionComponent]:
-    """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
+    """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component).
+
+    ``feet``, ``post`` and ``post_params``: the post-processes, as :func:`apply` runs them."""
     intensity = check_intensity(intensity)
+    resolve_chain(feet, post, post_params)  # fail before the extraction
     jm = as_joint_map(joint_map)
     _check_length(target, "target")
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
-    return apply(component, target, intensity=intensity, joint_map=jm), component
+    return apply(component, target, intensity=intensity, joint_map=jm, feet=feet, post=post,
+                 post_params=post_params), component

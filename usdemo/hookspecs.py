@@ -29,7 +29,7 @@ from collections.abc import Iterable
 
 import pluggy
 
-from .records import EstimatorSpec, ReaderSpec, WriterSpec
+from .records import EstimatorSpec, PostProcessSpec, ReaderSpec, WriterSpec
 
 PROJECT = "usdemo"
 hookspec = pluggy.HookspecMarker(PROJECT)
@@ -69,4 +69,20 @@ def usdemo_estimators() -> Iterable[EstimatorSpec]:
         @usdemo.hookimpl
         def usdemo_estimators():
             return [EstimatorSpec("scale-all", "scales every rotation", estimate, apply)]
+    """
+
+
+@hookspec
+def usdemo_postprocesses() -> Iterable[PostProcessSpec]:
+    """Return the post-processes this plugin provides: passes the host runs on an estimator's
+    output after ``apply`` (the built-in ``feet`` plants the feet; others run when named,
+    ``--post NAME``).
+
+    Example::
+
+        @usdemo.hookimpl
+        def usdemo_postprocesses():
+            return [PostProcessSpec("hold-root", "keeps the root's path", run=hold_root)]
+
+    where ``hold_root(target, output, params) -> Clip``.
     """

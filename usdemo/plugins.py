@@ -23,7 +23,7 @@ import pluggy
 
 from . import __version__, hookspecs
 from .errors import PluginError
-from .records import EstimatorSpec, ReaderSpec, WriterSpec
+from .records import EstimatorSpec, PostProcessSpec, ReaderSpec, WriterSpec
 
 #: Built-in plugins, registered before any entry point under these names.
 BUILTIN_PLUGINS: dict[str, str] = {
@@ -32,10 +32,12 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
     "variance-bbox": "usdemo.estimators.variance_bbox.plugin",
     "posture-amplitude": "usdemo.estimators.posture_amplitude.plugin",
+    "feet": "usdemo.builtin.feet",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),
-         "estimator": ("usdemo_estimators", EstimatorSpec)}
+         "estimator": ("usdemo_estimators", EstimatorSpec),
+         "postprocess": ("usdemo_postprocesses", PostProcessSpec)}
 
 
 @dataclass(frozen=True)

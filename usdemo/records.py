@@ -17,15 +17,25 @@ write options
   ``warn``: as above.
 estimator params
   a ``dict[str, str | float | int | bool]``; each estimator documents its keys and defaults.
+
+A post-process (:class:`PostProcessSpec`) runs after an estimator's ``apply``:
+``run(target, output, params) -> Clip``; the host's built-in one plants the feet
+(:mod:`usdemo.feet`).
+
+Every callable a record holds is checked when the record is made: ``inspect.signature`` must
+accept the arguments the host passes, so a plugin with a wrong signature is refused at
+registration, naming it, not at its first use.
 """
 from __future__ import annotations
 
+import inspect
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .errors import PluginError
+from .params import Param
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -39,6 +49,21 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9._-]*$")
 def _check_name(kind: str, name: str) -> None:
     if not isinstance(name, str) or not _NAME.match(name):
         raise PluginError(f"{kind} name {name!r} must be lower-case letters, digits, '.', '_' or '-'")
+
+
+def _check_callable(kind: str, name: str, attr: str, fn: Any, args: tuple[str, ...]) -> None:
+    """PluginError unless ``fn`` is callable with the positional arguments ``args``."""
+    if not callable(fn):
+        raise PluginError(f"{kind} {name!r}: {attr} must be callable")
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):  # a builtin without a signature: nothing to check
+        return
+    try:
+        sig.bind(*args)
+    except TypeError as exc:
+        raise PluginError(f"{kind} {name!r}: {attr}{sig} cannot be called as {attr}({', '.join(args)}): "
+                          f"{exc}") from None
 
 
 def _check_extensions(kind: str, name: str, extensions: Any) -> tuple[str, ...]:
@@ -119,3 +144,36 @@ class EstimatorSpec:
         if self.check_params is not None and not callable(self.check_params):
             raise PluginError(f"estimator {self.name!r}: check_params must be callable")
         object.__setattr__(self, "default_params", dict(self.default_params))
+
+
+@dataclass(frozen=True)
+class PostProcessSpec:
+    """A post-process: a pass the host runs on an estimator's output, after ``apply``.
+
+    run(target, output, params) -> Clip
+        target: T as the estimator received it; output: O, the estimator's result (the same
+        joints; its frame count may differ when the estimator retimed T); params: every
+        declared parameter, typed. Returns the new output, or ``output`` itself when it has
+        nothing to do. It must keep O's joints (and should keep its frame count and fps).
+    params: ``{name: Param}``, every parameter it takes (:class:`usdemo.params.Param`).
+    version: recorded in the output's provenance with the params.
+    """
+
+    name: str
+    description: str
+    run: Callable[["Clip", "Clip", Mapping[str, Any]], "Clip"]
+    version: str = "1"
+    params: Mapping[str, Param] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_name("post-process", self.name)
+        _check_callable("post-process", self.name, "run", self.run, ("target", "output", "params"))
+        if not isinstance(self.version, str) or not self.version.strip():
+            raise PluginError(f"post-process {self.name!r}: version must be a non-empty string")
+        if not isinstance(self.params, Mapping):
+            raise PluginError(f"post-process {self.name!r}: params must be a mapping of names to Param")
+        for key, p in self.params.items():
+            if not isinstance(p, Param):
+                raise PluginError(f"post-process {self.name!r}: parameter {key!r} must be a usdemo.params.Param, "
+                                  f"not {type(p).__name__}")
+        object.__setattr__(self, "params", dict(self.params))

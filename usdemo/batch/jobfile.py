@@ -14,6 +14,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
     joint_map = "maps/bandai.json"   # joint map file handed to extract/apply
     over = false                     # true: each output is an override layer over its target;
                                      # a string: the asset path template to sit over
+    feet = "planted"                 # the feet stage after each application: planted, target, off
     [output]
     dir = "out"                                          # root of every output
     component = "components/{component}.emotion.usda"    # per component
@@ -29,7 +30,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
     components = ["tired", "proud"]  # names, or "*" for all
     targets = ["data/run_*.bvh"]     # glob patterns (``**`` recursive), sorted, de-duplicated
     intensities = [0.5, 1.0]         # default [1.0]
-    # output, over, params, units, reader, writer, joint_map override the defaults here
+    # output, over, feet, params, units, reader, writer, joint_map override the defaults here
 
 Template fields: components ``{component} {neutral} {emotional}`` (input stems); applications
 ``{component} {target} {target_name} {target_dir} {target_ext} {intensity}`` (``{target}`` is the
@@ -60,14 +61,15 @@ else:  # pragma: no cover
 
 from ..bvh import UNITS as BVH_UNITS
 from ..errors import InputError
+from ..postprocess import FEET_MODES
 
 FORMAT_VERSION = 1
 UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
 OPTION_KEYS = ("estimator", "params", "units", "drop_end_sites", "skeleton", "reader", "writer",
-               "joint_map", "over")
+               "joint_map", "over", "feet")
 TOP_KEYS = ("version", "defaults", "output", "components", "apply")
 OUTPUT_KEYS = ("dir", "component", "application")
-COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + OPTION_KEYS
+COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + tuple(k for k in OPTION_KEYS if k != "feet")
 APPLY_KEYS = ("components", "targets", "intensities", "output") + tuple(k for k in OPTION_KEYS
                                                                         if k != "estimator")
 DEFAULT_OUTPUT = {"dir": "out", "component": "components/{component}.emotion.usda",
@@ -262,6 +264,7 @@ class Options:
     writer: str | None = None
     joint_map: str | None = None
     over: bool | str | None = None
+    feet: str | None = None
 
     def merged(self, over: "Options") -> "Options":
         """These options with those set in ``over`` taking precedence (params merged key by key)."""
@@ -272,7 +275,7 @@ class Options:
             drop_end_sites=self.drop_end_sites if over.drop_end_sites is None else over.drop_end_sites,
             skeleton=over.skeleton or self.skeleton,
             writer=over.writer or self.writer, joint_map=over.joint_map or self.joint_map,
-            over=self.over if over.over is None else over.over)
+            over=self.over if over.over is None else over.over, feet=over.feet or self.feet)
 
 
 @dataclass(frozen=True)
@@ -379,6 +382,11 @@ class _Checker:
                     raise self.fail(f"estimator parameter {k!r} must be a string, number or boolean, "
                                     f"got {_show(v)}", key + ("params", k))
             kw["params"] = dict(p)
+        if "feet" in t:
+            if t["feet"] not in FEET_MODES:
+                raise self.fail(f"feet must be one of {', '.join(FEET_MODES)}, got {_show(t['feet'])}",
+                                key + ("feet",))
+            kw["feet"] = t["feet"]
         if "over" in t:
             o = t["over"]
             if not isinstance(o, (bool, str)) or o == "":

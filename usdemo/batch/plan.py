@@ -91,6 +91,7 @@ class ApplyItem(Item):
     writer: str | None = None
     joint_map: str | None = None
     over: str | None = None     # absolute asset path
+    feet: str = "planted"       # the feet stage's mode (usdemo.postprocess)
 
 
 @dataclass
@@ -277,6 +278,10 @@ class _Planner:
                 self.check_params(self.host.by_name("estimator", c.estimator), opts.params, key)
         writer_name = opts.writer
         jm_path, jm_sha = self.joint_map(opts, key)
+        feet = opts.feet or "planted"
+        # an output is made again when the feet stage (its mode or its code) changes
+        feet_id = [feet, _plugin_id(self.host, "postprocess", self.host.by_name("postprocess", "feet"))] \
+            if feet != "off" else ["off"]
         items: list[ApplyItem] = []
         for tpath, pattern in self.targets(spec):
             target = self.input_at(tpath)
@@ -315,6 +320,7 @@ class _Planner:
                           "read_options": read_options(opts),
                           "intensity": x, "params": dict(sorted(opts.params.items())),
                           "writer": _plugin_id(self.host, "writer", w), "joint_map": jm_sha,
+                          "feet": feet_id,
                           "over": [_rel(Path(over_path), self.root.resolve()), over_sha] if over_path else None,
                           "output": _rel(out, self.out_root)}
                     inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else []) + \
@@ -328,7 +334,7 @@ class _Planner:
                         component_rel=_rel(Path(comp_path), self.root.resolve()), target=target,
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
                         reader=opts.reader,
-                        writer=writer_name, joint_map=jm_path, over=over_path))
+                        writer=writer_name, joint_map=jm_path, over=over_path, feet=feet))
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float,

@@ -199,6 +199,7 @@ def _extract(task: Task, item: ExtractItem) -> ItemResult:
 
 def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
     from ..api import apply, write_clip
+    from ..postprocess import provenance as postprocess_provenance
     t0 = time.perf_counter()
     first = items[0]
     read_notes: list[str] = []
@@ -217,13 +218,13 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
             with _capturing(notes):
                 comp = _component(it.component_path)
                 clip = apply(comp, target, intensity=it.intensity, params=it.params or None,
-                             joint_map=it.joint_map)
+                             joint_map=it.joint_map, feet=it.feet)
                 comp_sha = sha256_file(it.component_path)
                 prov = _provenance(task, it, [
                     {"role": "target", "path": it.target.rel, "sha256": it.target.sha256},
                     {"role": "component", "path": it.component_rel, "sha256": comp_sha}],
                     component=it.component, estimator=comp.estimator, intensity=it.intensity,
-                    params=dict(sorted(it.params.items())) or None)
+                    params=dict(sorted(it.params.items())) or None, **postprocess_provenance(clip, it.feet))
                 opts: dict[str, Any] = {"provenance": prov, "warn": notes.append}
                 if it.over:
                     opts["over"] = it.over

@@ -6,6 +6,8 @@ import argparse
 from .. import api
 from ..provenance import component_summary
 from ..emotion_transfer import effective_params
+from ..postprocess import provenance as postprocess_provenance
+from ..postprocess import resolve_chain
 from . import common
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
     intensity_of, joint_map_of, params_of, read_clip_input
@@ -20,6 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("component", metavar="COMPONENT", help="emotion component file (*.emotion.usda)")
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion (BVH or USD)")
     add_intensity_option(p)
+    common.add_feet_options(p)
     add_estimator_options(p, estimator_help="must match the component's estimator if given "
                                             "(apply always uses the component's own)")
     common.add_read_options(p)
@@ -33,17 +36,20 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     jm = joint_map_of(args)
+    feet, post = common.feet_of(args), common.post_of(args)
+    resolve_chain(feet, post)  # fail before reading the inputs
     component = api.load_component(args.component)
     merged = effective_params(component, params, estimator=args.estimator, path=args.component)
     target = read_clip_input(args, args.target, "target")
     result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
-                       estimator=args.estimator)
+                       estimator=args.estimator, feet=feet, post=post)
     common.write_output(
         args, result, out, inputs=[(args.component, "component"), (args.target, "target")],
         over_asset=args.target,
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
-                          "component": component_summary(component, path=args.component)})
+                          "component": component_summary(component, path=args.component),
+                          **postprocess_provenance(result, feet)})
     print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
           f"({component.estimator}, intensity {intensity:g})")
     return 0

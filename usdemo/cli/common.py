@@ -17,7 +17,8 @@ A command that reads clips and writes one uses them like this::
 
 The commands that extract or apply an emotion component (``extract``, ``apply``, ``transfer``,
 ``demo``) share the estimator options (``--estimator``, ``--param KEY=VALUE``, ``--joint-map``)
-and ``--intensity``, below.
+and ``--intensity``, below; those that apply one (``apply``, ``transfer``, ``evaluate``) share
+``--feet planted|target|off`` and ``--post NAME``.
 
 Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them as one line.
 """
@@ -38,6 +39,7 @@ from ..component.model import EmotionComponent
 from ..emotion_transfer import DEFAULT_ESTIMATOR
 from ..errors import InputError, OutputError, UsdemoError
 from ..joint_map import JointMap, load_joint_map
+from ..postprocess import DEFAULT_FEET, FEET_MODES
 from ..params import check_intensity, parse_params
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
@@ -194,6 +196,28 @@ def add_intensity_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--intensity", metavar="S", default="1",
                    help="how much of the emotion to add: 0 = the target unchanged, 1 = the full "
                         "component, > 1 exaggerates (default 1)")
+
+
+def add_feet_options(p: argparse.ArgumentParser, *, post: bool = True) -> None:
+    """--feet planted|target|off and (unless ``post=False``) --post NAME (repeatable): the
+    post-processes the host runs on the estimator's output (:mod:`usdemo.postprocess`)."""
+    g = p.add_argument_group("feet and post-processes")
+    g.add_argument("--feet", choices=FEET_MODES, default=DEFAULT_FEET,
+                   help="after the estimator, keep planted feet planted: 'planted' = feet the output puts "
+                        "down stay put, 'target' = feet move as the target's do while it plants them, "
+                        f"'off' = the estimator's own output (default {DEFAULT_FEET})")
+    if post:
+        g.add_argument("--post", metavar="NAME", action="append", default=[],
+                       help="also run this post-process after the feet (repeatable, in order; "
+                            "see 'usdemo plugins')")
+
+
+def feet_of(args: argparse.Namespace) -> str:
+    return getattr(args, "feet", DEFAULT_FEET)
+
+
+def post_of(args: argparse.Namespace) -> list[str]:
+    return list(getattr(args, "post", None) or [])
 
 
 def params_of(args: argparse.Namespace) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from pathlib import Path
 from ..atomic import check_output_path
 from ..errors import UsdemoError
 from ..provenance import command_line
+from . import common
 
 QUICK_CASES = 4  # at least one per relation present
 
@@ -48,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "(where they are reported)")
     p.add_argument("--intensity", type=float, metavar="S",
                    help="apply every component at this intensity instead of the cases' own (default 1)")
+    common.add_feet_options(p, post=False)
     p.add_argument("--no-plots", action="store_true", help="write the tables only")
     p.add_argument("--no-dtw", action="store_true", help="skip the DTW alignment errors")
     p.add_argument("--force", action="store_true", help="replace report files that exist")
@@ -114,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
         if args.verbose:
             print(f"usdemo: case {i + 1}/{total}: {case.name}", file=sys.stderr)
 
-    result = runner.run_cases(cases, args.estimator, dtw=not args.no_dtw, progress=progress)
+    result = runner.run_cases(cases, args.estimator, dtw=not args.no_dtw, progress=progress,
+                              feet=common.feet_of(args))
     cmd = command_line(getattr(args, "argv", None))
     written = report.write_report(result, out, force=args.force, plots=not args.no_plots, command=cmd,
                                   case_file=", ".join(args.cases))

@@ -11,6 +11,8 @@ from ..component.file import export_component
 from ..provenance import component_summary
 from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
 from ..errors import OutputError
+from ..postprocess import provenance as postprocess_provenance
+from ..postprocess import resolve_chain
 from ..provenance import make_provenance
 from . import common
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, \
@@ -27,6 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--emotional", required=True, metavar="E", help="the same action with the emotion")
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion")
     add_intensity_option(p)
+    common.add_feet_options(p)
     add_estimator_options(p)
     p.add_argument("--component-out", metavar="FILE",
                    help="also write the component (*.emotion.usda); the output then records its "
@@ -48,13 +51,15 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
+    feet, post = common.feet_of(args), common.post_of(args)
+    resolve_chain(feet, post)
     jm = joint_map_of(args)
     neutral = read_clip_input(args, args.neutral, "neutral")
     emotional = read_clip_input(args, args.emotional, "emotional")
     target = read_clip_input(args, args.target, "target")
     result, component = api.transfer(neutral, emotional, target,
                                      estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
-                                     intensity=intensity, joint_map=jm)
+                                     intensity=intensity, joint_map=jm, feet=feet, post=post)
     with contextlib.ExitStack() as commit:
         # the component and the layer are committed together: if writing the layer fails, the
         # component file is left as it was
@@ -71,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
             inputs=[(args.neutral, "neutral"), (args.emotional, "emotional"), (args.target, "target")],
             over_asset=args.target,
             provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
-                              "intensity": intensity, "component": summary})
+                              "intensity": intensity, "component": summary,
+                              **postprocess_provenance(result, feet)})
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
     print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "

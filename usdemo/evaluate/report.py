@@ -126,6 +126,7 @@ def summary_markdown(run: Run, *, title: str = "usdemo evaluation", command: str
     w(f"usdemo {__version__}; {len(run.results)} cases; methods: {', '.join(methods)}")
     if run.estimator_info:
         w(" (" + "; ".join(f"{n}: {d}" for n, d in run.estimator_info.items()) + ")")
+    w(f"; every estimator's output through the feet stage, --feet {run.feet}")
     if case_file:
         w(f"; cases from `{case_file}`")
     w(".\n")

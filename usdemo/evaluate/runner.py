@@ -45,6 +45,7 @@ from .. import api
 from ..clip import Clip
 from ..errors import UsdemoError, UsdemoWarning
 from ..metrics import alignment, distance, plausibility, style, timing
+from ..postprocess import DEFAULT_FEET, check_feet
 from .cases import Case
 
 BASELINES = ("identity", "timing-only")
@@ -117,19 +118,21 @@ def timing_only(b: Clip, e: Clip, t: Clip) -> Clip:
     return t.resample(n)
 
 
-def _estimator_method(name: str, case: Case) -> Callable[[Clip, Clip, Clip], Clip]:
+def _estimator_method(name: str, case: Case, feet: str = DEFAULT_FEET) -> Callable[[Clip, Clip, Clip], Clip]:
     params = dict(case.params.get(name, {}))
 
     def run(b: Clip, e: Clip, t: Clip) -> Clip:
-        out, _ = api.transfer(b, e, t, estimator=name, params=params, intensity=case.intensity)
+        out, _ = api.transfer(b, e, t, estimator=name, params=params, intensity=case.intensity, feet=feet)
         return out
     return run
 
 
-def methods_for(case: Case, estimators: Sequence[str]) -> list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]:
+def methods_for(case: Case, estimators: Sequence[str], feet: str = DEFAULT_FEET
+                ) -> list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]]:
+    """The baselines, then each estimator through the host (its post-processes: ``feet``)."""
     out: list[tuple[str, Callable[[Clip, Clip, Clip], Clip]]] = [
         ("identity", lambda b, e, t: t), ("timing-only", timing_only)]
-    out += [(name, _estimator_method(name, case)) for name in estimators]
+    out += [(name, _estimator_method(name, case, feet)) for name in estimators]
     return out
 
 
@@ -222,7 +225,8 @@ def _measure(o: Clip, o_stats: style.StyleStats, t: Clip, ref: _Reference, *, dt
     return out
 
 
-def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True) -> CaseResult:
+def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool = True,
+             feet: str = DEFAULT_FEET) -> CaseResult:
     """Every method on one case."""
     b, e, t = cache.clip(case.B), cache.clip(case.E), cache.clip(case.T)
     ref = _reference(case, b, e, t, cache, dtw)
@@ -232,7 +236,7 @@ def run_case(case: Case, estimators: Sequence[str], cache: _Cache, *, dtw: bool 
     g_sigma = np.array([s.select(list(joints)).sigma_second for s in ref.g_stats]).reshape(len(ref.g_stats), -1)
     n_ok = np.sum(np.isfinite(g_sigma), axis=0)
     result.sigma["G"] = np.where(n_ok > 0, np.nansum(g_sigma, axis=0) / np.maximum(n_ok, 1), np.nan)
-    for name, method in methods_for(case, estimators):
+    for name, method in methods_for(case, estimators, feet):
         start = time.perf_counter()
         row: dict[str, Any] = {k: float("nan") for k in COLUMNS}
         row.update(ref.row, method=name, warnings="", error="")
@@ -271,6 +275,7 @@ class Run:
     seconds: float
     estimator_info: dict[str, str] = field(default_factory=dict)  # name -> "distribution version, vN"
     clip: Callable[[Path], Clip] | None = field(default=None, repr=False)  # the run's cached reader
+    feet: str = DEFAULT_FEET  # the feet stage's mode every estimator ran with
 
     def outputs(self, case: Case) -> list[tuple[str, Clip]]:
         """T, each estimator's O (those that accept the case) and G's first take, for pictures.
@@ -279,7 +284,7 @@ class Run:
         read = self.clip or api.read_clip
         b, e, t = read(case.B), read(case.E), read(case.T)
         out = [("T", t)]
-        for name, method in methods_for(case, self.estimators)[len(BASELINES):]:
+        for name, method in methods_for(case, self.estimators, self.feet)[len(BASELINES):]:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
@@ -299,8 +304,10 @@ class Run:
 
 def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
               read: Callable[[Path], Clip] | None = None, dtw: bool = True,
-              progress: Callable[[int, int, Case], None] | None = None) -> Run:
-    """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip."""
+              progress: Callable[[int, int, Case], None] | None = None, feet: str = DEFAULT_FEET) -> Run:
+    """Run every case; ``estimators`` default to all registered; ``read`` defaults to api.read_clip;
+    ``feet``: the feet stage's mode for every estimator (:mod:`usdemo.postprocess`)."""
+    check_feet(feet)
     start = time.perf_counter()
     cases = list(cases)
     names = list(dict.fromkeys(default_estimators() if estimators is None else estimators))  # no repeats
@@ -318,13 +325,14 @@ def run_cases(cases: Iterable[Case], estimators: Sequence[str] | None = None, *,
         if progress:
             progress(i, len(cases), case)
         try:
-            out.append(run_case(case, names, cache, dtw=dtw))
+            out.append(run_case(case, names, cache, dtw=dtw, feet=feet))
         except UsdemoError as exc:
             if exc.path is None:
                 exc.message = f"case {case.name!r} ({case.source}): {exc.message}"
             raise
     return Run(results=out, estimators=names, read_warnings=list(dict.fromkeys(cache.read_warnings)),
-               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names), clip=cache.clip)
+               seconds=time.perf_counter() - start, estimator_info=_estimator_info(names), clip=cache.clip,
+               feet=feet)
 
 
 def _check_params(cases: Sequence[Case], names: Sequence[str]) -> None:

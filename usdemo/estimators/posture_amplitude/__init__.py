@@ -2,10 +2,9 @@
 
 - :mod:`.plugin`     its parameters, record and hook (the only glue)
 - :mod:`.component`  estimate: mean posture offset, deviation amplitude map, speed ratio
-- :mod:`.synthesis`  apply: the target's own poses with the component added, feet kept planted
+- :mod:`.synthesis`  apply: the target's own poses with the component added (the host's feet
+                     stage, :mod:`usdemo.feet`, then plants the feet)
 - :mod:`.frames`     the rotations statistics are taken on: joint-local, the pelvis heading-free
 - :mod:`.deviation`  each joint's mean posture and its frames' deviations from it (tangent vectors)
 - :mod:`.timing`     the speed ratio from gait periods (or motion-energy durations)
-- :mod:`.footlock`   the root translation corrected so that feet O plants do not slide
-- :mod:`.footik`     two-bone leg IK that holds each planted foot after the root correction
 """

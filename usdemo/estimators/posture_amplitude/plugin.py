@@ -4,7 +4,8 @@ Beyond the paper (docs/method.md, "Beyond the paper: posture-amplitude"). It kee
 idea (per-joint emotion components from one neutral/emotional pair, applied to any action,
 periodic or not) and replaces the measurements the Bandai captures showed to break:
 estimate is :mod:`.component` (change of mean posture, deviation amplitude, cycle timing),
-apply is :mod:`.synthesis` (no integration; planted feet kept planted).
+apply is :mod:`.synthesis` (no integration); the host's feet stage (:mod:`usdemo.feet`) keeps
+planted feet planted, as for every estimator.
 
 w_P = ``posture_weight``, w_A = ``amplitude_weight``: one pair of captures is a noisy estimate
 of an emotion, so the estimate is shrunk toward "no change"; the defaults were chosen on the
@@ -41,13 +42,6 @@ PARAMS: dict[str, Param] = {
     "timing": Param("none", "'period' = retime by P_E/P_B (gait periods, else motion-energy durations), "
                             "'eq9' = the paper's n_E/n_B, 'none' = keep T's timing",
                     choices=("period", "eq9", "none")),
-    "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
-                                  "T plants them, 'off' = the root keeps T's path",
-                       choices=("planted", "target", "off")),
-    "foot_smoothing": Param(0.5, "frames^2: weight of the root correction's smoothness against its contacts "
-                                 "(0 = exact contacts, linear between)", minimum=0.0),
-    "foot_ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
-    "foot_ik_max": Param(0.05, "metres: the IK moves an ankle at most this far", minimum=0.0),
     "min_amplitude": Param(0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1",
                            minimum=0.0, above=True),
     "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
@@ -90,6 +84,6 @@ def usdemo_estimators():
     return [EstimatorSpec(
         name=NAME,
         description="per-joint mean-posture offset and deviation amplitude (no integration), retimed by "
-                    "the gait-period ratio, planted feet kept planted",
+                    "the gait-period ratio",
         estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
         check_params=resolve_params)]

@@ -2,12 +2,11 @@
 
   T' = T resampled to round(ratio^s n_T) frames (same fps)
   O_f = P^(s w_P) M_T' exp(K^(s w_A) log(M_T'^-1 T'_f))      per joint and frame, no integration
-  then the root translation is corrected so that feet O plants do not slide (:mod:`.footlock`)
-  and two-bone leg IK holds each planted ankle (:mod:`.footik`).
 
-The target is retimed first, so that posture, amplitude and foot lock all work on the frames
-O will have (resampling after the foot lock would blur the planted frames again). Joints the
-component does not name keep their motion; so do the pelvis's ancestors (a static BVH root).
+The target is retimed first, so that posture and amplitude work on the frames O will have, and
+the root keeps T's path; the host's feet stage (:mod:`usdemo.feet`) then keeps planted feet
+planted, on those same frames. Joints the component does not name keep their motion; so do the
+pelvis's ancestors (a static BVH root).
 """
 from __future__ import annotations
 
@@ -20,7 +19,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from . import deviation, footik, footlock, frames
+from . import deviation, frames
 
 
 def _retimed(component: EmotionComponent, target: Clip, s: float, mode: str) -> Clip:
@@ -53,7 +52,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
     offset, k = _maps(component, cidx, p, s)
     active = ~(np.all(np.abs(k - np.eye(3)) < 1e-12, axis=(1, 2))
                & (np.linalg.norm(offset[:, :3], axis=-1) < 1e-12))
-    rotations, translations = src.rotations, src.translations
+    rotations = src.rotations
     if np.any(active):
         j, ka, oa = idx[active], k[active], offset[active]
         qt = pf.q[:, j]
@@ -65,15 +64,9 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         rebuilt[j] = True
         # joints not rebuilt are copied bit for bit (to_local recomputes the pelvis)
         rotations = rot.make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
-                                    axis=0)
-        feet = pf.pelvis >= 0  # foot lock and IK need a biped's landmarks
-        if feet and p["foot_lock"] != "off":
-            translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
-        if feet and p["foot_ik"]:
-            rotations = rot.make_continuous(
-                footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
+                                        axis=0)
     meta = dict(target.metadata)
     meta["posture_amplitude"] = {"intensity": s, "frames": {"target": target.n_frames, "output": src.n_frames},
                                  "passthrough_joints": [n for n in target.joints if n not in pos],
                                  "params": dict(p)}
-    return src.replace(translations=translations, rotations=rotations, metadata=meta)
+    return src.replace(rotations=rotations, metadata=meta)

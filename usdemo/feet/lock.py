@@ -2,9 +2,9 @@
 
 Changing leg rotations under an unchanged root trajectory slides the feet (with the root left
 alone, the Bandai cases' median foot skating went from T's 0.24 m/s to 0.66 m/s). The root (the
-joint whose translation moves, normally the pelvis) gets a new horizontal world velocity
+joint whose translation moves, normally the pelvis) gets a new horizontal velocity
 
-    v_root,O = sum_k w_k (v*_k - u_k,O) / sum_k w_k
+    v_root = sum_k w_k (v*_k - u_k,O) / sum_k w_k
 
 u_k,O: the frame-to-frame velocity of foot joint k relative to the root in O (world,
 horizontal); v*_k: the velocity k should have while it is planted. Two modes:
@@ -14,20 +14,23 @@ horizontal); v*_k: the velocity k should have while it is planted. Two modes:
 ``target``   w_k = 1 while k is in contact in T at both frames, v*_k = k's velocity in T: a foot
              moves as it did in T whenever T plants it (T's own skating is kept).
 
-Contact is :func:`usdemo.motion.contacts.foot_contacts`' rule (within 3 cm of the foot's
-own 5th height percentile). Between contacts (the flight of a run) the correction
-v_root,O - v_root,T is interpolated linearly from the neighbouring contact frames. The root
-position is the integral of v_root,O from T's first frame; its height is T's.
+Contact is :func:`usdemo.motion.contacts.contacts_of_heights`' rule (within 3 cm of the foot's
+own 5th height percentile). The correction is the change c = v_root - v_root,O of O's own root
+velocity (O's travel is the estimator's: the same as T's for most, but an estimator may change
+it); between contacts (the flight of a run) c is interpolated from the neighbouring contact
+frames (:func:`smooth_correction`). The root position is O's plus the integral of c from the
+first frame (0 there); its height is O's. Positions, heights and "horizontal" are those of
+:mod:`.space` (skeleton space in world metres, the stage's up axis).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ...clip import Clip
-from ...kinematics import forward_kinematics
-from ... import rotations as rot
-from ...motion import directions, landmarks
-from ...motion.contacts import contacts_of_heights, foot_contacts
+from .. import rotations as rot
+from ..clip import Clip
+from ..motion import landmarks
+from ..motion.contacts import contacts_of_heights
+from .space import pose, space_of
 
 MODES = ("planted", "target")
 
@@ -77,34 +80,35 @@ def smooth_correction(w: np.ndarray, corr_k: np.ndarray, smoothing: float) -> np
     return solve_banded((1, 1), ab, rhs)
 
 
-def lock_root(target: Clip, rotations: np.ndarray, mode: str = "planted", smoothing: float = 0.0) -> np.ndarray:
-    """(F, J, 3) translations of O = ``target`` posed with ``rotations`` (F, J, 4); see the module docstring."""
+def lock_root(target: Clip, output: Clip, mode: str = "planted", smoothing: float = 0.0) -> np.ndarray:
+    """(F, J, 3) translations of ``output`` (O) with the root corrected (module docstring).
+
+    target: T on O's frames (same skeleton, same frame count); output: O, its rotations and
+    translations as the estimator made them. Clip units, like ``output.translations``.
+    """
     if mode not in MODES:
         raise ValueError(f"foot lock mode {mode!r}, expected one of {MODES}")
     r = root_joint(target)
     feet = list(landmarks.body(target).feet)
-    pos_t, _ = landmarks.world_m(target)                          # metres
-    pos_o, wq_o = forward_kinematics(target.skeleton.parents, target.translations, rotations, target.scales)
-    pos_o = pos_o * target.meters_per_unit
-    up = directions.up_vector(target)
+    space = space_of(target)
+    pos_o, wq_o = pose(output, output.translations, output.rotations)
     u_o = np.diff(pos_o[:, feet] - pos_o[:, r:r + 1], axis=0)  # (F-1, K, 3)
-    v_root_t = np.diff(pos_t[:, r], axis=0)                    # (F-1, 3)
+    v_root_o = np.diff(pos_o[:, r], axis=0)                    # (F-1, 3)
     if mode == "planted":
-        h = pos_o[:, feet, landmarks.up_index(target)]
-        w = _pairs(contacts_of_heights(h))
+        w = _pairs(contacts_of_heights(space.heights(pos_o[:, feet])))
         want = np.zeros_like(u_o)
     else:
-        w = _pairs(foot_contacts(target))
+        pos_t, _ = pose(target, target.translations, target.rotations)
+        w = _pairs(contacts_of_heights(space.heights(pos_t[:, feet])))
         want = np.diff(pos_t[:, feet], axis=0)
-    corr_k = want - u_o - v_root_t[:, None]                    # v_root,O - v_root,T per foot
-    corr_k -= (corr_k @ up)[..., None] * up
+    corr_k = space.horizontal(want - u_o - v_root_o[:, None])  # v_root - v_root,O per foot
     corr = smooth_correction(w, corr_k, smoothing)
     if corr is None:
-        return target.translations
-    offset = np.concatenate([np.zeros((1, 3)), np.cumsum(corr, axis=0)], axis=0)  # world metres
-    parent = int(target.skeleton.parents[r])
+        return output.translations
+    offset = np.concatenate([np.zeros((1, 3)), np.cumsum(corr, axis=0)], axis=0)  # skeleton space, metres
+    parent = int(output.skeleton.parents[r])
     if parent >= 0:  # into the parent's frame
         offset = rot.rotate(rot.inverse(wq_o[:, parent]), offset)
-    out = np.array(target.translations)
-    out[:, r] += offset / target.meters_per_unit
+    out = np.array(output.translations)
+    out[:, r] += offset / space.metres
     return out

@@ -1,4 +1,4 @@
-"""Hold planted feet in place with two-bone leg IK, after the root correction of :mod:`.footlock`.
+"""Hold planted feet in place with two-bone leg IK, after the root correction of :mod:`.lock`.
 
 The root correction moves the whole body, so it can hold one planted foot exactly but not two
 whose distance changed (double support in a walk, where the re-posed legs make a longer or
@@ -24,17 +24,17 @@ Two-bone IK (world, vectorised over frames), lengths l1 = |K - H|, l2 = |A - K| 
   2. the hip turns by the shortest arc taking the new A - H onto P - H;
   3. the ankle keeps its world rotation (the foot's orientation is O's).
 Only rotations change, so bone lengths stay exact. A leg whose delta is 0 at every frame is
-left untouched.
+left untouched. Positions, heights and "horizontal" are those of :mod:`.space`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ... import rotations as rot
-from ...clip import Clip
-from ...kinematics import forward_kinematics
-from ...motion import directions, landmarks
-from ...motion.contacts import contacts_of_heights
+from .. import rotations as rot
+from ..clip import Clip
+from ..motion import landmarks
+from ..motion.contacts import contacts_of_heights
+from .space import pose, space_of
 
 RELEASE = 4
 
@@ -50,18 +50,21 @@ def _shortest_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe: np.ndarray,
-                 up: np.ndarray, release: int) -> np.ndarray:
-    """(F, 3) horizontal corrections delta_f of one foot (module docstring).
+                 up: np.ndarray, release: int, toe_first: bool = True) -> np.ndarray:
+    """(F, 3) horizontal corrections delta_f of one foot joint (module docstring).
 
     ankle, toe: (F, 3) positions, metres; c_ankle, c_toe: (F,) bool contacts; up: (3,) unit up
-    axis. The pivot of a step is the toe when it is in contact at both frames, else the ankle
-    when it is.
+    axis. The pivot of a step is, of the two joints in contact at both of its frames, the toe
+    (``toe_first``: the toe's correction) or the ankle (the ankle's); else whichever one is.
     """
     f = len(ankle)
     frames = np.arange(f)
     pair_a = c_ankle[1:] & c_ankle[:-1]
     pair_t = c_toe[1:] & c_toe[:-1]
-    step = -np.where(pair_t[:, None], np.diff(toe, axis=0), np.where(pair_a[:, None], np.diff(ankle, axis=0), 0.0))
+    first_pair, second_pair = (pair_t, pair_a) if toe_first else (pair_a, pair_t)
+    first_v, second_v = (toe, ankle) if toe_first else (ankle, toe)
+    step = -np.where(first_pair[:, None], np.diff(first_v, axis=0),
+                     np.where(second_pair[:, None], np.diff(second_v, axis=0), 0.0))
     step -= (step @ up)[:, None] * up
     contact = c_ankle | c_toe
     cs = np.concatenate([np.zeros((1, 3)), np.cumsum(step, axis=0)], axis=0)
@@ -73,6 +76,13 @@ def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe:
     fade = np.clip(1.0 - (frames - last) / float(release + 1), 0.0, 1.0)
     delta[after] = delta[last[after]] * fade[after, None]
     return delta
+
+
+def _capped(delta: np.ndarray, max_shift: float | None) -> np.ndarray:
+    if max_shift is None:
+        return delta
+    norm = np.linalg.norm(delta, axis=-1, keepdims=True)
+    return delta * np.minimum(1.0, max_shift / np.maximum(norm, 1e-12))
 
 
 def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
@@ -100,21 +110,16 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     metres, the longest correction of an ankle (None: uncapped).
     """
     par = clip.skeleton.parents
-    up = directions.up_vector(clip)
-    ui = landmarks.up_index(clip)
-    mpu = clip.meters_per_unit
+    space = space_of(clip)
     rotations = np.array(rotations)
     # one pass of FK serves every leg: re-aiming a leg moves only its own chain
-    pos, wq = forward_kinematics(par, translations, rotations, clip.scales)
-    pos = pos * mpu
+    pos, wq = pose(clip, translations, rotations)
     for hip, knee, ankle, toe in legs(clip):
-        hf = pos[:, [ankle, toe], ui]
-        c = contacts_of_heights(hf)
-        delta = hold_targets(pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], up, release)
-        if max_shift is not None:
-            norm = np.linalg.norm(delta, axis=-1, keepdims=True)
-            delta = delta * np.minimum(1.0, max_shift / np.maximum(norm, 1e-12))
-        if not np.any(delta != 0.0):
+        c = contacts_of_heights(space.heights(pos[:, [ankle, toe]]))
+        args = (pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], space.up, release)
+        delta = _capped(hold_targets(*args, toe_first=False), max_shift)         # the ankle's
+        delta_toe = _capped(hold_targets(*args, toe_first=True), max_shift) if toe != ankle else delta
+        if not (np.any(delta != 0.0) or np.any(delta_toe != 0.0)):
             continue
         hh, kk, aa = pos[:, hip], pos[:, knee], pos[:, ankle]
         target = aa + delta
@@ -134,7 +139,17 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
         w_parent = wq[:, int(par[hip])] if par[hip] >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (len(wq), 1))
         w_hip = rot.compose_unit(r_hip, wq[:, hip])
         w_knee = rot.compose_unit(r_hip, rot.compose_unit(r_knee, wq[:, knee]))
+        w_ankle = wq[:, ankle]
+        roll = np.any(delta_toe != delta, axis=-1)
+        if np.any(roll):
+            # the foot turns about the ankle so that the toe points at its own held place
+            a_final = hh + rot.rotate(r_hip, a_new - hh)
+            foot = pos[:, toe] - aa
+            r_foot = _shortest_arc(foot[roll], (pos[:, toe] + delta_toe - a_final)[roll])
+            w_ankle = np.array(w_ankle)
+            w_ankle[roll] = rot.compose_unit(r_foot, w_ankle[roll])
         rotations[:, hip] = rot.normalize(rot.compose_unit(rot.inverse(w_parent), w_hip))
         rotations[:, knee] = rot.normalize(rot.compose_unit(rot.inverse(w_hip), w_knee))
-        rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), wq[:, ankle]))
+        rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), w_ankle))
+        rotations[:, [hip, knee, ankle]] = rot.make_continuous(rotations[:, [hip, knee, ankle]], axis=0)
     return rotations
