@@ -34,13 +34,17 @@ ESTIMATORS = ("variance-bbox", "posture-amplitude", "fourier")
 #: row label -> plant() keyword arguments (one choice changed from the defaults at a time)
 ABLATION: dict[str, dict] = {
     "off (the estimator's own feet)": {"mode": "off"},
-    "**defaults** (planted, 6 IK passes, ik_max 0.15 m, smoothing 0.5)": {},
+    "defaults": {},
     "mode=target": {"mode": "target"},
     "ik=false (root lock only)": {"ik": False},
+    "roll=false, ik_passes=1, ik_max=0.05 (posture-amplitude's own, before)": {"roll": False, "ik_passes": 1,
+                                                                                "ik_max": 0.05},
+    "ik_passes=1, ik_max=0.05": {"ik_passes": 1, "ik_max": 0.05},
     "ik_passes=1": {"ik_passes": 1},
+    "ik_passes=2": {"ik_passes": 2},
     "ik_passes=3": {"ik_passes": 3},
+    "ik_passes=6": {"ik_passes": 6},
     "ik_max=0.05": {"ik_max": 0.05},
-    "ik_max uncapped": {"ik_max": None},
     "smoothing=0": {"smoothing": 0.0},
 }
 

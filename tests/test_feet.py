@@ -295,3 +295,19 @@ def test_batch_job_key_feet(tmp_path):
                                             'emotional = "data/walk_tired.usda"\nfeet = "off"'), name="d.toml")
     with pytest.raises(InputError, match="unknown key 'feet' in \\[components.tired\\]"):
         run_batch(comp, BatchOptions(workers=1, stream=io.StringIO()))
+
+
+def test_ik_stops_at_the_targets_skating(data_file):
+    """Default: IK passes until O skates no more than T (the evaluation's measure); ik_until=0: all
+    of them, planting harder at the price of re-posing the legs more."""
+    b, e, t = (api.read_clip(data_file(D2.format(n))) for n in REAL["related"])
+    raw = api.transfer(b, e, t, estimator="variance-bbox", feet="off")[0]
+    s_t = plausibility.foot_skating(t)
+    lock_only = plant(t, raw, ik=False)
+    assert plausibility.foot_skating(lock_only) > s_t          # the root alone cannot hold two feet here
+    o = plant(t, raw)
+    hard = plant(t, raw, ik_until=0.0)
+    assert plausibility.foot_skating(hard) <= plausibility.foot_skating(o) <= s_t
+    # fewer passes changed the legs less
+    legs_moved = lambda c: float(np.max(rot.angle_between(c.rotations, raw.rotations)))  # noqa: E731
+    assert legs_moved(o) <= legs_moved(hard) + 1e-12

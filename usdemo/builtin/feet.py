@@ -5,7 +5,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..clip import Clip
-from ..feet import IK_MAX, IK_PASSES, SMOOTHING, plant
+from ..feet import IK_MAX, IK_PASSES, IK_UNTIL, SMOOTHING, plant
 from ..feet.lock import MODES
 from ..hookspecs import hookimpl
 from ..params import Param
@@ -22,15 +22,19 @@ PARAMS: dict[str, Param] = {
                                   "contacts (0 = exact contacts, linear between)", minimum=0.0),
     "ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
     "ik_max": Param(IK_MAX, "metres: one IK pass moves an ankle or a toe at most this far", minimum=0.0),
-    "ik_passes": Param(IK_PASSES, "passes of the leg IK (each plants the contacts the last one left)",
+    "ik_passes": Param(IK_PASSES, "the most passes of the leg IK (each plants the contacts the last one left)",
                        minimum=1.0),
+    "ik_until": Param(IK_UNTIL, "no further IK pass once O skates at most this times T's skating "
+                                "(0 = every pass)", minimum=0.0),
+    "roll": Param(True, "the IK holds the toe too, turning the foot about the ankle"),
 }
 
 
 def run(target: Clip, output: Clip, params: Mapping[str, Any]) -> Clip:
     """:func:`usdemo.feet.plant` with the resolved ``params``."""
     return plant(target, output, params["mode"], smoothing=params["smoothing"], ik=params["ik"],
-                 ik_max=params["ik_max"], ik_passes=int(params["ik_passes"]))
+                 ik_max=params["ik_max"], ik_passes=int(params["ik_passes"]), roll=params["roll"],
+                 ik_until=params["ik_until"])
 
 
 @hookimpl

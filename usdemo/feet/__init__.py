@@ -12,6 +12,6 @@ The host runs it as the built-in post-process ``feet`` (:mod:`usdemo.postprocess
 planted|target|off``). It imports only the clip, kinematics, rotations and the shared motion
 maths (:mod:`usdemo.motion`), never an estimator or a metric.
 """
-from .stage import IK_MAX, IK_PASSES, PLANT_MODES, SMOOTHING, has_feet, plant, unchanged
+from .stage import IK_MAX, IK_PASSES, IK_UNTIL, PLANT_MODES, SMOOTHING, has_feet, plant, unchanged
 
-__all__ = ["IK_MAX", "IK_PASSES", "PLANT_MODES", "SMOOTHING", "has_feet", "plant", "unchanged"]
+__all__ = ["IK_MAX", "IK_PASSES", "IK_UNTIL", "PLANT_MODES", "SMOOTHING", "has_feet", "plant", "unchanged"]

@@ -7,23 +7,25 @@ shorter stance than T's). This pass fixes each leg on its own.
 Per leg (:func:`legs`: hip, knee, ankle and toe down the leg's chain):
 
 Targets. A contact segment is a run of frames where the ankle or the toe is in contact
-(the rule of :mod:`usdemo.motion.contacts`). Inside a segment the foot is moved
-horizontally by delta_f so that its pivot does not slide: the toe while it is in contact at both
-frames of a step (a flat foot, or heel off: the foot rolls over the toe), else the ankle (heel
-down, toe up):
+(the rule of :mod:`usdemo.motion.contacts`). Inside a segment each foot joint is moved
+horizontally by its own delta so that it does not slide (:func:`hold_targets`):
 
     delta_f = - sum over the segment's steps g < f of v_pivot,g     (horizontal, m; 0 at landing)
 
-After the segment delta decays linearly to 0 over ``release`` frames, so the foot does not pop
-when it lifts off. The ankle's target is P_f = A_f + delta_f; heights are O's own, and as the
-foot keeps its world rotation the toe moves by the same delta.
+the pivot of a step being, for the toe's delta, the toe while it is in contact at both frames
+of the step, else the ankle; for the ankle's delta the ankle first, else the toe. After the
+segment a delta decays linearly to 0 over ``release`` frames, so the foot does not pop when it
+lifts off. The ankle's target is P_f = A_f + delta_ankle,f; heights are O's own.
 
-Two-bone IK (world, vectorised over frames), lengths l1 = |K - H|, l2 = |A - K| kept:
+Two-bone IK (vectorised over frames), lengths l1 = |K - H|, l2 = |A - K| kept:
   1. the knee's interior angle becomes acos((l1^2 + l2^2 - d^2) / (2 l1 l2)), d = |P - H| clamped
      to the reachable range, by turning the shin about n = (H - K) x (A - K) (the leg's plane);
   2. the hip turns by the shortest arc taking the new A - H onto P - H;
-  3. the ankle keeps its world rotation (the foot's orientation is O's).
-Only rotations change, so bone lengths stay exact. A leg whose delta is 0 at every frame is
+  3. the foot keeps its world rotation where the two deltas agree, and elsewhere (``roll``: the
+     foot flat, or rolling over the toe) turns about the ankle by the shortest arc that points
+     it at the toe's own target: both stay where they were put, to within the change of the
+     foot's horizontal length. Without ``roll`` the foot moves whole with the toe's delta.
+Only rotations change, so bone lengths stay exact. A leg whose deltas are 0 at every frame is
 left untouched. Positions, heights and "horizontal" are those of :mod:`.space`.
 """
 from __future__ import annotations
@@ -102,7 +104,7 @@ def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
 
 
 def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
-              release: int = RELEASE, max_shift: float | None = None) -> np.ndarray:
+              release: int = RELEASE, max_shift: float | None = None, roll: bool = True) -> np.ndarray:
     """(F, J, 4) rotations with each leg re-aimed so planted ankles stay put (module docstring).
 
     translations (F, J, 3) clip units and rotations (F, J, 4): O's pose after the root correction,
@@ -117,8 +119,11 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     for hip, knee, ankle, toe in legs(clip):
         c = contacts_of_heights(space.heights(pos[:, [ankle, toe]]))
         args = (pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], space.up, release)
-        delta = _capped(hold_targets(*args, toe_first=False), max_shift)         # the ankle's
-        delta_toe = _capped(hold_targets(*args, toe_first=True), max_shift) if toe != ankle else delta
+        delta_toe = _capped(hold_targets(*args, toe_first=True), max_shift) if toe != ankle else None
+        # the ankle's own hold; without the roll the whole foot moves with its pivot (the toe first)
+        delta = _capped(hold_targets(*args, toe_first=False), max_shift) if roll or delta_toe is None else delta_toe
+        if delta_toe is None:
+            delta_toe = delta
         if not (np.any(delta != 0.0) or np.any(delta_toe != 0.0)):
             continue
         hh, kk, aa = pos[:, hip], pos[:, knee], pos[:, ankle]
@@ -140,14 +145,14 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
         w_hip = rot.compose_unit(r_hip, wq[:, hip])
         w_knee = rot.compose_unit(r_hip, rot.compose_unit(r_knee, wq[:, knee]))
         w_ankle = wq[:, ankle]
-        roll = np.any(delta_toe != delta, axis=-1)
-        if np.any(roll):
+        turn = np.any(delta_toe != delta, axis=-1)
+        if np.any(turn):
             # the foot turns about the ankle so that the toe points at its own held place
             a_final = hh + rot.rotate(r_hip, a_new - hh)
             foot = pos[:, toe] - aa
-            r_foot = _shortest_arc(foot[roll], (pos[:, toe] + delta_toe - a_final)[roll])
+            r_foot = _shortest_arc(foot[turn], (pos[:, toe] + delta_toe - a_final)[turn])
             w_ankle = np.array(w_ankle)
-            w_ankle[roll] = rot.compose_unit(r_foot, w_ankle[roll])
+            w_ankle[turn] = rot.compose_unit(r_foot, w_ankle[turn])
         rotations[:, hip] = rot.normalize(rot.compose_unit(rot.inverse(w_parent), w_hip))
         rotations[:, knee] = rot.normalize(rot.compose_unit(rot.inverse(w_hip), w_knee))
         rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), w_ankle))

@@ -39,12 +39,7 @@ import numpy as np
 
 from ..clip import Clip
 from ..motion import directions, landmarks
-from ..motion.contacts import CONTACT_HEIGHT, foot_contacts
-
-
-def _horizontal(clip: Clip, v: np.ndarray) -> np.ndarray:
-    up = directions.up_vector(clip)
-    return v - (v @ up)[..., None] * up
+from ..motion.contacts import CONTACT_HEIGHT, skating
 
 
 def foot_skating(clip: Clip, contact_height: float = CONTACT_HEIGHT) -> float:
@@ -52,12 +47,7 @@ def foot_skating(clip: Clip, contact_height: float = CONTACT_HEIGHT) -> float:
     if clip.n_frames < 2:
         return 0.0
     pos, _ = landmarks.world_m(clip)
-    feet = list(landmarks.body(clip).feet)
-    contact = foot_contacts(clip, contact_height)
-    both = contact[1:] & contact[:-1]
-    speed = np.linalg.norm(_horizontal(clip, np.diff(pos[:, feet], axis=0)), axis=-1) * clip.fps
-    per_joint = [np.median(speed[both[:, k], k]) for k in range(len(feet)) if np.any(both[:, k])]
-    return float(np.mean(per_joint)) if per_joint else 0.0
+    return skating(pos[:, list(landmarks.body(clip).feet)], directions.up_vector(clip), clip.fps, contact_height)
 
 
 def ground_penetration(clip: Clip, ground: float = 0.0) -> tuple[float, float]:
