@@ -102,8 +102,9 @@ def test_nothing_to_do_returns_the_output_itself(clips):
 def test_stage_changes_only_the_root_travel_and_the_legs(clips):
     b, e, t = clips
     raw = api.transfer(b, e, t, estimator="variance-bbox", feet="off")[0]
-    o = plant(t, raw)
+    o = plant(t, raw, ik_until=0.0)  # every IK pass (by default the root alone suffices here)
     assert plausibility.foot_skating(o) < 0.5 * plausibility.foot_skating(raw)
+    assert plausibility.foot_skating(plant(t, raw)) <= plausibility.foot_skating(t)
     assert plausibility.bone_length_deviation(o, t)[0] < 1e-9
     r = root_joint(t)
     others = np.delete(np.arange(t.n_joints), r)
