@@ -35,7 +35,6 @@ as is a value used twice.
 """
 from __future__ import annotations
 
-import json
 import os
 import re
 import warnings
@@ -115,18 +114,17 @@ def _check_names(m: object, what: str, where: str | None) -> dict[str, str]:
 
 def load_joint_map(path: str | os.PathLike) -> JointMap:
     """Read a mapping file; InputError with line and column on malformed JSON."""
-    p = Path(path)
+    from .paths import check_input_file
+    from .textdata import load_json
+    p = check_input_file(path, "joint-map file", expected="a JSON joint-map file")
     try:
         text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such joint-map file", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read joint map: {exc}", path=p) from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc.msg}", path=p, line=exc.lineno, column=exc.colno) from None
-    return JointMap.from_mapping(data, p)
+    except UnicodeDecodeError as exc:
+        raise InputError(f"cannot read joint map: not UTF-8 text ({exc.reason} at byte {exc.start})",
+                         path=p) from None
+    except OSError as exc:
+        raise InputError(f"cannot read joint map: {exc.strerror or exc}", path=p) from None
+    return JointMap.from_mapping(load_json(text, p, "joint map"), p)
 
 
 def as_joint_map(value: JointMap | Mapping | str | os.PathLike | None) -> JointMap | None:
@@ -315,3 +313,37 @@ def match_target(component_joints: Sequence[str], target: Clip, joint_map: Joint
     """Match a component's joints (neutral names) to a target clip's; InputError if none match."""
     return _match_some(component_joints, target, joint_map, "target", "emotion component",
                        "the emotion component and the target clip", "component")
+
+
+#: The share of a target's animated joints that must get a component for ``apply`` to go on
+#: (``--min-match``): with fewer, the match is probably wrong (another skeleton's names) and
+#: the output, the target with a few joints changed, would pass for a good result.
+DEFAULT_MIN_MATCH = 0.8
+
+
+def animated_joints(clip: Clip) -> np.ndarray:
+    """(J,) bool: joints whose rotation or translation changes over the clip."""
+    from .clip import constant_joints
+    return ~(constant_joints(clip.rotations) & constant_joints(clip.translations))
+
+
+def check_min_match(match: Match, target: Clip, min_match: float) -> None:
+    """InputError (naming the target's file) when fewer than ``min_match`` (0..1) of the
+    target's animated joints (all of them for a held pose) get a component; the message lists
+    the unmatched ones and says how to match them. ``min_match`` 0 never refuses."""
+    min_match = float(min_match)
+    if not 0.0 <= min_match <= 1.0:
+        raise InputError(f"min-match must be a share from 0 to 1, got {min_match:g}")
+    animated = animated_joints(target)
+    if not animated.any():
+        animated = np.ones(target.n_joints, dtype=bool)
+    matched = np.zeros(target.n_joints, dtype=bool)
+    matched[list(match.dst)] = True
+    n, k = int(animated.sum()), int((animated & matched).sum())
+    if k >= min_match * n:
+        return
+    unmatched = [target.joints[j] for j in np.flatnonzero(animated & ~matched)]
+    raise InputError(
+        f"only {k} of the target's {n} animated joints match the component's ({k / n:.0%} < "
+        f"--min-match {min_match:g}); unmatched: {describe_names(unmatched, 3)}; map them with "
+        "--joint-map MAP.json or pass --min-match 0", path=target.source.path)

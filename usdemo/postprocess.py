@@ -20,7 +20,6 @@ from typing import Any
 
 from .clip import Clip
 from .errors import PluginError, UsdemoError
-from .params import resolve_params
 from .plugins import get_host
 from .records import PostProcessSpec
 
@@ -70,12 +69,7 @@ def resolve_chain(feet: str = DEFAULT_FEET, post: Sequence[str] = (),
             if "mode" in given and given["mode"] != feet:
                 raise UsdemoError(f"the feet mode is set by feet={feet!r} (--feet), not by its params")
             given["mode"] = feet
-        try:
-            params = resolve_params(f"post-process {name}", spec.params, given)
-        except UsdemoError as exc:
-            raise UsdemoError(exc.message.replace(f"estimator 'post-process {name}'", f"post-process {name!r}"),
-                              path=exc.path) from None
-        stages.append(Stage(spec, params))
+        stages.append(Stage(spec, spec.resolve(given)))
     return stages
 
 

@@ -25,6 +25,7 @@ Errors are :class:`usdemo.errors.UsdemoError`; ``usdemo.cli.main`` prints them a
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Iterable, Sequence
@@ -32,17 +33,16 @@ from pathlib import Path
 from typing import Any
 
 from .. import api
-from ..atomic import check_output_path
 from ..clip import Clip
 from ..component.file import USD_SUFFIXES, check_component_name, is_component_file
 from ..component.model import EmotionComponent
-from ..emotion_transfer import DEFAULT_ESTIMATOR
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity
 from ..errors import InputError, OutputError, UsdemoError
 from ..joint_map import JointMap, load_joint_map
 from ..postprocess import DEFAULT_FEET, FEET_MODES
-from ..params import check_intensity, parse_params
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
+from .. import output_paths as paths
 
 COMPONENT_SUFFIX = ".emotion.usda"
 
@@ -81,6 +81,11 @@ def add_write_options(p: argparse.ArgumentParser, *, output: bool = True, over: 
     g.add_argument("--writer", metavar="NAME",
                    help="writer to use instead of the one for the output's extension")
     g.add_argument("--force", action="store_true", help="replace the output if it exists")
+    paths.add_mkdir_option(g)
+    g.add_argument("--start-frame", metavar="N", type=float, default=None,
+                   help="time code of the output's first frame (default: the source's own, e.g. "
+                        "1001 stays 1001; 0 for BVH sources, which have no time codes); BVH outputs "
+                        "have no time codes and ignore it")
     if over:
         g.add_argument("--over", action="store_true",
                        help="write an override layer that sublayers the input USD asset and authors "
@@ -110,19 +115,23 @@ def check_output(args: argparse.Namespace, output: str | os.PathLike | None = No
                  inputs: Iterable[str | os.PathLike] = (),
                  over_asset: str | os.PathLike | None = None) -> Path:
     """Refuse the output early (equal to an input; exists without --force; no writer for it;
-    --over with a non-USD writer or a non-USD ``over_asset``), before any input is read.
-    Returns the output path."""
+    --over with a non-USD writer or a non-USD ``over_asset``; a missing or unwritable directory:
+    :func:`usdemo.output_paths.output_file`), before any input is read. Returns the output path."""
     out = Path(output if output is not None else args.output)
     from ..plugins import get_host
     spec = get_host().by_extension("writer", out, getattr(args, "writer", None))
     _check_over(args, spec.name, over_asset)
-    return check_output_path(out, inputs=inputs, force=getattr(args, "force", False))
+    return paths.output_file(out, inputs=inputs, force=getattr(args, "force", False),
+                             mkdir=getattr(args, "mkdir", False))
 
 
 def _check_over(args: argparse.Namespace, writer: str, asset: str | os.PathLike | None) -> None:
     """--over needs the USD writer (chosen by name or by the output's extension) and a USD asset."""
     if not getattr(args, "over", False):
         return
+    if getattr(args, "start_frame", None) is not None:
+        raise UsdemoError("--start-frame cannot be used with --over: an override layer plays on the "
+                          "asset's own time codes")
     if writer != "usdskel":
         raise UsdemoError(f"--over writes a USD override layer (.usda, .usdc, .usd); the output's writer "
                           f"is {writer!r}")
@@ -147,6 +156,26 @@ def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLik
     return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
 
 
+def with_start_frame(args: argparse.Namespace, clip: Clip) -> Clip:
+    """``clip`` starting at ``--start-frame`` when given (the clip the command writes)."""
+    start = getattr(args, "start_frame", None)
+    if start is None:
+        return clip
+    if not math.isfinite(start):
+        raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
+    return clip.replace(start_time_code=start)
+
+
+def wrote_line(args: argparse.Namespace, clip: Clip, out: str | os.PathLike, *,
+               target: Clip | None = None, details: str = "") -> str:
+    """What a command prints for the clip it wrote to ``out`` (:mod:`usdemo.cli.lines`)."""
+    from ..plugins import get_host
+    from .lines import wrote_clip
+    writer = get_host().by_extension("writer", Path(out), getattr(args, "writer", None)).name
+    return wrote_clip(out, with_start_frame(args, clip), writer=writer,
+                      over=bool(getattr(args, "over", False)), target=target, details=details)
+
+
 def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike | None = None, *,
                  inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
                  over_asset: str | os.PathLike | None = None,
@@ -160,6 +189,7 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
     ``options`` go to the writer as they are.
     """
     out = Path(output if output is not None else args.output)
+    clip = with_start_frame(args, clip)
     opts: dict[str, Any] = {"warn": warn, **options}
     opts["provenance"] = provenance(args, inputs, clips=[clip, *source_clips], **(provenance_extra or {}))
     if getattr(args, "over", False):
@@ -184,8 +214,8 @@ def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
         g.add_argument("--estimator", metavar="NAME", default=None,
                        help=estimator_help or f"estimator plugin (default {DEFAULT_ESTIMATOR}; see 'usdemo plugins')")
     g.add_argument("--param", metavar="KEY=VALUE", action="append", default=[],
-                   help="estimator parameter (repeatable); numbers and true/false are parsed; "
-                        "unknown keys are refused with the list of known ones")
+                   help="estimator parameter (repeatable), parsed by the estimator's declaration "
+                        "('usdemo plugins' lists them); unknown keys are refused with the known ones")
     if joint_map:
         g.add_argument("--joint-map", metavar="MAP.json",
                        help='JSON joint mapping: {"neutral name": "target name"} or '
@@ -220,7 +250,22 @@ def post_of(args: argparse.Namespace) -> list[str]:
     return list(getattr(args, "post", None) or [])
 
 
-def params_of(args: argparse.Namespace) -> dict[str, Any]:
+def parse_params(items: Iterable[str] | None) -> dict[str, str]:
+    """``["KEY=VALUE", ...]`` (from ``--param``) -> ``{KEY: "VALUE"}``; the estimator's
+    :class:`~usdemo.params.Param` declarations type the values (:mod:`usdemo.params`)."""
+    out: dict[str, str] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise UsdemoError(f"--param {key} is given twice")
+        out[key] = value
+    return out
+
+
+def params_of(args: argparse.Namespace) -> dict[str, str]:
     return parse_params(getattr(args, "param", None))
 
 
@@ -234,9 +279,11 @@ def intensity_of(args: argparse.Namespace) -> float:
 
 
 def check_component_output(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike] = (),
-                           force: bool = False) -> Path:
-    """Refuse a component output early: not a USD suffix, equal to an input, or exists without --force."""
-    return check_output_path(check_component_name(path), inputs=inputs, force=force)
+                           force: bool = False, mkdir: bool = False) -> Path:
+    """Refuse a component output early: not a USD suffix, or any of
+    :func:`usdemo.output_paths.output_file`'s refusals (an input, exists without --force, missing
+    or unwritable directory)."""
+    return paths.output_file(check_component_name(path), inputs=inputs, force=force, mkdir=mkdir)
 
 
 def check_clip_output_name(path: str | os.PathLike, hint: str) -> None:

@@ -14,11 +14,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from pathlib import Path
 
-from ..atomic import check_output_path
 from ..errors import UsdemoError
 from ..provenance import command_line
+from .. import output_paths as paths
 from . import common
 
 QUICK_CASES = 4  # at least one per relation present
@@ -78,12 +77,9 @@ def run(args: argparse.Namespace) -> int:
     from ..evaluate import cases as case_mod
     from ..evaluate import report, runner
 
-    out = Path(args.output)
-    above = next((p for p in (out, *out.absolute().parents) if p.exists()), None)
-    if above is not None and not above.is_dir():  # refuse now, not after the (long) run
-        raise UsdemoError(f"output {out}: {above} exists and is not a directory")
-    for name in report.REPORT_FILES:  # refuse before the (long) run
-        check_output_path(out / name, force=args.force)
+    out = paths.output_dir(args.output)  # refuse now, not after the (long) run (created at the end)
+    for name in report.REPORT_FILES:
+        paths.output_file(out / name, force=args.force, mkdir=True)  # DIR itself is what -o names
     if not args.no_plots and (out / "plots").exists() and not args.force:
         raise UsdemoError(f"output {out / 'plots'} exists; pass --force to replace its plots")
     if args.subset is not None and args.subset < 1:
@@ -97,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             seen[c.name] = c.source
             cases.append(c)
     if args.intensity is not None:
-        from ..params import check_intensity
+        from ..emotion_transfer import check_intensity
         s = check_intensity(args.intensity)
         cases = [dataclasses.replace(c, intensity=s) for c in cases]
     if args.relation:
@@ -122,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     written = report.write_report(result, out, force=args.force, plots=not args.no_plots, command=cmd,
                                   case_file=", ".join(args.cases))
     if not args.no_plots and len(written) == len(report.REPORT_FILES):
-        print("usdemo: warning: matplotlib is not installed, so no plots were drawn "
+        print("usdemo: warning: matplotlib is not installed, so no plots and no filmstrips were drawn "
               "(pip install 'usdemo[preview]')", file=sys.stderr)
     md = (out / "report.md").read_text(encoding="utf-8")
     start = md.index("## Median share of the gap closed")

@@ -15,6 +15,7 @@ from ..postprocess import provenance as postprocess_provenance
 from ..postprocess import resolve_chain
 from ..provenance import make_provenance
 from . import common
+from .apply import add_min_match_option
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, \
     check_component_output, estimator_record, intensity_of, joint_map_of, params_of, read_clip_input
 
@@ -29,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--emotional", required=True, metavar="E", help="the same action with the emotion")
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion")
     add_intensity_option(p)
+    add_min_match_option(p)
     common.add_feet_options(p)
     add_estimator_options(p)
     p.add_argument("--component-out", metavar="FILE",
@@ -45,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     out = common.check_output(args, inputs=inputs, over_asset=args.target)
     comp_out = None
     if args.component_out:
-        comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force)
+        comp_out = check_component_output(args.component_out, inputs=inputs, force=args.force,
+                                          mkdir=args.mkdir)
         if Path(comp_out).resolve() == Path(out).resolve():
             raise OutputError("--component-out and -o name the same file")
     intensity = intensity_of(args)
@@ -59,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     target = read_clip_input(args, args.target, "target")
     result, component = api.transfer(neutral, emotional, target,
                                      estimator=args.estimator or DEFAULT_ESTIMATOR, params=params,
-                                     intensity=intensity, joint_map=jm, feet=feet, post=post)
+                                     intensity=intensity, joint_map=jm, min_match=args.min_match,
+                                     feet=feet, post=post)
     with contextlib.ExitStack() as commit:
         # the component and the layer are committed together: if writing the layer fails, the
         # component file is left as it was
@@ -80,6 +84,6 @@ def run(args: argparse.Namespace) -> int:
                               **postprocess_provenance(result, feet)})
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
-    print(f"wrote {out}: {result.n_frames} frames x {result.n_joints} joints at {result.fps:g} fps "
-          f"({component.estimator}, intensity {intensity:g}, frame ratio {component.frame_ratio:.4g})")
+    print(common.wrote_line(args, result, out, target=target,
+                            details=f"{component.estimator}, intensity {intensity:g}"))
     return 0
