@@ -27,7 +27,7 @@ import warnings
 import numpy as np
 
 from usdemo import api
-from usdemo.feet import plant
+from usdemo.feet import IK_MAX, plant
 
 ESTIMATORS = ("variance-bbox", "posture-amplitude", "fourier")
 
@@ -37,14 +37,13 @@ ABLATION: dict[str, dict] = {
     "defaults": {},
     "mode=target": {"mode": "target"},
     "ik=false (root lock only)": {"ik": False},
-    "roll=false, ik_passes=1, ik_max=0.05 (posture-amplitude's own, before)": {"roll": False, "ik_passes": 1,
-                                                                                "ik_max": 0.05},
-    "ik_passes=1, ik_max=0.05": {"ik_passes": 1, "ik_max": 0.05},
+    "ik_until=0 (every pass)": {"ik_until": 0.0},
+    "ik_until=0, ik_max=0.15": {"ik_until": 0.0, "ik_max": 0.15},
+    "roll=false": {"roll": False},
+    "roll=false, ik_passes=1, ik_until=0 (posture-amplitude's own, before)": {"roll": False, "ik_passes": 1,
+                                                                              "ik_until": 0.0},
     "ik_passes=1": {"ik_passes": 1},
-    "ik_passes=2": {"ik_passes": 2},
     "ik_passes=3": {"ik_passes": 3},
-    "ik_passes=6": {"ik_passes": 6},
-    "ik_max=0.05": {"ik_max": 0.05},
     "smoothing=0": {"smoothing": 0.0},
 }
 
@@ -83,7 +82,7 @@ def speed(frames: list[int], repeat: int) -> None:
             st = best(lambda: plant(t, raw), repeat)
             lk = best(lambda: lock_root(tt, raw, "planted", 0.5), repeat)
             tr = lock_root(tt, raw, "planted", 0.5)
-            ik = best(lambda: hold_feet(tt, tr, raw.rotations, max_shift=0.15), repeat)
+            ik = best(lambda: hold_feet(tt, tr, raw.rotations, max_shift=IK_MAX), repeat)
             fk = best(lambda: t.world(), repeat)
             print(f"| {t.n_frames} | {est} | {ap:.3f} | {st:.3f} | {lk:.3f} | {ik:.3f} | {fk:.3f} | {st / ap:.2f} |")
 
