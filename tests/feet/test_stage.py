@@ -117,6 +117,15 @@ def test_stage_changes_only_the_root_travel_and_the_legs(clips):
     assert not np.array_equal(o.rotations, raw.rotations)
 
 
+def test_smoothing_trades_a_little_sliding_for_a_smoother_root(clips):
+    b, e, t = clips
+    raw = api.transfer(b, e, t, estimator="posture-amplitude", feet="off")[0]
+    smooth, exact = plant(t, raw, ik=False), plant(t, raw, ik=False, smoothing=0.0)
+    # (<= up to rounding: on this clip smoothing moves no planted frame, so the two can tie)
+    assert plausibility.foot_skating(exact) <= plausibility.foot_skating(smooth) + 1e-12
+    assert plausibility.jerk(smooth) < plausibility.jerk(exact)
+
+
 def test_target_mode_keeps_the_targets_own_sliding(clips):
     """'target': feet move as T's do while T plants them, so O skates about as T does."""
     b, e, t = clips
@@ -268,7 +277,7 @@ def test_feet_off_gives_the_raw_output_and_provenance_records_the_mode(clips, tm
 def test_batch_job_key_feet(tmp_path):
     import io
     import sys
-    sys.path.insert(0, os.path.dirname(__file__))
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/
     from batch_support import JOB, synthetic_tree, write_job
 
     from usdemo.batch.runner import BatchOptions, run_batch
