@@ -80,6 +80,12 @@ def check_intensity(intensity: Any) -> float:
     return value
 
 
+def check_intensity_for(estimator: str, intensity: Any) -> float:
+    """``intensity`` as a float within ``estimator``'s declared range (for failing before reading
+    inputs); UsdemoError otherwise."""
+    return _estimator(estimator).check_intensity(check_intensity(intensity))
+
+
 def _estimator(name: str) -> EstimatorSpec:
     return get_host().by_name("estimator", name)
 
@@ -215,6 +221,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     if not isinstance(component, EmotionComponent):
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
     spec = _component_estimator(component, estimator)
+    spec.check_intensity(intensity)
     merged = resolve_params(spec, params, base=component.params)
     _check_length(target, "target", spec)
     jm = as_joint_map(joint_map)
@@ -264,7 +271,7 @@ def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFA
     """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component).
 
     ``feet``, ``post`` and ``post_params``: the post-processes, as :func:`apply` runs them."""
-    intensity = check_intensity(intensity)
+    intensity = _estimator(estimator).check_intensity(check_intensity(intensity))
     resolve_chain(feet, post, post_params)  # fail before the extraction
     jm = as_joint_map(joint_map)
     _check_length(target, "target", _estimator(estimator))

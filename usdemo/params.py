@@ -105,7 +105,7 @@ class Param:
     def parse(self, estimator: str, key: str, raw: Any, owner: str = "estimator") -> Any:
         """``raw`` (a string from the command line or a file, or a Python value) as this
         parameter's type; a UsdemoError naming the estimator (the ``owner``) and the key otherwise."""
-        where = f"{owner} {estimator!r} parameter {key}={raw!r}"
+        where = param_where(estimator, key, raw, owner)
         kind = self.kind
         if kind == "choice":
             if not isinstance(raw, str) or raw not in (self.choices or ()):
@@ -131,6 +131,19 @@ class Param:
         if not ok:
             raise UsdemoError(f"{where}: expected {self.expected()}")
         return int(val) if kind == "int" else val
+
+
+def param_where(estimator: str, key: str, value: Any, owner: str = "estimator") -> str:
+    """``estimator 'NAME' parameter KEY=VALUE``: how every parameter error starts (``owner``:
+    ``"post-process"`` for a post-process's)."""
+    return f"{owner} {estimator!r} parameter {key}={value!r}"
+
+
+def param_error(estimator: str, key: str, value: Any, message: str) -> UsdemoError:
+    """The error for a parameter value an estimator refuses itself (a check one ``Param``'s
+    range cannot express, e.g. one parameter below another): the same one-line shape as the
+    host's, ``estimator 'NAME' parameter KEY=VALUE: message``. Raise it."""
+    return UsdemoError(f"{param_where(estimator, key, value)}: {message}")
 
 
 def defaults(params: Mapping[str, Param]) -> dict[str, Any]:

@@ -9,7 +9,7 @@ from .. import api
 from ..atomic import atomic_output, sha256_file
 from ..component.file import export_component
 from ..provenance import component_summary
-from ..emotion_transfer import DEFAULT_ESTIMATOR, check_params
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity_for, check_params
 from ..errors import OutputError
 from ..postprocess import provenance as postprocess_provenance
 from ..postprocess import resolve_chain
@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     check_params(args.estimator or DEFAULT_ESTIMATOR, params)  # fail before reading the inputs
+    check_intensity_for(args.estimator or DEFAULT_ESTIMATOR, intensity)
     feet, post = common.feet_of(args), common.post_of(args)
     resolve_chain(feet, post)
     jm = joint_map_of(args)
