@@ -26,7 +26,7 @@ def _lint(root: Path) -> subprocess.CompletedProcess:
 def test_the_contracts_are_kept():
     proc = _lint(ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "3 kept, 0 broken" in proc.stdout
+    assert "4 kept, 0 broken" in proc.stdout
 
 
 @pytest.mark.parametrize("module, line, contract", [
@@ -37,6 +37,8 @@ def test_the_contracts_are_kept():
     ("estimators/posture_amplitude/timing.py", "from ..variance_bbox import axes  # noqa: F401",
      "each built-in estimator stands alone"),
     ("component/file.py", "import pxr  # noqa: F401", "pxr is imported only in usdemo.usd"),
+    ("feet/lock.py", "from ..metrics import plausibility  # noqa: F401",
+     "the feet stage builds on the clip, kinematics, rotations and motion only"),
 ])
 def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract):
     shutil.copytree(ROOT / "usdemo", tmp_path / "usdemo", ignore=shutil.ignore_patterns("__pycache__"))
