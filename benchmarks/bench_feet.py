@@ -29,7 +29,7 @@ import numpy as np
 from usdemo import api
 from usdemo.feet import IK_MAX, plant
 
-ESTIMATORS = ("variance-bbox", "posture-amplitude", "fourier")
+ESTIMATORS = ("variance-bbox", "posture-amplitude", "relation-aware", "fourier")
 
 #: row label -> plant() keyword arguments (one choice changed from the defaults at a time)
 ABLATION: dict[str, dict] = {

@@ -28,7 +28,7 @@ from usdemo.plugins import get_host
 from usdemo.records import PostProcessSpec
 from usdemo.testing import humanoid_clips, registered_plugin, swinging_chain
 
-ESTIMATORS = ("variance-bbox", "posture-amplitude", "fourier")
+ESTIMATORS = ("variance-bbox", "posture-amplitude", "relation-aware", "fourier")
 
 
 @pytest.fixture(scope="module")

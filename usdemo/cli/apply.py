@@ -70,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
                           "component": component_summary(component, path=args.component),
-                          **postprocess_provenance(result, feet)})
+                          "applied": common.estimator_report(result), **postprocess_provenance(result, feet)})
+    common.print_estimator_report(common.estimator_report(result))
     print(common.wrote_line(args, result, out, target=target,
                             details=f"{component.estimator}, intensity {intensity:g}"))
     return 0

@@ -82,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
             over_asset=args.target,
             provenance_extra={"estimator": estimator_record(component), "params": dict(component.params),
                               "intensity": intensity, "component": summary,
-                              **postprocess_provenance(result, feet)})
+                              "applied": common.estimator_report(result), **postprocess_provenance(result, feet)})
+    common.print_estimator_report(common.estimator_report(result))
     if comp_out is not None:
         print(f"wrote {comp_out}: {component.estimator} component of {len(component.joints)} joints")
     print(common.wrote_line(args, result, out, target=target,

@@ -19,7 +19,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from . import deviation, frames
+from ...motion import deviation, posture_frames as frames
 
 
 def _retimed(component: EmotionComponent, target: Clip, s: float, mode: str) -> Clip:
