@@ -22,6 +22,10 @@ estimator params
 Every callable a record holds is checked when the record is made: ``inspect.signature`` must
 accept the arguments the host passes (the :class:`Estimator` protocol for estimators), so a
 plugin with a wrong signature is refused at registration, naming it, not at its first use.
+
+A post-process (:class:`PostProcessSpec`) runs after an estimator's ``apply``:
+``run(target, output, params) -> Clip``; the host's built-in one plants the feet
+(:mod:`usdemo.feet`).
 """
 from __future__ import annotations
 
@@ -41,7 +45,7 @@ if TYPE_CHECKING:
     from .clip import Clip
     from .component.model import EmotionComponent
 
-__all__ = ["Estimator", "EstimatorSpec", "Param", "ReaderSpec", "WriterSpec"]
+__all__ = ["Estimator", "EstimatorSpec", "Param", "PostProcessSpec", "ReaderSpec", "WriterSpec"]
 
 _NAME = re.compile(r"^[a-z0-9][a-z0-9._-]*$")
 
@@ -220,3 +224,41 @@ class EstimatorSpec:
         """Every parameter's typed value (:func:`usdemo.params.resolve`): defaults, then
         ``stored`` (a component's), then each layer."""
         return resolve(self.name, self.params, *layers, stored=stored)
+
+
+@dataclass(frozen=True)
+class PostProcessSpec:
+    """A post-process: a pass the host runs on an estimator's output, after ``apply``.
+
+    run(target, output, params) -> Clip
+        target: T as the estimator received it; output: O, the estimator's result (the same
+        joints; its frame count may differ when the estimator retimed T); params: every
+        declared parameter, typed. Returns the new output, or ``output`` itself when it has
+        nothing to do. It must keep O's joints (and should keep its frame count and fps).
+    params: ``{name: Param}``, every parameter it takes (:class:`usdemo.params.Param`).
+    version: recorded in the output's provenance with the params.
+    """
+
+    name: str
+    description: str
+    run: Callable[["Clip", "Clip", Mapping[str, Any]], "Clip"]
+    version: str = "1"
+    params: Mapping[str, Param] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_name("post-process", self.name)
+        _check_callable("post-process", self.name, "run", self.run, ("target", "output", "params"))
+        if not isinstance(self.version, str) or not self.version.strip():
+            raise PluginError(f"post-process {self.name!r}: version must be a non-empty string")
+        if not isinstance(self.params, Mapping):
+            raise PluginError(f"post-process {self.name!r}: params must be a mapping of names to Param")
+        for key, p in self.params.items():
+            if not isinstance(p, Param):
+                raise PluginError(f"post-process {self.name!r}: parameter {key!r} must be a usdemo.params.Param, "
+                                  f"not {type(p).__name__}")
+            p.check(self.name, key, owner="post-process")
+        object.__setattr__(self, "params", dict(self.params))
+
+    def resolve(self, *layers: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Every parameter's typed value (:func:`usdemo.params.resolve`): defaults, then each layer."""
+        return resolve(self.name, self.params, *layers, owner="post-process")

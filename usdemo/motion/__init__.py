@@ -9,8 +9,9 @@
 - :mod:`.cycle_timing`  the speed ratio of two clips (gait periods, else motion-energy durations)
 - :mod:`.posture_frames`  joint-local rotations with the pelvis heading-free, and the way back
 - :mod:`.deviation`   mean posture, deviations from it, amplitude maps in principal axes
-- :mod:`.footlock`    the root's path corrected so that planted feet do not slide
-- :mod:`.footik`      two-bone leg IK that holds planted ankles
+
+The feet stage every estimator's output goes through (root lock, leg IK) is :mod:`usdemo.feet`,
+above this package.
 
 Resampling, the change of up axis and joint subsets are operations on a whole Clip:
 :mod:`usdemo.clip_ops`.

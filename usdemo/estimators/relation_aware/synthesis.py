@@ -5,8 +5,8 @@
     per joint, on T''s swing (:mod:`.tangent`; M_T' its mean, e_f its deviations, a_f its twist):
       e_O,f = K^a e_f + s w_shape g_f (S_E(u_f) - K^a S_B(u_f))          a = s w_amplitude
       O_f   = R exp(e_O,f) P^(s w_P) M_T'  twist(a_f + s w_P dtwist)        w_P = w_lean on the trunk, else w_posture
-    then the root's path is corrected so that planted feet do not slide, and a two-bone leg IK holds
-    what is left (:mod:`usdemo.motion.footlock`, :mod:`usdemo.motion.footik`).
+    the root keeps T''s path: the host's feet stage (:mod:`usdemo.feet`) then keeps planted feet
+    planted, as for every estimator.
 
 u_f is T''s phase on B's cycle plane, shifted to B's profile (or its progress through a one-off
 motion), g_f in [0, 1] how much of a cycle frame f holds (0 while standing). Every step is per
@@ -24,7 +24,7 @@ from ... import clip_ops
 from ... import rotations as rot
 from ...clip import Clip
 from ...component.model import EmotionComponent
-from ...motion import deviation, footik, footlock, posture_frames as frames
+from ...motion import deviation, posture_frames as frames
 from . import phase, profile, relation, tangent
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -114,11 +114,6 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         # joints not rebuilt are copied bit for bit (to_local recomputes the pelvis)
         rotations = rot.make_continuous(np.where(rebuilt[None, :, None], frames.to_local(pf, q), src.rotations),
                                         axis=0)
-        if pf.pelvis >= 0 and p["foot_lock"] != "off":
-            translations = footlock.lock_root(src, rotations, p["foot_lock"], p["foot_smoothing"])
-        if pf.pelvis >= 0 and p["foot_ik"]:
-            rotations = rot.make_continuous(
-                footik.hold_feet(src, translations, rotations, max_shift=p["foot_ik_max"]), axis=0)
     report = {"estimator": "relation-aware", "relation": round(rel, 6), "label": relation.label(rel), "distance": round(dist, 6),
               "weights": {k_: round(v, 6) for k_, v in w.items()}, "intensity": s,
               "phase": component.extra.get("phase_kind"),
