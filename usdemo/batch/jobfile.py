@@ -16,6 +16,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
                                      # a string: the asset path template to sit over
     min_match = 0.8                  # share of a target's animated joints that must match the
                                      # component, else that item fails (0: apply anyway)
+    feet = "planted"                 # the feet stage after each application: planted, target, off
     [output]
     dir = "out"                                          # root of every output
     component = "components/{component}.emotion.usda"    # per component
@@ -31,7 +32,7 @@ Format (version 1; every relative path is relative to the job file's directory, 
     components = ["tired", "proud"]  # names, or "*" for all
     targets = ["data/run_*.bvh"]     # glob patterns (``**`` recursive), sorted, de-duplicated
     intensities = [0.5, 1.0]         # default [1.0]
-    # output, over, params, units, reader, writer, joint_map, min_match, carry override the defaults here
+    # output, over, feet, params, units, reader, writer, joint_map, min_match, carry override the defaults here
 
 Template fields: components ``{component} {neutral} {emotional}`` (input stems); applications
 ``{component} {target} {target_name} {target_dir} {target_ext} {intensity}`` (``{target}`` is the
@@ -60,17 +61,18 @@ from typing import Any
 from ..bvh import UNITS as BVH_UNITS
 from ..errors import InputError
 from ..paths import check_input_file, path_text_problem
+from ..postprocess import FEET_MODES
 from ..textdata import load_toml
 from .templates import NUMBER, TEXT, TemplateError, parse_template
 
 FORMAT_VERSION = 1
 UNITS = tuple(BVH_UNITS)  # the BVH reader's ``units`` names: cm, m, mm, inch
 OPTION_KEYS = ("estimator", "params", "units", "drop_end_sites", "skeleton", "reader", "writer",
-               "joint_map", "over", "min_match", "carry")
+               "joint_map", "over", "min_match", "feet", "carry")
 TOP_KEYS = ("version", "defaults", "output", "components", "apply")
 OUTPUT_KEYS = ("dir", "component", "application")
 COMPONENT_KEYS = ("neutral", "emotional", "file", "output") + tuple(k for k in OPTION_KEYS
-                                                                    if k not in ("min_match", "carry"))
+                                                                    if k not in ("min_match", "feet", "carry"))
 APPLY_KEYS = ("components", "targets", "intensities", "output") + tuple(k for k in OPTION_KEYS
                                                                         if k != "estimator")
 DEFAULT_OUTPUT = {"dir": "out", "component": "components/{component}.emotion.usda",
@@ -268,6 +270,7 @@ class Options:
     joint_map: str | None = None
     over: bool | str | None = None
     min_match: float | None = None
+    feet: str | None = None
     carry: str | None = None     # a carry layer ('usdemo learn'), applications only
 
     def merged(self, over: "Options") -> "Options":
@@ -281,7 +284,7 @@ class Options:
             writer=over.writer or self.writer, joint_map=over.joint_map or self.joint_map,
             over=self.over if over.over is None else over.over,
             min_match=self.min_match if over.min_match is None else over.min_match,
-            carry=over.carry or self.carry)
+            feet=over.feet or self.feet, carry=over.carry or self.carry)
 
 
 @dataclass(frozen=True)
@@ -398,6 +401,11 @@ class _Checker:
                     raise self.fail(f"estimator parameter {k!r} must be a string, number or boolean, "
                                     f"got {_show(v)}", key + ("params", k))
             kw["params"] = dict(p)
+        if "feet" in t:
+            if t["feet"] not in FEET_MODES:
+                raise self.fail(f"feet must be one of {', '.join(FEET_MODES)}, got {_show(t['feet'])}",
+                                key + ("feet",))
+            kw["feet"] = t["feet"]
         if "over" in t:
             o = t["over"]
             if not isinstance(o, (bool, str)) or o == "":

@@ -32,12 +32,13 @@ from ..errors import OutputError, UsdemoError
 from ..joint_map import DEFAULT_MIN_MATCH
 from ..paths import check_input_file, contained_output, path_text_problem
 from ..plugins import PluginHost, get_host
+from ..usd.formats import LAYER_EXTENSIONS, READ_EXTENSIONS
 from .jobfile import APPLICATION_FIELDS, COMPONENT_FIELDS, ApplySpec, ComponentSpec, Job, Options
 from .templates import render
 
 DEFAULT_ESTIMATOR = "variance-bbox"
-COMPONENT_SUFFIXES = (".usda", ".usdc", ".usd")
-OVER_SUFFIXES = (".usda", ".usdc", ".usd", ".usdz")
+COMPONENT_SUFFIXES = LAYER_EXTENSIONS
+OVER_SUFFIXES = READ_EXTENSIONS
 
 
 def fingerprint_key(fp: Mapping[str, Any]) -> str:
@@ -95,6 +96,7 @@ class ApplyItem(Item):
     joint_map: str | None = None
     over: str | None = None     # absolute asset path
     min_match: float = DEFAULT_MIN_MATCH
+    feet: str = "planted"       # the feet stage's mode (usdemo.postprocess)
     carry: str | None = None    # absolute path of a carry layer (--carry)
 
 
@@ -305,6 +307,10 @@ class _Planner:
         min_match = DEFAULT_MIN_MATCH if opts.min_match is None else opts.min_match
         jm_path, jm_sha = self.joint_map(opts, key)
         carry_path, carry_sha = self.carry(opts, key)
+        feet = opts.feet or "planted"
+        # an output is made again when the feet stage (its mode or its code) changes
+        feet_id = [feet, _plugin_id(self.host, "postprocess", self.host.by_name("postprocess", "feet"))] \
+            if feet != "off" else ["off"]
         items: list[ApplyItem] = []
         for tpath, pattern in self.targets(spec):
             target = self.input_at(tpath)
@@ -343,6 +349,7 @@ class _Planner:
                           "read_options": read_options(opts),
                           "intensity": x, "params": dict(sorted(opts.params.items())),
                           "writer": _plugin_id(self.host, "writer", w), "joint_map": jm_sha,
+                          "feet": feet_id,
                           # only a stricter or looser threshold than the default changes it, so
                           # outputs recorded before it existed stay up to date
                           **({"min_match": min_match} if min_match != DEFAULT_MIN_MATCH else {}),
@@ -362,7 +369,7 @@ class _Planner:
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
                         reader=opts.reader,
                         writer=writer_name, joint_map=jm_path, over=over_path, min_match=min_match,
-                        carry=carry_path))
+                        feet=feet, carry=carry_path))
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:

@@ -210,6 +210,7 @@ def _extract(task: Task, item: ExtractItem) -> ItemResult:
 
 def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
     from ..api import apply, write_clip
+    from ..postprocess import provenance as postprocess_provenance
     t0 = time.perf_counter()
     first = items[0]
     read_notes: list[str] = []
@@ -232,18 +233,18 @@ def _apply_all(task: Task, items: list[ApplyItem]) -> list[ItemResult]:
                     from ..carry.transfer import apply as carry_apply
                     clip, decision = carry_apply(comp, target, load_carry(it.carry), intensity=it.intensity,
                                                  params=it.params or None, joint_map=it.joint_map,
-                                                 min_match=it.min_match)
+                                                 min_match=it.min_match, feet=it.feet)
                     notes.append(decision.message)
                 else:
                     clip = apply(comp, target, intensity=it.intensity, params=it.params or None,
-                                 joint_map=it.joint_map, min_match=it.min_match)
+                                 joint_map=it.joint_map, min_match=it.min_match, feet=it.feet)
                 comp_sha = sha256_file(it.component_path)
                 carry_src = [{"role": "carry", "path": it.carry, "sha256": sha256_file(it.carry)}] if it.carry else []
                 prov = _provenance(task, it, [
                     {"role": "target", "path": it.target.rel, "sha256": it.target.sha256},
                     {"role": "component", "path": it.component_rel, "sha256": comp_sha}] + carry_src,
                     component=it.component, estimator=comp.estimator, intensity=it.intensity,
-                    params=dict(sorted(it.params.items())) or None)
+                    params=dict(sorted(it.params.items())) or None, **postprocess_provenance(clip, it.feet))
                 opts: dict[str, Any] = {"provenance": prov, "warn": notes.append}
                 if it.over:
                     opts["over"] = it.over

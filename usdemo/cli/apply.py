@@ -7,6 +7,8 @@ from .. import api
 from ..joint_map import DEFAULT_MIN_MATCH
 from ..provenance import component_summary
 from ..emotion_transfer import check_intensity_for, effective_params
+from ..postprocess import provenance as postprocess_provenance
+from ..postprocess import resolve_chain
 from . import common
 from .common import add_estimator_options, add_intensity_option, check_clip_output_name, estimator_record, \
     intensity_of, joint_map_of, params_of, read_clip_input
@@ -40,6 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("target", metavar="TARGET", help="the motion to give the emotion (BVH or USD)")
     add_intensity_option(p)
     add_min_match_option(p)
+    common.add_feet_options(p)
     add_estimator_options(p, estimator_help="must match the component's estimator if given "
                                             "(apply always uses the component's own)")
     common.add_carry_option(p)
@@ -54,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     intensity = intensity_of(args)
     params = params_of(args)
     jm = joint_map_of(args)
+    feet, post = common.feet_of(args), common.post_of(args)
+    resolve_chain(feet, post)  # fail before reading the inputs
     component = api.load_component(args.component)
     merged = effective_params(component, params, estimator=args.estimator, path=args.component)
     check_intensity_for(component.estimator, intensity)  # before the target is read
@@ -61,11 +66,12 @@ def run(args: argparse.Namespace) -> int:
     target = read_clip_input(args, args.target, "target")
     if carry is None:
         result = api.apply(component, target, intensity=intensity, params=params, joint_map=jm,
-                           estimator=args.estimator, min_match=args.min_match)
+                           estimator=args.estimator, min_match=args.min_match, feet=feet, post=post)
     else:
         from ..carry.transfer import apply as carry_apply
         result, decision = carry_apply(component, target, carry, intensity=intensity, params=params,
-                                       joint_map=jm, estimator=args.estimator, min_match=args.min_match)
+                                       joint_map=jm, estimator=args.estimator, min_match=args.min_match,
+                                       feet=feet, post=post)
         print(decision.message)
     common.write_output(
         args, result, out, inputs=[(args.component, "component"), (args.target, "target")]
@@ -74,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         provenance_extra={"estimator": estimator_record(component), "params": merged,
                           "intensity": intensity,
                           "component": component_summary(component, path=args.component),
-                          "applied": common.estimator_report(result)})
+                          "applied": common.estimator_report(result), **postprocess_provenance(result, feet)})
     common.print_estimator_report(common.estimator_report(result))
     print(common.wrote_line(args, result, out, target=target,
                             details=f"{component.estimator}, intensity {intensity:g}"))
