@@ -17,7 +17,8 @@ defaults were chosen, or ``held-out``), ``--subset N`` of them spread over group
 ``usdemo evaluate --subset`` does (0 = all), run through ``usdemo.evaluate.runner`` with
 relation-aware at its defaults and with one choice changed per row (:data:`ABLATION`). Columns:
 median share of the gap closed per relation and over all, the median distance terms, the median
-foot skating of O (T's in the last row) and the median relation measured per relation.
+foot skating of O (T's in the last row), in how many cases O's feet slide more than T's, and the
+median relation measured per relation (the defaults' row).
 """
 from __future__ import annotations
 
@@ -44,18 +45,14 @@ ABLATION: dict[str, dict] = {
     "defaults": {},
     "relation=1 (full strength everywhere)": {"relation": 1.0},
     "relation=0 (the bases everywhere)": {"relation": 0.0},
-    "shape_base=1 (no shrinking of the profile)": {"shape_base": 1.0},
-    "posture_base=1, lean_base=1": {"posture_base": 1.0, "lean_base": 1.0},
-    "lean_base=0": {"lean_base": 0.0},
-    "amplitude_base=1": {"amplitude_base": 1.0},
-    "timing_base=1": {"timing_base": 1.0},
-    "d_half=0.4": {"d_half": 0.4},
-    "d_half=1.2": {"d_half": 1.2},
-    "full strength, no profile (shape off)": {**FULL, "relation": 0.0, "shape_base": 0.0},
+    "full strength, no profile": {**FULL, "relation": 0.0, "shape_base": 0.0},
     "full strength, no amplitude map": {**FULL, "relation": 0.0, "amplitude_base": 0.0},
     "full strength, no timing": {**FULL, "relation": 0.0, "timing_base": 0.0},
+    "phase=plane": {"phase": "plane"},
     "harmonics=2": {"harmonics": 2},
     "harmonics=6": {"harmonics": 6},
+    "d_half=0.4": {"d_half": 0.4},
+    "d_half=1.2": {"d_half": 1.2},
     "foot_ik_max=0.05 (posture-amplitude's cap)": {"foot_ik_max": 0.05},
     "foot_lock=off, foot_ik=false": {"foot_lock": "off", "foot_ik": False},
 }
@@ -74,8 +71,8 @@ def ablation(split: str, subset: int) -> int:
     med = lambda xs: float(np.nanmedian(np.array(xs, dtype=float))) if len(xs) else math.nan  # noqa: E731
     print(f"{len(cases)} cases of split {split!r}; medians over them")
     print("| params | " + " | ".join(rels) + " | all | sigma | box | posture | lean | skating O (m/s) | "
-          + " | ".join(f"relation, {r}" for r in rels) + " |")
-    print("|---|" + "---:|" * (2 * len(rels) + 6))
+          "O skates more than T | " + " | ".join(f"relation, {r}" for r in rels) + " |")
+    print("|---|" + "---:|" * (2 * len(rels) + 7))
     t_rows: list[dict] = []
     for label, params in ABLATION.items():
         rows, measured = [], {r: [] for r in rels}
@@ -96,13 +93,14 @@ def ablation(split: str, subset: int) -> int:
         cells += [med([r[k] for r in rows]) for k in ("sigma_term", "box_term", "posture_term", "lean_term")]
         cells += [med([r["skating_O_mps"] for r in rows])]
         text = [f"{v:+.3f}" for v in cells[:len(rels) + 1]] + [f"{v:.2f}" for v in cells[len(rels) + 1:-1]]
-        text += [f"{cells[-1]:.3f}"]
+        text += [f"{cells[-1]:.3f}",
+                 f"{sum(r['skating_O_mps'] > r['skating_T_mps'] for r in rows)}/{len(rows)}"]
         text += [f"{med(measured[r]):.2f}" if measured[r] else "" for r in rels]
         print(f"| {label} | " + " | ".join(text) + " |", flush=True)
     print("| (identity: O = T) | " + " | ".join("+0.000" for _ in rels) + " | +0.000 | "
           + " | ".join(f"{med([r[k] for r in t_rows]):.2f}" for k in ("sigma_term", "box_term", "posture_term",
                                                                      "lean_term"))
-          + f" | {med([r['skating_O_mps'] for r in t_rows]):.3f} | " + " | ".join("" for _ in rels) + " |")
+          + f" | {med([r['skating_O_mps'] for r in t_rows]):.3f} | | " + " | ".join("" for _ in rels) + " |")
     return 0
 
 
