@@ -34,9 +34,10 @@ import numpy as np
 
 from usdemo import api, samples
 from usdemo.errors import UsdemoError
-from usdemo.estimators.relation_aware import relation
+from usdemo.estimators.relation_aware import plugin as ra_plugin, relation
 
 NAME = "relation-aware"
+NAME_D_HALF = ra_plugin.PARAMS["d_half"].default
 RELATIONS = ("same", "related", "gesture", "other")
 FULL = {"posture_base": 1.0, "lean_base": 1.0, "amplitude_base": 1.0, "timing_base": 1.0, "shape_base": 1.0}
 
@@ -85,7 +86,7 @@ def ablation(split: str, subset: int) -> int:
                 b, t = cache.clip(c.B), cache.clip(c.T)
                 try:
                     sig_b, sig_t = relation.signature(b), relation.signature(t)
-                    measured[c.relation].append(relation.relation_of(relation.distance(sig_b, sig_t), 0.7))
+                    measured[c.relation].append(relation.relation_of(relation.distance(sig_b, sig_t), NAME_D_HALF))
                 except (UsdemoError, ValueError, IndexError):
                     pass
         cells = [med([r["gap_closed"] for r in rows if r["relation"] == rel]) for rel in rels]

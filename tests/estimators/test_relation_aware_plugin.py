@@ -47,7 +47,7 @@ def test_relation_is_continuous_and_flat_at_both_ends():
     assert r[0] == 1.0 and r[1] > 0.99 and r[2] > 0.9 and r[3] == pytest.approx(0.5) and r[4] < 0.06
     assert all(a > b for a, b in zip(r, r[1:]))
     assert relation.relation_of(float("nan"), 0.7) == 0.0
-    assert [relation.label(x) for x in (0.95, 0.6, 0.2, 0.05)] == \
+    assert [relation.label(x) for x in (0.95, 0.6, 0.3, 0.2)] == \
         ["same action", "related action", "loosely related", "other action"]
 
 
@@ -132,7 +132,7 @@ def test_relation_same_for_two_takes_of_one_action(take):
 
 def test_relation_other_for_walk_against_run(take):
     rel, name = _relation(take, ("walk", "normal", 1), ("run", "normal", 3))
-    assert name == "other action" and rel < 0.1
+    assert name == "other action" and rel < 0.25
     rel, name = _relation(take, ("walk", "normal", 1), ("wave-both-hands", "normal", 3))
     assert name == "other action"
 
@@ -166,7 +166,8 @@ def test_real_other_action_is_shrunk(take):
     rep = o.metadata["estimator_report"]
     p = ra.SPEC.resolve()
     assert rep["label"] == "other action"
-    assert rep["weights"]["shape"] < 0.1 and rep["weights"]["posture"] < p["posture_base"] + 0.1
+    assert rep["weights"]["shape"] < 0.25 and rep["weights"]["posture"] < p["posture_base"] + 0.15
+    assert rep["weights"]["shape"] == pytest.approx(rep["relation"])
 
 
 def test_real_gestures_are_accepted(take):

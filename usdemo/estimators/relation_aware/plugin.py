@@ -31,7 +31,7 @@ REPORT_KEY = "estimator_report"
 
 #: parameter -> Param(default, description, checks)
 PARAMS: dict[str, Param] = {
-    "d_half": Param(0.7, "distance d(B, T) of the action signatures at which the relation is 0.5", minimum=0.0, above=True),
+    "d_half": Param(1.2, "distance d(B, T) of the action signatures at which the relation is 0.5", minimum=0.0, above=True),
     "relation": Param(-1.0, "-1 = measure the relation of B to T; a number in [0, 1] fixes it (for ablations)",
                       minimum=-1.0, maximum=1.000001),
     "posture_base": Param(0.5, "weight of the posture offset (limbs) at relation 0", minimum=0.0),

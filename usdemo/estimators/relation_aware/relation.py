@@ -14,15 +14,16 @@ difference, the scales of the evaluation's style distance):
     posture term  mean_j angle(M_B,j, M_T,j) / 10 deg
     d = (swing + posture) / 2,       relation = 1 / (1 + (d / d_half)^4)   in [0, 1]
 
-On the Bandai captures two takes of one action are at d = 0.1-0.3 (relation near 1), a walk and a
-walk turning left at about 0.3, a walk and a run, or a walk and a wave, at 1.3-2.5 (relation near
-0). The fourth power keeps the relation flat near both ends, so take-to-take noise does not move
-the weights; ``d_half`` (where it is 0.5) sits between the two. B's signature is stored in the
+On the Bandai captures two takes of one action are at d = 0.13-0.31 (relation 0.99-1.00 with
+the default d_half = 1.2), a walk and a walk turning left at 0.2 (1.00), a walk and a run at
+1.7-1.8 (0.15-0.2), a walk and a wave at 2.7 (0.04). The fourth power keeps the relation flat
+near both ends, so take-to-take noise does not move the weights; ``d_half`` (where it is 0.5)
+was chosen on the tune split (docs/method.md, the ablation). B's signature is stored in the
 component so that ``apply`` needs no clip but the target. Every step is vectorised over frames;
 a clip longer than 4096 frames is measured on its middle 4096.
 
 Labels, for messages only: "same action" (relation >= 0.9), "related action" (>= 0.5),
-"loosely related" (>= 0.1), "other action".
+"loosely related" (>= 0.25), "other action".
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from .phase import window
 SWING_FLOOR = 0.1                 # rad/s: slower joints count as still
 RATIO_SCALE = math.log(1.5)
 POSTURE_SCALE = math.radians(10.0)
-LABELS = ((0.9, "same action"), (0.5, "related action"), (0.1, "loosely related"))
+LABELS = ((0.9, "same action"), (0.5, "related action"), (0.25, "loosely related"))
 
 
 def signature(clip: Clip) -> dict[str, np.ndarray]:
