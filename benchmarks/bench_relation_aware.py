@@ -54,8 +54,6 @@ ABLATION: dict[str, dict] = {
     "harmonics=6": {"harmonics": 6},
     "d_half=0.4": {"d_half": 0.4},
     "d_half=1.2": {"d_half": 1.2},
-    "foot_ik_max=0.05 (posture-amplitude's cap)": {"foot_ik_max": 0.05},
-    "foot_lock=off, foot_ik=false": {"foot_lock": "off", "foot_ik": False},
 }
 
 

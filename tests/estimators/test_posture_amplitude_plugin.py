@@ -1,6 +1,8 @@
 """usdemo.estimators.posture_amplitude.plugin: the estimator through the host, the CLI and real captures."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -35,7 +37,8 @@ def bandai(data_file):
 def test_registered_with_its_defaults():
     spec = get_host().by_name("estimator", pa.NAME)
     assert spec is pa.SPEC and spec.params == pa.PARAMS and spec.min_frames == 3
-    assert spec.default_params["timing"] == "none" and spec.params["foot_ik"].kind == "bool"
+    assert spec.default_params["timing"] == "none" and spec.params["posture"].kind == "bool"
+    assert not any(k.startswith("foot") for k in spec.params)  # the feet are the host's stage
 
 
 def test_intensity_zero_is_the_target(clips):
@@ -76,8 +79,11 @@ def test_bad_params_and_foreign_components(clips):
         pa.SPEC.resolve({"max_ratio": 0.5})
     with pytest.raises(UsdemoError, match="expected true or false"):
         pa.SPEC.resolve({"posture": "maybe"})
-    got = pa.SPEC.resolve({"posture": "false", "posture_weight": "0.25", "foot_ik": "1"})
-    assert got["posture_weight"] == 0.25 and got["posture"] is False and got["foot_ik"] is True
+    got = pa.SPEC.resolve({"posture": "false", "posture_weight": "0.25", "max_ratio": "4"})
+    assert got["posture_weight"] == 0.25 and got["posture"] is False and got["max_ratio"] == 4.0
+    assert pa.SPEC.resolve({"posture": "1"})["posture"] is True
+    with pytest.raises(UsdemoError, match="no parameter 'foot_lock'"):  # moved to the feet stage
+        api.extract(b, e, estimator=pa.NAME, params={"foot_lock": "off"})
     other = api.extract(b, e, estimator="variance-bbox")
     with pytest.raises(UsdemoError, match="variance-bbox"):
         api.apply(other, t, estimator=pa.NAME)
@@ -124,12 +130,12 @@ def test_cli_extract_apply_and_bad_param(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["usdemo: error: estimator 'posture-amplitude' parameter timing='fast': expected one of period, "
                    "eq9, none"]
-    assert main(["apply", str(comp), str(paths["T"]), "-o", str(tmp_path / "O3.usda"), "--param", "foot_ik=1"]) == 0
+    assert main(["apply", str(comp), str(paths["T"]), "-o", str(tmp_path / "O3.usda"), "--param", "posture=1"]) == 0
     assert not (tmp_path / "O2.usda").exists()
 
 
 def test_any_skeleton_not_only_bipeds():
-    """A plain chain (no pelvis, no legs): local rotations throughout, no foot lock, energy timing."""
+    """A plain chain (no pelvis, no legs): local rotations throughout, no feet to plant, energy timing."""
     from usdemo.testing import swinging_chain
     b = swinging_chain(n_joints=4, amplitude=20.0, posture=0.0)
     e = swinging_chain(n_joints=4, amplitude=30.0, posture=10.0)
@@ -145,3 +151,20 @@ def test_any_skeleton_not_only_bipeds():
     x_t = np.degrees(2 * np.arctan2(t.rotations[..., 0], t.rotations[..., 3]))
     np.testing.assert_allclose(x.mean(axis=0) - x_t.mean(axis=0), 10.0, atol=0.3)
     np.testing.assert_allclose(x.std(axis=0) / x_t.std(axis=0), 1.5, rtol=0.02)
+
+
+def test_the_estimator_leaves_the_feet_to_the_host(clips):
+    """posture-amplitude's own apply keeps T's root path; the host's feet stage (tests/feet/)
+    then plants the feet, once: the host's output is the stage run on the estimator's."""
+    from usdemo.feet import plant
+    b, e, t = clips
+    c = api.extract(b, e, estimator=pa.NAME)
+    raw = api.apply(c, t, feet="off")
+    np.testing.assert_array_equal(raw.translations, t.translations)
+    o = api.apply(c, t)
+    staged = plant(t, raw)
+    np.testing.assert_array_equal(o.rotations, staged.rotations)
+    np.testing.assert_array_equal(o.translations, staged.translations)
+    # a component that recorded the old foot_* params still applies (the keys are ignored)
+    old = dataclasses.replace(c, params={**c.params, "foot_lock": "target", "foot_ik_max": 0.05})
+    np.testing.assert_array_equal(api.apply(old, t).rotations, o.rotations)
