@@ -251,3 +251,19 @@ def test_2_timeline_start_frame_option(tmp_path, capsys):
     text = capsys.readouterr().out
     n = samples.neutral_walk().n_frames
     assert f"time codes  1001 .. {1000 + n:g} (30 per second)" in text
+
+
+def test_1_placement_over_layer_of_an_animated_skel_root_keeps_world_positions(data_file, tmp_path):
+    """--over on the asset whose SkelRoot transform is animated: the baked roots are taken back
+    out, so the composed stage shows the joints where the asset alone does."""
+    asset = data_file("usdskel/openusd/usdImaging__usdImagingGL__testUsdImagingGLSkeleton__skeleton.usda")
+    out = tmp_path / "over.usda"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["convert", str(asset), "-o", str(out), "--over"]) == 0
+    clip = _read(asset)
+    times = clip.time_codes()
+    skel = clip.metadata["usd_skeleton"]
+    want = usd_world_positions(asset, skel, times)
+    got = usd_world_positions(out, skel, times)
+    np.testing.assert_allclose(got, want, rtol=0, atol=2e-6 * max(1.0, float(np.max(np.abs(want)))))

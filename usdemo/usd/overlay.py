@@ -31,6 +31,12 @@ A SkelAnimation several skeletons play (one bound on a common ancestor) changes 
 them: the override is on the animation prim. Skeletons inside instances cannot be overridden
 (USD ignores opinions on instance proxies): that is an OutputError saying so.
 
+Placement: a clip whose reader baked an animated Skeleton transform into its root joints
+(``metadata["usd_placement"]``) has it taken back out, frame by frame, with the asset's own
+transform at the layer's time codes, since the asset applies it above the animation. A clip
+with a constant ``placement`` is authored in skeleton space as it is (the asset keeps its own
+transform).
+
 Units and axes: translations are scaled from the clip's metersPerUnit to the asset's; when the
 up axes differ, the clip's root joints are rotated by +-90 degrees about X (Y-up <-> Z-up).
 Non-root translations are the clip's own (the clip is expected to be of the asset's skeleton).
@@ -54,11 +60,12 @@ from ..atomic import sha256_file
 from ..clip import Clip
 from ..clip_ops import roots_turned
 from ..errors import InputError, OutputError, UsdemoError
+from ..placement import bake_placement
 from .formats import LAYER_EXTENSIONS as EXTENSIONS
 from .formats import READ_EXTENSIONS as ASSET_EXTENSIONS
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
-from .reader import authored_times, joint_names, sample_animation, stage_units, warner
+from .reader import authored_times, joint_names, sample_animation, skeleton_to_world, stage_units, warner
 from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
 
@@ -260,6 +267,10 @@ def write_over_layer(clip: Clip, path: str | os.PathLike, options: Mapping[str, 
         raise
     start = _start_time(stage, binding)
     times = start + np.arange(clip.n_frames, dtype=np.float64) * (tcps / clip.fps)
+    if clip.metadata.get("usd_placement") == "baked into the root joints":
+        # the reader baked an animated Skeleton transform into the roots; the asset applies it
+        # again above the animation, so take it back out at each time the layer authors
+        clip, _ = bake_placement(clip, np.linalg.inv(skeleton_to_world(binding, times)))
     ct, cq, cs = clip_in_asset_space(clip, mpu, up)
     rest_t, rest_q, rest_s, _ = rest_pose(binding)
     skel_index = {p: j for j, p in enumerate(paths)}
