@@ -8,4 +8,6 @@ in pyproject.toml keeps it so).
 
 - :mod:`.variance_bbox`      the paper (Higashi et al.), the default
 - :mod:`.posture_amplitude`  beyond the paper: mean posture and deviation amplitude
+- :mod:`.relation_aware`     beyond the paper: every part of the component carried as far as the
+                             target's action is related to the neutral's (the recommended built-in)
 """
