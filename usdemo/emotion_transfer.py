@@ -20,7 +20,9 @@ a root's rotation is a world orientation, so the emotional clip is brought into 
 axis before estimating, and a target of the other axis is turned into it for ``apply`` and the
 result turned back (:func:`usdemo.clip_ops.to_up_axis`). Intensity 0 returns the target itself
 (exactly, whatever the estimator would do); joints without a component are reported in one
-:class:`~usdemo.errors.UsdemoWarning`.
+:class:`~usdemo.errors.UsdemoWarning`. After the estimator's ``apply`` the host runs the
+post-processes (:mod:`usdemo.postprocess`; by default the feet stage, :mod:`usdemo.feet`) on
+the output and the target in the component's up axis, before turning the output back.
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +44,7 @@ from .component.model import EmotionComponent
 from .errors import InputError, PluginError, UsdemoError, UsdemoWarning
 from .joint_map import DEFAULT_MIN_MATCH, JointMap, check_min_match, as_joint_map, describe_names, match_pair, match_target
 from .plugins import get_host
+from .postprocess import DEFAULT_FEET, resolve_chain, run_chain
 from .records import EstimatorSpec
 
 DEFAULT_ESTIMATOR = "variance-bbox"
@@ -198,7 +201,8 @@ def effective_params(component: EmotionComponent, params: Mapping[str, Any] | No
 def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
           params: Mapping[str, Any] | None = None,
           joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
-          estimator: str | None = None, min_match: float = DEFAULT_MIN_MATCH) -> Clip:
+          estimator: str | None = None, min_match: float = DEFAULT_MIN_MATCH, feet: str = DEFAULT_FEET,
+          post: Sequence[str] = (), post_params: Mapping[str, Mapping[str, Any]] | None = None) -> Clip:
     """``target`` with ``component`` added at ``intensity`` (0: the target, 1: the full effect).
 
     ``min_match``: the share of the target's animated joints that must get a component
@@ -207,8 +211,13 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
     The estimator is the one that made the component; ``estimator``, if given, must agree.
     Its params are the component's, updated by ``params``. A component whose estimator
     version has another major number than the installed estimator's is refused.
+
+    Then the post-processes run (:mod:`usdemo.postprocess`): the feet stage in mode ``feet``
+    (``"planted"``, ``"target"``, or ``"off"`` for the estimator's own output), then each one
+    named in ``post``, with ``post_params[name]``; the output's metadata records them.
     """
     intensity = check_intensity(intensity)
+    stages = resolve_chain(feet, post, post_params)
     if not isinstance(component, EmotionComponent):
         raise UsdemoError(f"apply needs an EmotionComponent, got {type(component).__name__}")
     spec = _component_estimator(component, estimator)
@@ -236,6 +245,7 @@ def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
         raise PluginError(f"estimator {spec.name!r} returned {type(out).__name__} from apply(), expected a Clip")
     if out.joints != target.joints:
         raise PluginError(f"estimator {spec.name!r} returned a clip with other joints than the target's")
+    out = run_chain(posed, out, stages)
     if posed is not target:
         out = to_up_axis(out, target.up_axis).replace(skeleton=target.skeleton)
     return out
@@ -255,10 +265,16 @@ def _in_component_world(component: EmotionComponent, target: Clip) -> Clip:
 def transfer(neutral: Clip, emotional: Clip, target: Clip, estimator: str = DEFAULT_ESTIMATOR,
              params: Mapping[str, Any] | None = None, intensity: float = 1.0,
              joint_map: JointMap | Mapping | str | os.PathLike | None = None, *,
-             min_match: float = DEFAULT_MIN_MATCH) -> tuple[Clip, EmotionComponent]:
-    """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component)."""
+             min_match: float = DEFAULT_MIN_MATCH, feet: str = DEFAULT_FEET, post: Sequence[str] = (),
+             post_params: Mapping[str, Mapping[str, Any]] | None = None
+             ) -> tuple[Clip, EmotionComponent]:
+    """Extract the component of (neutral, emotional) and apply it to ``target``: (output, component).
+
+    ``feet``, ``post`` and ``post_params``: the post-processes, as :func:`apply` runs them."""
     intensity = _estimator(estimator).check_intensity(check_intensity(intensity))
+    resolve_chain(feet, post, post_params)  # fail before the extraction
     jm = as_joint_map(joint_map)
     _check_length(target, "target", _estimator(estimator))
     component = extract(neutral, emotional, estimator=estimator, params=params, joint_map=jm)
-    return apply(component, target, intensity=intensity, joint_map=jm, min_match=min_match), component
+    return apply(component, target, intensity=intensity, joint_map=jm, min_match=min_match, feet=feet,
+                 post=post, post_params=post_params), component

@@ -68,9 +68,10 @@ class Param:
             return "int"
         return "float"
 
-    def check(self, estimator: str, key: str) -> None:
-        """PluginError unless this is a well-formed declaration (called when a record is made)."""
-        where = f"estimator {estimator!r} parameter {key!r}"
+    def check(self, estimator: str, key: str, owner: str = "estimator") -> None:
+        """PluginError unless this is a well-formed declaration (called when a record is made);
+        ``owner`` names the kind of record in messages (``"post-process"``)."""
+        where = f"{owner} {estimator!r} parameter {key!r}"
         d = self.default
         if self.choices is not None:
             if isinstance(self.choices, str) or not all(isinstance(c, str) for c in self.choices):
@@ -84,7 +85,7 @@ class Param:
             return
         if not isinstance(d, (int, float)) or isinstance(d, np.generic):
             raise PluginError(f"{where}: the default {d!r} is not a bool, int, float or choice")
-        self.parse(estimator, key, d)  # the default itself must be in range
+        _parse(self, estimator, key, d, owner)  # the default itself must be in range
 
     def expected(self) -> str:
         """What a value must be, for messages: "an integer >= 1", "a number in [0, 1)", ..."""
@@ -101,10 +102,10 @@ class Param:
             return f"{what} < {_num(self.maximum)}"
         return what if self.kind == "int" else "a finite number"
 
-    def parse(self, estimator: str, key: str, raw: Any) -> Any:
+    def parse(self, estimator: str, key: str, raw: Any, owner: str = "estimator") -> Any:
         """``raw`` (a string from the command line or a file, or a Python value) as this
-        parameter's type; a UsdemoError naming the estimator and the key otherwise."""
-        where = param_where(estimator, key, raw)
+        parameter's type; a UsdemoError naming the estimator (the ``owner``) and the key otherwise."""
+        where = param_where(estimator, key, raw, owner)
         kind = self.kind
         if kind == "choice":
             if not isinstance(raw, str) or raw not in (self.choices or ()):
@@ -132,9 +133,10 @@ class Param:
         return int(val) if kind == "int" else val
 
 
-def param_where(estimator: str, key: str, value: Any) -> str:
-    """``estimator 'NAME' parameter KEY=VALUE``: how every parameter error starts."""
-    return f"estimator {estimator!r} parameter {key}={value!r}"
+def param_where(estimator: str, key: str, value: Any, owner: str = "estimator") -> str:
+    """``estimator 'NAME' parameter KEY=VALUE``: how every parameter error starts (``owner``:
+    ``"post-process"`` for a post-process's)."""
+    return f"{owner} {estimator!r} parameter {key}={value!r}"
 
 
 def param_error(estimator: str, key: str, value: Any, message: str) -> UsdemoError:
@@ -150,18 +152,25 @@ def defaults(params: Mapping[str, Param]) -> dict[str, Any]:
 
 
 def resolve(estimator: str, params: Mapping[str, Param], *layers: Mapping[str, Any] | None,
-            stored: Mapping[str, Any] | None = None) -> dict[str, Any]:
+            stored: Mapping[str, Any] | None = None, owner: str = "estimator") -> dict[str, Any]:
     """Every parameter's typed value: the defaults, then ``stored`` (a component's recorded
     params: keys this estimator no longer declares are ignored), then each layer in turn (an
-    unknown key is an error listing the known ones)."""
+    unknown key is an error listing the known ones). ``owner`` names the kind of record in
+    messages (a post-process's params are resolved the same way)."""
     out = defaults(params)
     for key, raw in (stored or {}).items():
         if key in params:
-            out[key] = params[key].parse(estimator, key, raw)
+            out[key] = _parse(params[key], estimator, key, raw, owner)
     for layer in layers:
         for key, raw in (layer or {}).items():
             if key not in params:
                 known = ", ".join(sorted(params)) or "none"
-                raise UsdemoError(f"estimator {estimator!r} has no parameter {key!r} (known: {known})")
-            out[key] = params[key].parse(estimator, key, raw)
+                raise UsdemoError(f"{owner} {estimator!r} has no parameter {key!r} (known: {known})")
+            out[key] = _parse(params[key], estimator, key, raw, owner)
     return out
+
+
+def _parse(param: Param, name: str, key: str, raw: Any, owner: str) -> Any:
+    # ``owner`` only when it is not the default, so that a Param subclass overriding
+    # parse(estimator, key, raw) keeps working for estimators
+    return param.parse(name, key, raw) if owner == "estimator" else param.parse(name, key, raw, owner=owner)

@@ -17,7 +17,8 @@ from usdemo.metrics import style
 from posture_support import max_angle
 
 
-PLAIN = {"timing": "none", "foot_lock": "off", "foot_ik": False, "posture_weight": 1.0, "amplitude_weight": 1.0}
+#: the estimator alone: its own timing, full weights (the host's feet stage is turned off with feet="off")
+PLAIN = {"timing": "none", "posture_weight": 1.0, "amplitude_weight": 1.0}
 
 
 def _with_rotations(clip: Clip, q: np.ndarray) -> Clip:
@@ -47,7 +48,7 @@ def test_posture_offset_is_the_change_of_mean_posture(clips):
     assert rot.angle_between(c.value("offset")[j], r) < 1e-6
     others = np.delete(np.arange(b.n_joints), j)
     assert max_angle(c.value("offset")[others], np.array([0, 0, 0, 1.0])) < 1e-9
-    o = api.apply(c, t, params={**PLAIN, "amplitude": "none"})
+    o = api.apply(c, t, feet="off", params={**PLAIN, "amplitude": "none"})
     m_t = rot.mean_rotation(t.rotations[:, j])
     assert rot.angle_between(rot.mean_rotation(o.rotations[:, j]), rot.compose_unit(r, m_t)) < 1e-6
     # the deviations about the mean are the target's own: no drift, frame by frame
@@ -66,7 +67,7 @@ def test_posture_weight_and_intensity_scale_the_offset_angle(clips):
     c = api.extract(b, _with_rotations(b, q), estimator=pa.NAME)
     m_t = rot.mean_rotation(t.rotations[:, j])
     for weight, s in ((1.0, 0.5), (0.5, 1.0), (0.5, 2.0)):
-        o = api.apply(c, t, intensity=s, params={**PLAIN, "amplitude": "none", "posture_weight": weight})
+        o = api.apply(c, t, intensity=s, feet="off", params={**PLAIN, "amplitude": "none", "posture_weight": weight})
         got = rot.angle_between(rot.mean_rotation(o.rotations[:, j]), m_t)
         assert math.degrees(got) == pytest.approx(24.0 * weight * s, abs=1e-3)
 
@@ -86,7 +87,7 @@ def test_amplitude_gain_along_the_principal_axis(clips):
     moving = np.sqrt(lam) >= pa.PARAMS["min_amplitude"].default
     np.testing.assert_allclose(gains[moving], 2.0, rtol=1e-6)
     np.testing.assert_allclose(gains[~moving], 1.0)
-    o = api.apply(c, b, params={**PLAIN, "posture": False})
+    o = api.apply(c, b, feet="off", params={**PLAIN, "posture": False})
     if np.all(moving):
         assert max_angle(o.rotations[:, j], e.rotations[:, j]) < 1e-6
     # the joint's swing speed doubles (the metric's sigma), the others are untouched

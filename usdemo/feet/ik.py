@@ -1,4 +1,4 @@
-"""Hold planted feet in place with two-bone leg IK, after the root correction of :mod:`.footlock`.
+"""Hold planted feet in place with two-bone leg IK, after the root correction of :mod:`.lock`.
 
 The root correction moves the whole body, so it can hold one planted foot exactly but not two
 whose distance changed (double support in a walk, where the re-posed legs make a longer or
@@ -7,24 +7,26 @@ shorter stance than T's). This pass fixes each leg on its own.
 Per leg (:func:`legs`: hip, knee, ankle and toe down the leg's chain):
 
 Targets. A contact segment is a run of frames where the ankle or the toe is in contact
-(the rule of :mod:`usdemo.motion.contacts`). Inside a segment the foot is moved
-horizontally by delta_f so that its pivot does not slide: the toe while it is in contact at both
-frames of a step (a flat foot, or heel off: the foot rolls over the toe), else the ankle (heel
-down, toe up):
+(the rule of :mod:`usdemo.motion.contacts`). Inside a segment each foot joint is moved
+horizontally by its own delta so that it does not slide (:func:`hold_targets`):
 
     delta_f = - sum over the segment's steps g < f of v_pivot,g     (horizontal, m; 0 at landing)
 
-After the segment delta decays linearly to 0 over ``release`` frames, so the foot does not pop
-when it lifts off. The ankle's target is P_f = A_f + delta_f; heights are O's own, and as the
-foot keeps its world rotation the toe moves by the same delta.
+the pivot of a step being, for the toe's delta, the toe while it is in contact at both frames
+of the step, else the ankle; for the ankle's delta the ankle first, else the toe. After the
+segment a delta decays linearly to 0 over ``release`` frames, so the foot does not pop when it
+lifts off. The ankle's target is P_f = A_f + delta_ankle,f; heights are O's own.
 
-Two-bone IK (world, vectorised over frames), lengths l1 = |K - H|, l2 = |A - K| kept:
+Two-bone IK (vectorised over frames), lengths l1 = |K - H|, l2 = |A - K| kept:
   1. the knee's interior angle becomes acos((l1^2 + l2^2 - d^2) / (2 l1 l2)), d = |P - H| clamped
      to the reachable range, by turning the shin about n = (H - K) x (A - K) (the leg's plane);
   2. the hip turns by the shortest arc taking the new A - H onto P - H;
-  3. the ankle keeps its world rotation (the foot's orientation is O's).
-Only rotations change, so bone lengths stay exact. A leg whose delta is 0 at every frame is
-left untouched.
+  3. the foot keeps its world rotation where the two deltas agree, and elsewhere (``roll``: the
+     foot flat, or rolling over the toe) turns about the ankle by the shortest arc that points
+     it at the toe's own target: both stay where they were put, to within the change of the
+     foot's horizontal length. Without ``roll`` the foot moves whole with the toe's delta.
+Only rotations change, so bone lengths stay exact. A leg whose deltas are 0 at every frame is
+left untouched. Positions, heights and "horizontal" are those of :mod:`.space`.
 """
 from __future__ import annotations
 
@@ -32,9 +34,9 @@ import numpy as np
 
 from .. import rotations as rot
 from ..clip import Clip
-from ..kinematics import forward_kinematics
-from . import directions, landmarks
-from .contacts import contacts_of_heights
+from ..motion import landmarks
+from ..motion.contacts import contacts_of_heights
+from .space import pose, space_of
 
 RELEASE = 4
 
@@ -50,18 +52,21 @@ def _shortest_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe: np.ndarray,
-                 up: np.ndarray, release: int) -> np.ndarray:
-    """(F, 3) horizontal corrections delta_f of one foot (module docstring).
+                 up: np.ndarray, release: int, toe_first: bool = True) -> np.ndarray:
+    """(F, 3) horizontal corrections delta_f of one foot joint (module docstring).
 
     ankle, toe: (F, 3) positions, metres; c_ankle, c_toe: (F,) bool contacts; up: (3,) unit up
-    axis. The pivot of a step is the toe when it is in contact at both frames, else the ankle
-    when it is.
+    axis. The pivot of a step is, of the two joints in contact at both of its frames, the toe
+    (``toe_first``: the toe's correction) or the ankle (the ankle's); else whichever one is.
     """
     f = len(ankle)
     frames = np.arange(f)
     pair_a = c_ankle[1:] & c_ankle[:-1]
     pair_t = c_toe[1:] & c_toe[:-1]
-    step = -np.where(pair_t[:, None], np.diff(toe, axis=0), np.where(pair_a[:, None], np.diff(ankle, axis=0), 0.0))
+    first_pair, second_pair = (pair_t, pair_a) if toe_first else (pair_a, pair_t)
+    first_v, second_v = (toe, ankle) if toe_first else (ankle, toe)
+    step = -np.where(first_pair[:, None], np.diff(first_v, axis=0),
+                     np.where(second_pair[:, None], np.diff(second_v, axis=0), 0.0))
     step -= (step @ up)[:, None] * up
     contact = c_ankle | c_toe
     cs = np.concatenate([np.zeros((1, 3)), np.cumsum(step, axis=0)], axis=0)
@@ -73,6 +78,13 @@ def hold_targets(ankle: np.ndarray, toe: np.ndarray, c_ankle: np.ndarray, c_toe:
     fade = np.clip(1.0 - (frames - last) / float(release + 1), 0.0, 1.0)
     delta[after] = delta[last[after]] * fade[after, None]
     return delta
+
+
+def _capped(delta: np.ndarray, max_shift: float | None) -> np.ndarray:
+    if max_shift is None:
+        return delta
+    norm = np.linalg.norm(delta, axis=-1, keepdims=True)
+    return delta * np.minimum(1.0, max_shift / np.maximum(norm, 1e-12))
 
 
 def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
@@ -92,7 +104,7 @@ def legs(clip: Clip) -> list[tuple[int, int, int, int]]:
 
 
 def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
-              release: int = RELEASE, max_shift: float | None = None) -> np.ndarray:
+              release: int = RELEASE, max_shift: float | None = None, roll: bool = True) -> np.ndarray:
     """(F, J, 4) rotations with each leg re-aimed so planted ankles stay put (module docstring).
 
     translations (F, J, 3) clip units and rotations (F, J, 4): O's pose after the root correction,
@@ -100,21 +112,19 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
     metres, the longest correction of an ankle (None: uncapped).
     """
     par = clip.skeleton.parents
-    up = directions.up_vector(clip)
-    ui = landmarks.up_index(clip)
-    mpu = clip.meters_per_unit
+    space = space_of(clip)
     rotations = np.array(rotations)
     # one pass of FK serves every leg: re-aiming a leg moves only its own chain
-    pos, wq = forward_kinematics(par, translations, rotations, clip.scales)
-    pos = pos * mpu
+    pos, wq = pose(clip, translations, rotations)
     for hip, knee, ankle, toe in legs(clip):
-        hf = pos[:, [ankle, toe], ui]
-        c = contacts_of_heights(hf)
-        delta = hold_targets(pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], up, release)
-        if max_shift is not None:
-            norm = np.linalg.norm(delta, axis=-1, keepdims=True)
-            delta = delta * np.minimum(1.0, max_shift / np.maximum(norm, 1e-12))
-        if not np.any(delta != 0.0):
+        c = contacts_of_heights(space.heights(pos[:, [ankle, toe]]))
+        args = (pos[:, ankle], pos[:, toe], c[:, 0], c[:, 1], space.up, release)
+        delta_toe = _capped(hold_targets(*args, toe_first=True), max_shift) if toe != ankle else None
+        # the ankle's own hold; without the roll the whole foot moves with its pivot (the toe first)
+        delta = _capped(hold_targets(*args, toe_first=False), max_shift) if roll or delta_toe is None else delta_toe
+        if delta_toe is None:
+            delta_toe = delta
+        if not (np.any(delta != 0.0) or np.any(delta_toe != 0.0)):
             continue
         hh, kk, aa = pos[:, hip], pos[:, knee], pos[:, ankle]
         target = aa + delta
@@ -134,7 +144,17 @@ def hold_feet(clip: Clip, translations: np.ndarray, rotations: np.ndarray,
         w_parent = wq[:, int(par[hip])] if par[hip] >= 0 else np.tile([0.0, 0.0, 0.0, 1.0], (len(wq), 1))
         w_hip = rot.compose_unit(r_hip, wq[:, hip])
         w_knee = rot.compose_unit(r_hip, rot.compose_unit(r_knee, wq[:, knee]))
+        w_ankle = wq[:, ankle]
+        turn = np.any(delta_toe != delta, axis=-1)
+        if np.any(turn):
+            # the foot turns about the ankle so that the toe points at its own held place
+            a_final = hh + rot.rotate(r_hip, a_new - hh)
+            foot = pos[:, toe] - aa
+            r_foot = _shortest_arc(foot[turn], (pos[:, toe] + delta_toe - a_final)[turn])
+            w_ankle = np.array(w_ankle)
+            w_ankle[turn] = rot.compose_unit(r_foot, w_ankle[turn])
         rotations[:, hip] = rot.normalize(rot.compose_unit(rot.inverse(w_parent), w_hip))
         rotations[:, knee] = rot.normalize(rot.compose_unit(rot.inverse(w_hip), w_knee))
-        rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), wq[:, ankle]))
+        rotations[:, ankle] = rot.normalize(rot.compose_unit(rot.inverse(w_knee), w_ankle))
+        rotations[:, [hip, knee, ankle]] = rot.make_continuous(rotations[:, [hip, knee, ankle]], axis=0)
     return rotations
