@@ -267,3 +267,16 @@ def test_1_placement_over_layer_of_an_animated_skel_root_keeps_world_positions(d
     want = usd_world_positions(asset, skel, times)
     got = usd_world_positions(out, skel, times)
     np.testing.assert_allclose(got, want, rtol=0, atol=2e-6 * max(1.0, float(np.max(np.abs(want)))))
+
+
+def test_1_placement_feet_space_sees_the_stage_heights(data_file):
+    """The feet stage measures heights along the stage's up axis through the clip's placement
+    (CesiumMan's Z_UP turn): its heights are the world heights OpenUSD's stage shows."""
+    from usdemo.feet.space import pose, space_of
+    path = data_file("usdskel/usd-wg/CesiumMan.usdz")
+    clip = _read(path)
+    assert clip.placement is not None and clip.up_axis == "Y"
+    pos, _ = pose(clip, clip.translations, clip.rotations)
+    heights = space_of(clip).heights(pos)
+    world = usd_world_positions(path, clip.metadata["usd_skeleton"], clip.time_codes())[..., 1]
+    np.testing.assert_allclose(heights, world, atol=1e-5)

@@ -2,8 +2,9 @@
 
 Corrections are made where the clip's numbers live (joint-local rotations, the root's
 translation), so positions are forward kinematics of the clip as it is, not the stage's world.
-A USD asset may place its skeleton in the stage with a transform (``usd_skeleton_to_world`` in
-the clip's metadata: a glTF conversion stands a rig up by -90 degrees about X, or scales it);
+A USD asset may place its skeleton in the stage with a transform (the clip's ``placement``: a
+glTF conversion stands a rig up by -90 degrees about X, or scales it; an animated one the reader
+has already baked into the roots);
 heights and "horizontal" must be the stage's, as the metrics see them. For a placement that is a
 rotation and a uniform scale s (the usual case), the stage's up axis seen in skeleton space is
 ``u = M up / |M up|`` (row-vector convention, ``p_world = p M + t``) and world lengths are s
@@ -40,7 +41,7 @@ class Space:
 def space_of(clip: Clip) -> Space:
     """The feet's :class:`Space` of ``clip`` (module docstring)."""
     up = directions.up_vector(clip)
-    placement = clip.metadata.get("usd_skeleton_to_world")
+    placement = clip.placement
     if placement is None:
         return Space(up, float(clip.meters_per_unit))
     lifted = np.asarray(placement, dtype=np.float64)[:3, :3] @ up
