@@ -42,8 +42,7 @@ ESTIMATOR = "relation-aware"
 REPORT_KEY = "estimator_report"
 #: at this relation of B's action to T's (relation-aware's measure) and above, no layer is used
 MAX_RELATION = 0.5
-#: relation-aware's d_half when the component does not record one
-D_HALF = 0.7
+
 
 
 def layer_parts(component: EmotionComponent, model: CarryModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -109,6 +108,12 @@ class Decision:
         return out
 
 
+def _default_d_half() -> float:
+    """relation-aware's d_half default (for a component that does not record its own)."""
+    from ..plugins import get_host
+    return float(get_host().by_name("estimator", ESTIMATOR).default_params["d_half"])
+
+
 def decide(model: CarryModel, component: EmotionComponent, target: Clip) -> Decision:
     """Recognise B's and T's actions and choose the layer's pair, or say why not (module docstring)."""
     if component.estimator != ESTIMATOR:
@@ -124,7 +129,7 @@ def decide(model: CarryModel, component: EmotionComponent, target: Clip) -> Deci
     shared = [i for i, n in enumerate(component.joints) if n in pos]
     d = relation.distance({k: v[shared] for k, v in sig_b.items()},
                           {k: v[[pos[component.joints[i]] for i in shared]] for k, v in sig_t.items()})
-    rel = relation.relation_of(d, float(component.params.get("d_half", D_HALF)))
+    rel = relation.relation_of(d, float(component.params.get("d_half", _default_d_half())))
     if not src.ok:
         return Decision(src, tgt, None, f"carry: the neutral clip's action is {src.describe()}{fallback}")
     if not tgt.ok:
