@@ -70,6 +70,22 @@ def _check_callable(kind: str, name: str, attr: str, fn: Any, args: tuple[str, .
                           f"{exc}") from None
 
 
+def _checked_params(kind: str, name: str, params: Any) -> dict[str, Param]:
+    """``params`` as a dict of well-formed :class:`Param` declarations; PluginError naming the
+    record (``kind`` ``name``) otherwise."""
+    if not isinstance(params, Mapping):
+        raise PluginError(f"{kind} {name!r}: params must be a mapping of names to Param")
+    for key, p in params.items():
+        if not isinstance(p, Param):
+            raise PluginError(f"{kind} {name!r}: parameter {key!r} must be a usdemo.params.Param, "
+                              f"not {type(p).__name__}")
+        if kind == "estimator":  # a Param subclass may override check(estimator, key)
+            p.check(name, key)
+        else:
+            p.check(name, key, owner=kind)
+    return dict(params)
+
+
 def _protocol_args(method: Callable) -> tuple[str, ...]:
     """The positional parameter names of a protocol method, without ``self``."""
     return tuple(inspect.signature(method).parameters)[1:]
@@ -184,14 +200,7 @@ class EstimatorSpec:
                               "e.g. '1' or '2.1'")
         if isinstance(self.min_frames, bool) or not isinstance(self.min_frames, int) or self.min_frames < 1:
             raise PluginError(f"estimator {self.name!r}: min_frames must be a positive integer")
-        if not isinstance(self.params, Mapping):
-            raise PluginError(f"estimator {self.name!r}: params must be a mapping of names to Param")
-        for key, p in self.params.items():
-            if not isinstance(p, Param):
-                raise PluginError(f"estimator {self.name!r}: parameter {key!r} must be a usdemo.params.Param, "
-                                  f"not {type(p).__name__}")
-            p.check(self.name, key)
-        object.__setattr__(self, "params", dict(self.params))
+        object.__setattr__(self, "params", _checked_params("estimator", self.name, self.params))
         try:
             lo, hi = (float(x) for x in self.intensity_range)
         except (TypeError, ValueError):
@@ -250,14 +259,7 @@ class PostProcessSpec:
         _check_callable("post-process", self.name, "run", self.run, ("target", "output", "params"))
         if not isinstance(self.version, str) or not self.version.strip():
             raise PluginError(f"post-process {self.name!r}: version must be a non-empty string")
-        if not isinstance(self.params, Mapping):
-            raise PluginError(f"post-process {self.name!r}: params must be a mapping of names to Param")
-        for key, p in self.params.items():
-            if not isinstance(p, Param):
-                raise PluginError(f"post-process {self.name!r}: parameter {key!r} must be a usdemo.params.Param, "
-                                  f"not {type(p).__name__}")
-            p.check(self.name, key, owner="post-process")
-        object.__setattr__(self, "params", dict(self.params))
+        object.__setattr__(self, "params", _checked_params("post-process", self.name, self.params))
 
     def resolve(self, *layers: Mapping[str, Any] | None) -> dict[str, Any]:
         """Every parameter's typed value (:func:`usdemo.params.resolve`): defaults, then each layer."""
