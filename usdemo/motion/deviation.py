@@ -69,3 +69,15 @@ def power_map(k: np.ndarray, s: float) -> np.ndarray:
     """K^s for symmetric positive-definite maps (J, 3, 3): eigenvalues raised to s."""
     lam, u = np.linalg.eigh(k)
     return np.einsum("jik,jk,jlk->jil", u, np.maximum(lam, 1e-12) ** s, u)
+
+
+def low_amplitude_fallbacks(joints: tuple[str, ...], c_b: np.ndarray, min_amplitude: float, skip: np.ndarray,
+                            directions: str = "principal directions") -> list[dict[str, str]]:
+    """The component's fallbacks for joints (not ``skip``ped, (J,) bool) of which some of B's
+    principal directions (eigen-axes of ``c_b`` (J, 3, 3)) move less than ``min_amplitude`` rad
+    RMS, so their amplitude gain stays 1 there: ``{"joint", "quantity": "amp", "reason"}``."""
+    low = np.sqrt(np.maximum(np.linalg.eigvalsh(c_b), 0.0)) < min_amplitude
+    return [{"joint": n, "quantity": "amp",
+             "reason": f"{int(k)} of 3 {directions} move less than {min_amplitude:g} rad RMS "
+                       "in the neutral clip: gain 1 there"}
+            for n, k, kept in zip(joints, low.sum(axis=1), skip) if k and not kept]

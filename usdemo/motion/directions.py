@@ -98,7 +98,7 @@ def world_oriented(clip: Clip, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarra
     q = clip.rotations
     mask = np.zeros(len(parents), dtype=bool)
     up = np.tile(up_vector(clip), (len(parents), 1))
-    world_q = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(parents), 1))  # frame-0 world rotations
+    world_q = np.tile(rot.IDENTITY, (len(parents), 1))  # frame-0 world rotations
     static: dict[int, bool] = {}
     for j, p in enumerate(parents):
         if p < 0:

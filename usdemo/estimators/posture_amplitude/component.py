@@ -35,11 +35,7 @@ def estimate_component(name: str, version: str, neutral: Clip, emotional: Clip, 
     offset[keep] = rot.IDENTITY
     amp[keep] = np.eye(3)
     gains[keep] = 1.0
-    low = np.sqrt(np.maximum(np.linalg.eigvalsh(c_b), 0.0)) < p["min_amplitude"]
-    fallbacks = [{"joint": n, "quantity": "amp",
-                  "reason": f"{int(k)} of 3 principal directions move less than {p['min_amplitude']:g} rad RMS "
-                            "in the neutral clip: gain 1 there"}
-                 for n, k, kept in zip(neutral.joints, low.sum(axis=1), keep) if k and not kept]
+    fallbacks = deviation.low_amplitude_fallbacks(neutral.joints, c_b, p["min_amplitude"], keep)
     ratio, how = timing.speed_ratio(neutral, emotional, p["max_ratio"])
     return EmotionComponent(
         estimator=name, estimator_version=version, joints=neutral.joints,

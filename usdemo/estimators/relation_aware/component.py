@@ -29,8 +29,6 @@ from ...component.model import EmotionComponent
 from ...motion import cycle_timing as timing, deviation, posture_frames as frames
 from . import phase, profile, relation, tangent
 
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
 
 def trunk(clip: Clip) -> np.ndarray:
     """(J,) 1.0 for the pelvis and the joints from it up to the head landmark."""
@@ -80,15 +78,12 @@ def estimate_component(neutral: Clip, emotional: Clip, p: Mapping[str, Any], nam
     u_e, g_e = phase.phase_of(xe, kind, plane, pf_e, p["phase"])
     s_b = profile.fit(xb, u_b, kind, h, g_b)
     s_e = profile.aligned_fit(xe, u_e, kind, h, g_e, s_b)
-    offset[keep] = IDENTITY
+    offset[keep] = rot.IDENTITY
     amp[keep] = np.eye(3)
     gains[keep] = 1.0
     d_twist[keep] = 0.0
-    low = np.sqrt(np.maximum(np.linalg.eigvalsh(c_b), 0.0)) < p["min_amplitude"]
-    fallbacks = [{"joint": n, "quantity": "amp",
-                  "reason": f"{int(k)} of 3 principal swing directions move less than {p['min_amplitude']:g} "
-                            "rad RMS in the neutral clip: gain 1 there"}
-                 for n, k, kept in zip(neutral.joints, low.sum(axis=1), keep) if k and not kept]
+    fallbacks = deviation.low_amplitude_fallbacks(neutral.joints, c_b, p["min_amplitude"], keep,
+                                                  "principal swing directions")
     if cyclic:
         ratio, how = float(np.clip(period_e / period_b, 1.0 / p["max_ratio"], p["max_ratio"])), "period"
     else:

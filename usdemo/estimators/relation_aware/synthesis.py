@@ -27,7 +27,6 @@ from ...component.model import EmotionComponent
 from ...motion import deviation, posture_frames as frames
 from . import phase, profile, relation, tangent
 
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 PARTS = ("posture", "lean", "amplitude", "timing", "shape")
 TOL = 1e-12
 
@@ -85,7 +84,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
     idx = np.array([j for j, n in enumerate(src.joints) if n in pos and not pf.above[j]], dtype=np.int64)
     cidx = np.array([pos[src.joints[j]] for j in idx], dtype=np.int64)
     t_off = np.where(component.value("trunk")[cidx] > 0.5, s * w["lean"], s * w["posture"])
-    offset = rot.slerp(np.broadcast_to(IDENTITY, (len(cidx), 4)), component.value("offset")[cidx], t_off)
+    offset = rot.slerp(np.broadcast_to(rot.IDENTITY, (len(cidx), 4)), component.value("offset")[cidx], t_off)
     twist_off = t_off * component.value("twist_offset")[cidx]
     k = deviation.power_map(component.value("amp")[cidx], s * w["amplitude"])
     shape = s * w["shape"]

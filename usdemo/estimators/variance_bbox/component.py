@@ -196,7 +196,7 @@ def remove_heading(q: np.ndarray, up: np.ndarray) -> np.ndarray:
     proj = np.sum(q[..., :3] * up, axis=-1, keepdims=True) * up
     twist = np.concatenate([proj, q[..., 3:]], axis=-1)
     n = np.linalg.norm(twist, axis=-1, keepdims=True)
-    twist = np.where(n > 1e-12, twist / np.maximum(n, 1e-300), np.array([0.0, 0.0, 0.0, 1.0]))
+    twist = np.where(n > 1e-12, twist / np.maximum(n, 1e-300), rot.IDENTITY)
     return rot.normalize(rot.compose_unit(q, rot.inverse(twist)))
 
 
