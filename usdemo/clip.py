@@ -38,11 +38,16 @@ def _frozen_array(a: Any, dtype: Any, shape: tuple[int | None, ...], name: str) 
         raise UsdemoError(f"{name} has shape {arr.shape}, expected {want}")
     # the sum is finite when every element is (one fast reduction, no boolean temporary); a
     # non-finite sum (or a finite overflow) is checked element by element
-    if arr.dtype.kind == "f" and not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
+    if arr.dtype.kind == "f" and not _finite_sum(arr) and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise UsdemoError(f"{name} holds a non-finite value at index {tuple(int(i) for i in bad)}")
     arr.setflags(write=False)
     return arr
+
+
+def _finite_sum(arr: np.ndarray) -> bool:
+    with np.errstate(over="ignore", invalid="ignore"):  # a sum of huge finite values overflows: fine
+        return bool(np.isfinite(arr.sum()))
 
 
 def constant_joints(x: np.ndarray, block: int = 1024) -> np.ndarray:

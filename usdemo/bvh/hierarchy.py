@@ -116,52 +116,71 @@ def _joint_name(ts: TokenStream, keyword: Token) -> str:
     return " ".join(p.text for p in parts)
 
 
-def _parse_joint(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int,
-                 named: dict[str, int]) -> None:
+@dataclass
+class _Open:
+    """A joint whose ``{`` is open while its body is parsed (the explicit stack's entry)."""
+
+    keyword: Token
+    joint: BvhJoint
+    index: int
+    have_offset: bool = False
+    have_channels: bool = False
+
+
+def _open_joint(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int,
+                named: dict[str, int]) -> _Open:
     name = _joint_name(ts, keyword)
     if name in named:
         raise ts.error(f"duplicate joint name {name!r} (first declared on line {named[name]}); "
                        "expected unique joint names", keyword)
     named[name] = keyword.line
     ts.expect("{", f"'{{' to open {keyword.text} {name}")
-    index = len(h.joints)
     joint = BvhJoint(name=name, parent=parent, offset=np.zeros(3), line=keyword.line)
     h.joints.append(joint)
-    have_offset = have_channels = False
-    while True:
+    return _Open(keyword, joint, len(h.joints) - 1)
+
+
+def _parse_joint(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int,
+                 named: dict[str, int]) -> None:
+    """A ROOT (or JOINT) and everything below it. Iterative, with an explicit stack: a chain of
+    any depth parses (Python's recursion limit would stop a recursive parser near 1,000)."""
+    stack = [_open_joint(ts, h, keyword, parent, named)]
+    while stack:
+        top = stack[-1]
+        name = top.joint.name
         tok = ts.peek()
         if tok is None or tok.text.upper() == "MOTION":
-            raise ts.error(f"unbalanced braces: {keyword.text} {name} (line {keyword.line}) is never "
+            raise ts.error(f"unbalanced braces: {top.keyword.text} {name} (line {top.keyword.line}) is never "
                            f"closed; expected '}}', found {'the end of the file' if tok is None else 'MOTION'}",
                            tok, line=ts.line + 1 if tok is None else None)
         word = tok.text.upper()
         if word == "OFFSET":
             ts.next("OFFSET")
-            if have_offset:
+            if top.have_offset:
                 raise ts.error(f"second OFFSET in {name}; expected one", tok)
-            joint.offset = np.array([ts.number(f"OFFSET {axis} of {name}") for axis in "XYZ"])
-            have_offset = True
+            top.joint.offset = np.array([ts.number(f"OFFSET {axis} of {name}") for axis in "XYZ"])
+            top.have_offset = True
         elif word == "CHANNELS":
             ts.next("CHANNELS")
-            if have_channels:
+            if top.have_channels:
                 raise ts.error(f"second CHANNELS in {name}; expected one", tok)
-            joint.channels = _parse_channels(ts, name)
-            have_channels = True
+            top.joint.channels = _parse_channels(ts, name)
+            top.have_channels = True
         elif word == "JOINT":
             ts.next("JOINT")
-            _parse_joint(ts, h, tok, parent=index, named=named)
+            stack.append(_open_joint(ts, h, tok, top.index, named))
         elif word == "END":
             ts.next("End Site")
             ts.expect("Site", "'Site' after 'End'")
-            _parse_end_site(ts, h, tok, parent=index)
+            _parse_end_site(ts, h, tok, parent=top.index)
         elif tok.text == "}":
             ts.next("}")
-            break
+            if not top.have_offset:
+                raise ts.error(f"{top.keyword.text} {name} has no OFFSET; expected 'OFFSET x y z'", top.keyword)
+            stack.pop()
         else:
             raise ts.error(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}' in {name}, "
                            f"found {tok.text!r}", tok)
-    if not have_offset:
-        raise ts.error(f"{keyword.text} {name} has no OFFSET; expected 'OFFSET x y z'", keyword)
 
 
 def _parse_channels(ts: TokenStream, name: str) -> tuple[str, ...]:
@@ -197,12 +216,17 @@ def _parse_end_site(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int) 
 
 def _name_end_sites(h: Hierarchy, taken: set[str]) -> None:
     used = set(taken)
+    next_k: dict[str, int] = {}  # per base name, the suffix to try next: linear in End Sites
     for j in h.joints:
         if not j.end_site:
             continue
         base = h.joints[j.parent].name + "_End"
-        name, k = base, 2
+        name, k = base, next_k.get(base, 1)
+        if k > 1:
+            name = f"{base}_{k}"
         while name in used:
-            name, k = f"{base}_{k}", k + 1
+            k += 1
+            name = f"{base}_{k}"
+        next_k[base] = k + 1
         used.add(name)
         j.name = name

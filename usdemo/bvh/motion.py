@@ -25,7 +25,7 @@ from typing import IO
 import numpy as np
 
 from ..errors import InputError
-from .tokens import NUMBER, Token, TokenStream
+from .tokens import MAX_COUNT, NUMBER, Token, TokenStream, shorten, parse_count
 
 _NONFINITE = re.compile(r"[-+]?(?:nan|inf|infinity)", re.IGNORECASE)
 _GLUED = re.compile(r"[-+]?[0-9.]+(?:[eE][-+]?\d+)?(?:[-+][0-9.]+(?:[eE][-+]?\d+)?)+")
@@ -97,11 +97,16 @@ def parse_motion_header(ts: TokenStream) -> MotionHeader:
         raise ts.error(f"expected nothing after MOTION on its line, found {extra.text!r}", extra)
     value, tok = _header_line(ts, "Frames:", r"Frames")
     if not re.fullmatch(r"\+?\d+", value):
-        raise ts.error(f"expected a whole number of frames after 'Frames:', found {value!r}", tok)
-    frames, frames_line = int(value), tok.line
+        raise ts.error(f"expected a whole number of frames after 'Frames:', found {shorten(value)!r}", tok)
+    frames = parse_count(value, MAX_COUNT)
+    if frames is None:
+        raise ts.error(f"'Frames: {shorten(value)}' is too large; expected at most {MAX_COUNT}", tok)
+    frames_line = tok.line
     value, tok = _header_line(ts, "Frame Time:", r"Frame\s*Time")
-    if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0):
-        raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found {value!r}", tok)
+    if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0) \
+            or len(value.lower().partition("e")[2].lstrip("+-")) > 4:
+        raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found "
+                       f"{shorten(value)!r}", tok)
     return MotionHeader(frames, frames_line, float(value), ts.line + 1, frame_rate_from_text(value))
 
 

@@ -19,6 +19,9 @@ _TOKEN = re.compile(r"[{}]|[^\s{}]+")
 #: A decimal number as BVH writers print them: ``-1``, ``.0083333``, ``2e-007``, ``1.``.
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _INTEGER = re.compile(r"[-+]?\d+")
+#: largest count a BVH header may give (channels per joint, frames): far past any real file,
+#: small enough that nothing sized from it can overflow
+MAX_COUNT = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -92,15 +95,33 @@ class TokenStream:
         """The next token as a finite float; ``what`` names it in the error message."""
         tok = self.next(what)
         if not NUMBER.fullmatch(tok.text):
-            raise self.error(f"expected {what} (a number), found {tok.text!r}", tok)
+            raise self.error(f"expected {what} (a number), found {shorten(tok.text)!r}", tok)
         value = float(tok.text)
         if not math.isfinite(value):
             raise self.error(f"{what} {tok.text!r} overflows a 64-bit float", tok)
         return value
 
-    def integer(self, what: str) -> int:
-        """The next token as a non-negative integer."""
+    def integer(self, what: str, largest: int = MAX_COUNT) -> int:
+        """The next token as an integer from 0 to ``largest``."""
         tok = self.next(what)
-        if not _INTEGER.fullmatch(tok.text) or int(tok.text) < 0:
-            raise self.error(f"expected {what} (a whole number >= 0), found {tok.text!r}", tok)
-        return int(tok.text)
+        if not _INTEGER.fullmatch(tok.text) or tok.text.startswith("-"):
+            raise self.error(f"expected {what} (a whole number >= 0), found {shorten(tok.text)!r}", tok)
+        value = parse_count(tok.text, largest)
+        if value is None:
+            raise self.error(f"{what} {shorten(tok.text)} is too large; expected at most {largest}", tok)
+        return value
+
+
+def shorten(text: str, limit: int = 40) -> str:
+    """``text`` cut to ``limit`` characters for a one-line message."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def parse_count(text: str, largest: int) -> int | None:
+    """``int(text)`` for a run of digits (optional sign) when it is at most ``largest``; None when
+    it is larger (checked on the digits first: Python refuses to convert over 4,300 of them)."""
+    digits = text.lstrip("+-").lstrip("0") or "0"
+    if len(digits) > len(str(largest)):
+        return None
+    value = int(digits)
+    return value if value <= largest else None

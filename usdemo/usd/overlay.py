@@ -58,6 +58,7 @@ from .formats import LAYER_EXTENSIONS as EXTENSIONS
 from .formats import READ_EXTENSIONS as ASSET_EXTENSIONS
 from .bindings import SkelBinding, choose_skeleton, describe, find_skeletons, rest_pose
 from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
+from .ranges import narrowed
 from .reader import authored_times, joint_names, sample_animation, stage_units, warner
 from .stage_util import export_layer, to_usd_dict
 from .timing import check_rates
@@ -190,9 +191,9 @@ def _author(layer: Sdf.Layer, prim: Sdf.PrimSpec, times: np.ndarray, t: np.ndarr
     if joints is not None:
         ja = Sdf.AttributeSpec(prim, "joints", vt.TokenArray, Sdf.VariabilityUniform)
         ja.default = Vt.TokenArray(joints)
-    specs = [("translations", vt.Float3Array, np.asarray(t, np.float32), Vt.Vec3fArray),
-             ("rotations", vt.QuatfArray, np.asarray(q, np.float32), Vt.QuatfArray),
-             ("scales", vt.Half3Array, np.asarray(s, np.float16), Vt.Vec3hArray)]
+    specs = [("translations", vt.Float3Array, narrowed(t, np.float32, "the translation", joints), Vt.Vec3fArray),
+             ("rotations", vt.QuatfArray, narrowed(q, np.float32, "the rotation", joints), Vt.QuatfArray),
+             ("scales", vt.Half3Array, narrowed(s, np.float16, "the scale", joints), Vt.Vec3hArray)]
     for name, type_name, data, make in specs:
         attr = Sdf.AttributeSpec(prim, name, type_name)
         data = np.ascontiguousarray(data)

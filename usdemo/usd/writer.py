@@ -43,6 +43,7 @@ from .formats import TEXT_EXTENSIONS
 from ..clip import Clip
 from ..errors import OutputError
 from . import names as nm
+from .ranges import narrowed
 from .stage_util import export_layer, matrix_array, to_usd_dict, trs_matrices
 
 SKELETON_NAME = "Skeleton"
@@ -97,9 +98,14 @@ def build_layer(clip: Clip, layer: Sdf.Layer, options: Mapping[str, Any]) -> Non
     paths = nm.joint_paths_for(sk.joints, sk.parents, sk.joint_paths)
     tokens = Vt.TokenArray(paths)
     bind, rest = rest_matrices(clip)
-    translations = np.ascontiguousarray(clip.translations, dtype=np.float32)
-    rotations = np.ascontiguousarray(clip.rotations, dtype=np.float32)
-    scales = np.ascontiguousarray(clip.scales_or_ones(), dtype=np.float16)
+    src = clip.source.path or None
+    translations = narrowed(clip.translations, np.float32, "the translation", sk.joints, src)
+    rotations = narrowed(clip.rotations, np.float32, "the rotation", sk.joints, src)
+    scales = narrowed(clip.scales_or_ones(), np.float16, "the scale", sk.joints, src)
+    for name, m in (("bindTransforms", bind), ("restTransforms", rest)):
+        if not np.all(np.isfinite(m)):
+            raise OutputError(f"{src + ': ' if src else ''}the skeleton's {name} are not finite (offsets "
+                              "too large to compose); nothing written")
     root = root_name_for(clip, options)
     provenance = options.get("provenance")
     n = clip.n_frames
