@@ -165,13 +165,13 @@ def test_defect_job_file_nul_and_long_names_in_paths(tmp_path):
 
 def test_defect_case_file_limits(tmp_path):
     p = tmp_path / "cases.toml"
-    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nB = 'b'\nE = 'e'\nT = 't'\nG = 'g'\nintensity = 1%s\n" % ("0" * 400))
+    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nrelation = 'same'\nB = 'b'\nE = 'e'\nT = 't'\nG = 'g'\nintensity = 1%s\n" % ("0" * 400))
     with pytest.raises(InputError, match="intensity must be a finite number"):
         load_cases(p, check_files=False)
-    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nB = \"b\\u0000\"\nE = 'e'\nT = 't'\nG = 'g'\n")
+    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nrelation = 'same'\nB = \"b\\u0000\"\nE = 'e'\nT = 't'\nG = 'g'\n")
     with pytest.raises(InputError, match="B path .*NUL byte"):
         load_cases(p)
-    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nB = '%s'\nE = 'e'\nT = 't'\nG = 'g'\n" % ("b" * 300))
+    p.write_text("data_root = '.'\n[[case]]\nname = 'a'\nrelation = 'same'\nB = '%s'\nE = 'e'\nT = 't'\nG = 'g'\n" % ("b" * 300))
     with pytest.raises(InputError, match="300 bytes long"):
         load_cases(p)
     p.write_text("[[case]]\nname = " + "[" * 50_000 + "]" * 50_000 + "\n")

@@ -19,10 +19,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Sdf, Usd, UsdSkel
+from pxr import Sdf, Tf, Usd, UsdSkel, Vt
 
 from .. import rotations as rot
 from ..errors import InputError
+from .stage_util import tf_error_text
 
 JOINT_ATTRS = ("translations", "rotations", "scales")
 
@@ -58,8 +59,27 @@ class SkelBinding:
         return np.asarray(self.query.GetTopology().GetParentIndices(), dtype=np.int64)
 
 
+def authored_type(attr: Usd.Attribute) -> str:
+    """The type name the strongest layer authors ``attr`` with (the schema's when unauthored)."""
+    stack = attr.GetPropertyStack()
+    if stack and isinstance(stack[0], Sdf.AttributeSpec):
+        return str(stack[0].typeName)
+    return str(attr.GetTypeName())
+
+
+def token_array_problem(attr: Usd.Attribute, what: str) -> str | None:
+    """Why ``attr`` (a ``joints`` attribute) is not a token array, or None."""
+    value = attr.Get()
+    if value is None or isinstance(value, Vt.TokenArray):
+        return None
+    return f"its {what} <{attr.GetPath()}> is {authored_type(attr)}, expected uniform token[]"
+
+
 def _animation_problem(anim: UsdSkel.Animation) -> str | None:
     path = anim.GetPrim().GetPath()
+    bad = token_array_problem(anim.GetJointsAttr(), "SkelAnimation joints")
+    if bad:
+        return bad
     joints = anim.GetJointsAttr().Get()
     weights = anim.GetBlendShapeWeightsAttr()
     if not joints:
@@ -100,6 +120,10 @@ def find_skeletons(stage: Usd.Stage) -> list[SkelBinding]:
         if root is not None and root.GetPrim().GetPath() not in populated:
             cache.Populate(root, predicate)
             populated.add(root.GetPrim().GetPath())
+        bad = token_array_problem(skel.GetJointsAttr(), "joints attribute")
+        if bad:
+            out.append(SkelBinding(skel, root, None, None, bad))
+            continue
         joints = skel.GetJointsAttr().Get()
         if joints:
             ok, why = UsdSkel.Topology(joints).Validate()
@@ -107,7 +131,11 @@ def find_skeletons(stage: Usd.Stage) -> list[SkelBinding]:
                 out.append(SkelBinding(skel, root, None, None,
                                        f"its joints attribute is not a valid hierarchy: {why}"))
                 continue
-        query = cache.GetSkelQuery(skel)
+        try:
+            query = cache.GetSkelQuery(skel)
+        except Tf.ErrorException as exc:  # e.g. a binding property of the wrong kind on an ancestor
+            out.append(SkelBinding(skel, root, None, None, f"UsdSkel cannot bind it: {tf_error_text(exc)[0]}"))
+            continue
         if not query:
             out.append(SkelBinding(skel, root, None, None, "UsdSkel cannot build a query for it"))
             continue
@@ -194,13 +222,27 @@ def choose_skeleton(bindings: Sequence[SkelBinding], wanted: str | None, *,
 
 # -- rest pose ----------------------------------------------------------------------------
 
-def decompose_matrices(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decompose_matrices(m: np.ndarray, what: str = "matrix") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """USD row-vector matrices (N, 4, 4) -> translations (N, 3), rotations (N, 4) xyzw,
-    scales (N, 3), float64, such that the matrix is ``T R S`` in column-vector terms."""
+    scales (N, 3), float64, such that the matrix is ``T R S`` in column-vector terms.
+
+    InputError (naming ``what`` and the element) for a matrix that is not finite or whose
+    3x3 block is singular (a zero scale: no rotation can be recovered from it)."""
     m = np.asarray(m, dtype=np.float64)
+    finite = np.isfinite(m).all(axis=(1, 2))
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise InputError(f"{what} element {i} holds a non-finite value; expected a finite matrix")
     t = m[:, 3, :3].copy()
     block = m[:, :3, :3]
     s = np.linalg.norm(block, axis=2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        det = np.abs(np.linalg.det(block))
+    tiny = ~(det > 1e-12 * np.maximum(np.prod(np.maximum(s, 1e-300), axis=1), 1e-300))
+    if tiny.any():
+        i = int(np.argmax(tiny))
+        raise InputError(f"{what} element {i} has a zero (or degenerate) scale; expected an invertible "
+                         "rotation-and-scale block")
     neg = np.linalg.det(block) < 0
     s[neg, 0] *= -1.0
     safe = np.where(np.abs(s) > 1e-12, s, 1.0)
@@ -224,6 +266,7 @@ def rest_pose(binding: SkelBinding, warn: Callable[[str], None] | None = None
     bind = _as_matrices(skel.GetBindTransformsAttr().Get(), n)
     rest = _as_matrices(skel.GetRestTransformsAttr().Get(), n)
     if rest is None and bind is not None:
+        decompose_matrices(bind, f"bindTransforms of <{binding.path}>")  # refuses a singular one
         inv = np.linalg.inv(bind)
         rest = bind.copy()
         has_parent = parents >= 0
@@ -236,5 +279,5 @@ def rest_pose(binding: SkelBinding, warn: Callable[[str], None] | None = None
             warn(f"Skeleton <{binding.path}> has neither restTransforms nor bindTransforms; the rest "
                  "pose is the identity")
         rest = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    t, q, s = decompose_matrices(rest)
+    t, q, s = decompose_matrices(rest, f"restTransforms of <{binding.path}>")
     return t, q, s, bind

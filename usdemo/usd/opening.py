@@ -23,7 +23,7 @@ from pxr import Sdf, Tf, Usd
 
 from ..errors import InputError
 from ..paths import check_input_file
-from .stage_util import tf_error_text
+from .stage_util import tf_error_text, usd_message
 
 _CAPTURE_LOCK = threading.RLock()
 _DIAG = re.compile(r"^(?:Warning|Coding Error|Runtime Error|Error): in \S+ at line \d+ of \S+ -- (.*)$")
@@ -60,14 +60,19 @@ def captured_stderr() -> Iterator[list[str]]:
 
 def usd_diagnostics(lines: list[str]) -> list[str]:
     """The messages of USD diagnostic lines, without the C++ function and file."""
-    out = []
+    out: list[str] = []
+    continued = False  # inside a diagnostic whose text runs over several lines
     for line in lines:
         m = _DIAG.match(line.strip())
         if m:
             out.append(m.group(1).strip())
+            continued = True
         elif line.strip():
-            out.append(line.strip())
-    return out
+            if continued and out:
+                out[-1] += " " + line.strip()
+            else:
+                out.append(line.strip())
+    return [usd_message(msg) for msg in out]
 
 
 #: (mtime_ns, ctime_ns, size, inode) of each file as usdemo last opened it, by real path
@@ -152,6 +157,6 @@ def open_stage_for_reading(path: str | os.PathLike,
         more = f" (and {len(errors) - 1} more composition error(s))" if len(errors) > 1 else ""
         site = getattr(getattr(first, "rootSite", None), "path", None)
         where = f" at prim <{site}>" if site is not None and str(site) not in ("", "/") else ""
-        raise InputError(f"composition error{where}: {first}{more}", path=p)
+        raise InputError(f"composition error{where}: {usd_message(str(first))}{more}", path=p)
     warn_diagnostics(p, noise, warn)
     return stage

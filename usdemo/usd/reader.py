@@ -35,16 +35,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Usd, UsdGeom, UsdSkel, Vt
+from pxr import Tf, Usd, UsdGeom, UsdSkel, Vt
 
 from .. import rotations as rot
 from ..atomic import sha256_file
 from ..clip import Clip, ClipSource, Skeleton
 from ..errors import InputError, UsdemoError, UsdemoWarning
 from . import names
-from .bindings import SkelBinding, choose_skeleton, find_skeletons, rest_pose, stage_path_of
+from .bindings import (SkelBinding, choose_skeleton, find_skeletons, rest_pose, stage_path_of,
+                       token_array_problem)
 from .opening import captured_stderr, open_stage_for_reading, warn_diagnostics
 from .samples import sample_array
+from .stage_util import tf_error_text
 from .timing import FrameGrid, decide_grid
 
 FORMAT = "usdskel"
@@ -59,8 +61,19 @@ def warner(options: Mapping[str, Any]) -> Callable[[str], None]:
 
 
 def stage_units(stage: Usd.Stage) -> tuple[float, str]:
-    """(metersPerUnit, upAxis) of the stage, USD's fallbacks where unauthored."""
-    return float(UsdGeom.GetStageMetersPerUnit(stage)), str(UsdGeom.GetStageUpAxis(stage))
+    """(metersPerUnit, upAxis) of the stage, USD's fallbacks where unauthored; InputError
+    when either is authored with the wrong type (``upAxis = </Y>``)."""
+    info = stage.GetRootLayer().pseudoRoot
+    for key, types, expected in (("metersPerUnit", (float, int), "a number"),
+                                 ("upAxis", (str,), 'a token ("Y" or "Z")')):
+        if info.HasInfo(key):
+            value = info.GetInfo(key)
+            if isinstance(value, bool) or not isinstance(value, types):
+                raise InputError(f"the stage's {key} is {value!r}; expected {expected}")
+    try:
+        return float(UsdGeom.GetStageMetersPerUnit(stage)), str(UsdGeom.GetStageUpAxis(stage))
+    except Tf.ErrorException as exc:
+        raise InputError(f"the stage's metersPerUnit or upAxis cannot be read: {tf_error_text(exc)[0]}") from None
 
 
 def joint_names(binding: SkelBinding, paths: tuple[str, ...]) -> tuple[str, ...]:
@@ -77,6 +90,9 @@ def joint_names(binding: SkelBinding, paths: tuple[str, ...]) -> tuple[str, ...]
 def animation_index_map(anim: UsdSkel.Animation, skel_joints: Vt.TokenArray) -> np.ndarray:
     """(J,) index into the animation's joint arrays for each Skeleton joint, -1 where the
     animation does not cover it (UsdSkel.AnimMapper's mapping, computed once)."""
+    bad = token_array_problem(anim.GetJointsAttr(), "SkelAnimation joints")
+    if bad:
+        raise InputError(bad.replace("its ", "the ", 1))
     anim_joints = anim.GetJointsAttr().Get()
     mapper = UsdSkel.AnimMapper(anim_joints, skel_joints)
     n_anim = len(anim_joints)

@@ -37,6 +37,11 @@ def _width(attr: Usd.Attribute) -> int:
 
 
 def _check(arr, attr: Usd.Attribute, time: float | None, n: int, k: int) -> np.ndarray:
+    if arr is not None and not hasattr(arr, "__len__"):  # Tf's UnregisteredValue: an unknown type
+        stack = attr.GetPropertyStack()
+        declared = str(stack[0].typeName) if stack else str(attr.GetTypeName())
+        raise InputError(f"attribute <{attr.GetPath()}> is authored as {declared or 'an unknown type'}, "
+                         f"which USD cannot read as {attr.GetTypeName()}")
     a = np.asarray(arr)
     if a.ndim == 1 and k == 1:
         a = a[:, None]

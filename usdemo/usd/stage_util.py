@@ -116,11 +116,22 @@ def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
     C++ function names; line and column when the text parser reported them."""
     raw = str(exc)
     parts = [m.group(1).strip() for m in _TF_ERROR.finditer(raw)]
-    msg = parts[0] if parts else raw.strip()
+    msg = usd_message(parts[0] if parts else raw.strip())
     loc = _LOCATION.match(msg)
     if loc:
         return _NAMESPACE.sub("", loc.group("msg")), int(loc.group("line")), int(loc.group("col"))
     return _NAMESPACE.sub("", msg), None, None
+
+
+_ANON = re.compile(r"anon:0x[0-9a-fA-F]+:")
+_POINTER = re.compile(r"\s*<0x[0-9a-fA-F]+>")
+
+
+def usd_message(text: str) -> str:
+    """A USD diagnostic as one stable line: its lines joined by spaces, the addresses of
+    anonymous layers and objects (which change from run to run) removed."""
+    text = " ".join(part.strip() for part in text.splitlines() if part.strip())
+    return _POINTER.sub("", _ANON.sub("anon:", text))
 
 
 def export_layer(layer: Sdf.Layer, path: str | os.PathLike, what: str = "the layer") -> None:

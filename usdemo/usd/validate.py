@@ -33,6 +33,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdSkel, UsdValidation
 
 from .opening import open_stage
+from .stage_util import usd_message
 
 KEYWORDS = ("UsdCoreValidators", "UsdGeomValidators", "UsdSkelValidators")
 QUAT_TOLERANCE = 1e-3  # quatf holds ~7 digits; a written unit quaternion is within 1e-6
@@ -86,7 +87,7 @@ def usd_validators(stage: Usd.Stage) -> list[Issue]:
         validator = err.GetValidator()
         name = validator.GetMetadata().name if validator else "usd"
         sites = [_site_text(s) for s in err.GetSites()]
-        out.append(Issue(severity, f"{name}.{err.GetName()}", err.GetMessage(),
+        out.append(Issue(severity, f"{name}.{err.GetName()}", usd_message(err.GetMessage()),
                          ", ".join(s for s in sites if s)))
     return out
 
