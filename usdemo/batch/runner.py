@@ -32,6 +32,7 @@ from ..atomic import check_output_path
 from ..errors import OutputError
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
+from .lock import OutputLock
 from .manifest import Manifests, stale_temporaries_of
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
 from .progress import Progress
@@ -46,6 +47,7 @@ class BatchOptions:
     scheduler: str | None = None
     processes: bool = True           # Dask LocalCluster of processes (False: threads)
     force: bool = False
+    wait: bool = False               # wait for another batch holding the output directory's lock
     dry_run: bool = False
     report: str | None = None
     stream: TextIO | None = None     # progress and messages (default stderr)
@@ -277,6 +279,16 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
 
 def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     plan = build_plan(job)
+    if opts.dry_run:
+        return _run_plan(job, plan, opts, t0, early, ctrl_c)
+    stream = opts.stream or sys.stderr
+    with OutputLock(plan.output_dir, job.path).held(
+            wait=opts.wait, say=lambda m: print(f"usdemo batch: {m}", file=stream, flush=True)):
+        return _run_plan(job, plan, opts, t0, early, ctrl_c)
+
+
+def _run_plan(job: Job, plan: Plan, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
+    """Everything after the plan (the output directory's lock held unless a dry run)."""
     manifests = Manifests(plan.items)
     if opts.report:
         _check_report_path(Path(opts.report), plan, manifests)

@@ -38,6 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="Dask scheduler address (tcp://host:8786); default: a LocalCluster")
     p.add_argument("--force", action="store_true",
                    help="redo every item, even those up to date, and replace existing outputs")
+    p.add_argument("--wait", action="store_true",
+                   help="if another batch is writing to the same output directory, wait for it to "
+                        "finish (default: refuse, naming it)")
     p.add_argument("--dry-run", "-n", action="store_true", help="print what would be done and stop")
     p.add_argument("--report", metavar="FILE", help="write a JSON report of every item to FILE")
     p.add_argument("--no-progress-bar", action="store_true",
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         from ..errors import UsdemoError
         raise UsdemoError("--scheduler needs --executor dask")
     opts = BatchOptions(executor=args.executor, workers=args.workers, scheduler=args.scheduler,
-                        force=args.force, dry_run=args.dry_run, report=args.report,
+                        force=args.force, wait=args.wait, dry_run=args.dry_run, report=args.report,
                         tty=False if args.no_progress_bar else None)
     result = run_batch(args.job, opts)
     if not args.dry_run:
