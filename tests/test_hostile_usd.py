@@ -121,3 +121,16 @@ def test_defect_usd_typed_array_error_spills_onto_a_second_line(tmp_path):
     r = _usdemo("convert", p.name, "-o", "o.bvh", cwd=tmp_path)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 1 and len(lines) == 1 and "cannot open as USD" in lines[0], r.stderr
+
+
+def test_defect_usd_parse_error_quoting_non_utf8_bytes_raises_unicodedecodeerror(tmp_path):
+    # found by the fuzzer (tests/test_fuzz.py, component files): USD's message quotes the bad
+    # bytes and str() of its exception fails to decode them
+    p = tmp_path / "bad.usda"
+    p.write_bytes(b'#usda\x801.0\ndef X "a" {}\n')
+    with pytest.raises(InputError, match=r"cannot open as USD: Invalid layer header '#usda\ufffd1.0'") as info:
+        read_clip(p)
+    assert (info.value.line, info.value.column) == (1, 1)
+    from usdemo.api import load_component
+    with pytest.raises(InputError, match="Invalid layer header"):
+        load_component(p)

@@ -114,7 +114,10 @@ _LOCATION = re.compile(r"^(?P<path>.*?):(?P<line>\d+):(?P<col>\d+):\s*(?P<msg>.*
 def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
     """(message, line, column) of a ``Tf.ErrorException``: the first USD error, without the
     C++ function names; line and column when the text parser reported them."""
-    raw = str(exc)
+    try:
+        raw = str(exc)
+    except UnicodeDecodeError:  # USD quotes the offending bytes, which need not be UTF-8
+        raw = _commentary(exc)
     parts = [m.group(1).strip() for m in _TF_ERROR.finditer(raw)]
     msg = usd_message(parts[0] if parts else raw.strip())
     loc = _LOCATION.match(msg)
@@ -132,6 +135,19 @@ def usd_message(text: str) -> str:
     anonymous layers and objects (which change from run to run) removed."""
     text = " ".join(part.strip() for part in text.splitlines() if part.strip())
     return _POINTER.sub("", _ANON.sub("anon:", text))
+
+
+def _commentary(exc: BaseException) -> str:
+    """The first Tf error's text, its bytes that are not UTF-8 replaced (U+FFFD)."""
+    for err in getattr(exc, "args", ()):
+        try:
+            text = str(getattr(err, "commentary", err))
+        except UnicodeDecodeError as bad:
+            raw = bad.object if isinstance(bad.object, bytes) else b""
+            text = raw.decode("utf-8", "replace")
+        if text.strip():
+            return _NAMESPACE.sub("", usd_message(text))
+    return "USD reported an error it could not describe"
 
 
 def export_layer(layer: Sdf.Layer, path: str | os.PathLike, what: str = "the layer") -> None:
