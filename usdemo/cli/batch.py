@@ -43,6 +43,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "finish (default: refuse, naming it)")
     p.add_argument("--dry-run", "-n", action="store_true", help="print what would be done and stop")
     p.add_argument("--report", metavar="FILE", help="write a JSON report of every item to FILE")
+    p.add_argument("--mkdir", action="store_true",
+                   help="create --report's missing parent directories (without it they must exist)")
     p.add_argument("--no-progress-bar", action="store_true",
                    help="plain progress lines even on a terminal")
     p.set_defaults(func=run)
@@ -55,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsdemoError("--scheduler needs --executor dask")
     opts = BatchOptions(executor=args.executor, workers=args.workers, scheduler=args.scheduler,
                         force=args.force, wait=args.wait, dry_run=args.dry_run, report=args.report,
+                        mkdir=args.mkdir,
                         tty=False if args.no_progress_bar else None)
     result = run_batch(args.job, opts)
     if not args.dry_run:
