@@ -85,7 +85,13 @@ class OutputLock:
         host = socket.gethostname()
         told = False
         while True:
-            fd, got = self._open_locked()
+            try:
+                fd, got = self._open_locked()
+            except OSError as exc:  # below a file, read-only, no permission
+                above = next((p for p in (self.dir, *self.dir.parents) if p.exists()), None)
+                if above is not None and not above.is_dir():
+                    raise OutputError(f"output directory {self.dir}: {above} is a file, not a directory") from None
+                raise OutputError(f"cannot create the batch lock {self.path}: {exc.strerror or exc}") from None
             holder = self._read(fd)
             if got and holder and holder.get("host") != host and holder.get("pid") is not None:
                 got = False  # held from another machine: flock cannot tell us whether it lives

@@ -40,6 +40,7 @@ keyed by their position ("0", "1", ...), because USD dictionaries hold no lists 
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -49,6 +50,7 @@ import numpy as np
 
 from ..atomic import atomic_output
 from ..errors import InputError, OutputError, UsdemoError
+from ..textdata import load_json
 from ..usd.formats import LAYER_EXTENSIONS as USD_SUFFIXES
 from .model import FORMAT_VERSION, EmotionComponent
 
@@ -82,16 +84,23 @@ def check_storable(value: Any, where: str) -> None:
                       "(supported: strings, numbers, bools, lists of them, dictionaries)")
 
 
-def _records(d: Mapping[str, Any] | list | None, what: str, path: Path) -> list[dict[str, Any]]:
-    if not d:
+def _records(d: Any, what: str, path: Path) -> list[dict[str, Any]]:
+    if d is None or (isinstance(d, (Mapping, list)) and not d):
         return []
     if isinstance(d, list):
+        if not all(isinstance(r, Mapping) for r in d):
+            raise InputError(f"component {what} must be a list of dictionaries", path=path)
         return [dict(r) for r in d]
+    if not isinstance(d, Mapping):
+        raise InputError(f"component {what} must be a dictionary of records keyed 0, 1, ...; got "
+                         f"{type(d).__name__} {d!r}", path=path)
     try:
         keys = sorted(d, key=int)
     except ValueError:
         raise InputError(f"component {what} must be keyed 0, 1, ...; found keys {sorted(d)}", path=path) from None
-    return [d[k] for k in keys]
+    if not all(isinstance(d[k], Mapping) for k in keys):
+        raise InputError(f"component {what} must hold a dictionary per record", path=path)
+    return [dict(d[k]) for k in keys]
 
 
 def check_component_name(path: str | os.PathLike) -> Path:
@@ -194,26 +203,43 @@ def load_component(path: str | os.PathLike) -> EmotionComponent:
         key = str(custom.get("name", name[len(VALUE_NAMESPACE):]))
         if default is None:
             raise InputError(f"component value {key!r} has no data", path=p)
-        flat = np.array(default, dtype=np.float64)
+        try:
+            flat = np.array(default, dtype=np.float64)
+        except (TypeError, ValueError):  # a token[] where double[] belongs, an unregistered type
+            raise InputError(f"component value {key!r} is not an array of numbers (expected "
+                             "uniform double[])", path=p) from None
+        if flat.ndim != 1:
+            raise InputError(f"component value {key!r} is not a flat array of numbers (expected "
+                             "uniform double[])", path=p)
         try:
             shape = tuple(int(s) for s in custom["shape"]) if "shape" in custom else (flat.size,)
         except (TypeError, ValueError):
             raise InputError(f"component value {key!r} has customData shape {custom['shape']!r}; expected "
                              "a list of integers (int64[])", path=p) from None
-        if int(np.prod(shape)) != flat.size or not shape or shape[0] != n:
+        if any(s < 0 for s in shape):
+            raise InputError(f"component value {key!r} has a negative size in its shape {shape}", path=p)
+        if math.prod(shape) != flat.size or not shape or shape[0] != n:
             raise InputError(f"component value {key!r} holds {flat.size} numbers with shape {shape}; "
                              f"expected a first axis of {n} joints", path=p)
         values[key] = flat.reshape(shape)
     extra: dict[str, Any] = {}
     if "extra" in meta:
+        if not isinstance(meta["extra"], str):
+            raise InputError("component 'extra' must be a string of JSON", path=p)
         try:
-            extra = json.loads(meta["extra"])
-        except (TypeError, json.JSONDecodeError) as exc:
-            raise InputError(f"component 'extra' is not valid JSON: {exc}", path=p) from None
+            extra = load_json(meta["extra"], p, "component's 'extra' JSON")
+        except InputError as exc:  # its line and column are inside the string, not the file
+            raise InputError(f"component 'extra' is not valid JSON: {exc.message} (at line {exc.line}, "
+                             f"column {exc.column} of the string)", path=p) from None
+        if not isinstance(extra, dict):
+            raise InputError(f"component 'extra' must be a JSON object, got {type(extra).__name__}", path=p)
+    params = meta.get("params", {})
+    if not isinstance(params, Mapping):
+        raise InputError(f"component 'params' must be a dictionary, got {type(params).__name__}", path=p)
     try:
         return EmotionComponent(
             estimator=meta["estimator"], estimator_version=meta["estimatorVersion"], joints=joints,
-            values=values, frame_ratio=meta["frameRatio"], params=dict(meta.get("params", {})),
+            values=values, frame_ratio=meta["frameRatio"], params=dict(params),
             sources=_records(meta.get("sources"), "sources", p),
             fallbacks=_records(meta.get("fallbacks"), "fallbacks", p), extra=extra,
             format_version=version)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -21,7 +22,7 @@ import numpy as np
 from pxr import Sdf, Tf, Vt
 
 from .. import rotations as rot
-from ..errors import InputError, OutputError
+from ..errors import InputError, OutputError, UsdemoWarning, one_line
 
 
 def _is_int(v: Any) -> bool:
@@ -168,11 +169,16 @@ def read_layer(path: str | os.PathLike) -> Sdf.Layer:
     """The layer in the file ``path``, read afresh as an anonymous layer (not composed, not
     shared with Sdf's registry of open layers); InputError naming ``path``, with the text
     parser's line and column, when USD cannot read it."""
+    from .opening import captured_stderr, usd_diagnostics  # opening imports this module
+
     try:
-        layer = Sdf.Layer.OpenAsAnonymous(os.fspath(path))
+        with captured_stderr() as noise:  # the text parser's warnings (an integer out of range)
+            layer = Sdf.Layer.OpenAsAnonymous(os.fspath(path))
     except Tf.ErrorException as exc:
         msg, line, col = tf_error_text(exc)
         raise InputError(f"not a readable USD layer: {msg}", path=path, line=line, column=col) from None
+    for msg in usd_diagnostics(noise):
+        warnings.warn(f"{path}: USD: {one_line(msg)}", UsdemoWarning, stacklevel=2)
     if layer is None:
         raise InputError("not a readable USD layer", path=path)
     return layer
