@@ -100,7 +100,9 @@ def run_target(name: str, seconds: float, out: Path, measure: bool) -> dict:
         left = t_end - time.monotonic()
         cmd = [sys.executable, __file__, "--child", name, "--seconds", f"{left:.1f}", "--state", str(state_dir),
                "--out", str(out)] + (["--no-measure"] if not measure else [])
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        log = state_dir / "stderr.txt"  # a file, not a pipe: a chatty child must never block on it
+        with open(log, "wb") as err:
+            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
         beat, beat_at = None, time.monotonic()
         hung = False
         while proc.poll() is None:
@@ -115,7 +117,7 @@ def run_target(name: str, seconds: float, out: Path, measure: bool) -> dict:
                 proc.kill()
                 proc.wait()
                 hung = True
-        stderr = proc.stderr.read().decode("utf-8", "replace") if proc.stderr else ""
+        stderr = log.read_bytes()[-4000:].decode("utf-8", "replace")
         if proc.returncode == 0 and not hung:
             break
         # a hang in native code, or the child died: the input it was on is the reproducer
