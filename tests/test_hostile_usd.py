@@ -134,3 +134,21 @@ def test_defect_usd_parse_error_quoting_non_utf8_bytes_raises_unicodedecodeerror
     from usdemo.api import load_component
     with pytest.raises(InputError, match="Invalid layer header"):
         load_component(p)
+
+
+def test_defect_usd_joints_of_an_unregistered_type_raise_typeerror(tmp_path):
+    # found by benchmarks/fuzz.py (usd): the problem was reported, then describing it iterated
+    # the unreadable value
+    p = _file(tmp_path, 'uniform token[] joints = ["Hips", "Hips/Spine"]\n        uniform matrix4d[] rest',
+              'uniform unifoken[] joints = ["Hips", "Hips/Spine"]\n        uniform matrix4d[] rest')
+    with pytest.raises(InputError, match=r"0 joints; its joints attribute </Character/Skeleton.joints> is "
+                                         r"unifoken\[\], expected uniform token\[\]"):
+        read_clip(p)
+
+
+def test_defect_usd_skel_binding_authored_as_an_attribute_raises_tf_error(tmp_path):
+    # found by benchmarks/fuzz.py (usd): UsdSkel.Cache.Populate raised Tf.ErrorException
+    p = _file(tmp_path, 'def SkelRoot "Character"\n{\n', 'def SkelRoot "Character" (prepend apiSchemas = '
+              '["SkelBindingAPI"])\n{\n    float skel:skeleton = 1\n')
+    with pytest.raises(InputError, match=r"UsdSkel cannot bind it: .*Character.skel:skeleton> is not a relationship"):
+        read_clip(p)

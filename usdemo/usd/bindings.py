@@ -52,7 +52,10 @@ class SkelBinding:
         return self.problem is None
 
     def joint_paths(self) -> tuple[str, ...]:
-        return tuple(str(j) for j in (self.skeleton.GetJointsAttr().Get() or ()))
+        joints = self.skeleton.GetJointsAttr().Get()
+        if not isinstance(joints, Vt.TokenArray):  # unauthored, or of another type (reported)
+            return ()
+        return tuple(str(j) for j in joints)
 
     def parents(self) -> np.ndarray:
         """(J,) parent indices, -1 for roots (from the validated topology)."""
@@ -111,6 +114,7 @@ def find_skeletons(stage: Usd.Stage) -> list[SkelBinding]:
     predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
     cache = UsdSkel.Cache()
     populated: set[Sdf.Path] = set()
+    unbindable: dict[Sdf.Path, str] = {}  # SkelRoots UsdSkel could not populate, and why
     out: list[SkelBinding] = []
     for prim in stage.Traverse(predicate):
         if not prim.IsA(UsdSkel.Skeleton):
@@ -118,8 +122,15 @@ def find_skeletons(stage: Usd.Stage) -> list[SkelBinding]:
         skel = UsdSkel.Skeleton(prim)
         root = _skel_root(prim)
         if root is not None and root.GetPrim().GetPath() not in populated:
-            cache.Populate(root, predicate)
             populated.add(root.GetPrim().GetPath())
+            try:
+                cache.Populate(root, predicate)
+            except Tf.ErrorException as exc:  # e.g. skel:skeleton authored as an attribute
+                unbindable[root.GetPrim().GetPath()] = tf_error_text(exc)[0]
+        if root is not None and root.GetPrim().GetPath() in unbindable:
+            out.append(SkelBinding(skel, root, None, None,
+                                   f"UsdSkel cannot bind it: {unbindable[root.GetPrim().GetPath()]}"))
+            continue
         bad = token_array_problem(skel.GetJointsAttr(), "joints attribute")
         if bad:
             out.append(SkelBinding(skel, root, None, None, bad))
