@@ -244,6 +244,17 @@ class Dask:
         info = self.client.scheduler_info()
         self.workers = len(info.get("workers", {})) or workers
         self._futures: list[Any] = []
+        if scheduler:
+            try:
+                try:
+                    theirs = self.client.run(software)
+                except Exception as exc:  # noqa: BLE001 - e.g. usdemo is not installed on a worker
+                    raise UsdemoError(f"cannot ask the Dask workers of {scheduler} for their usdemo version "
+                                      f"({type(exc).__name__}: {exc}); is usdemo installed on them?") from None
+                check_worker_software(software(), theirs)
+            except BaseException:
+                self.client.close()
+                raise
 
     def submit(self, task: Task) -> Any:
         fut = self.client.submit(run_task, task, key=f"usdemo-batch-{task.id}-{os.getpid()}-"
@@ -285,6 +296,33 @@ class Dask:
         finally:
             if self.cluster is not None:
                 self.cluster.close()
+
+
+def software() -> dict[str, str]:
+    """What must be the same on the coordinator and every worker for outputs to be the same
+    bytes: usdemo's version and every installed usdemo plugin distribution's (name -> version)."""
+    import importlib.metadata
+
+    from .. import __version__, hookspecs
+    out = {"usdemo": __version__}
+    for dist in importlib.metadata.distributions():
+        if any(ep.group == hookspecs.PROJECT for ep in dist.entry_points):
+            out[str(dist.metadata["name"])] = str(dist.version)
+    return out
+
+
+def check_worker_software(mine: dict[str, str], workers: dict[str, dict[str, str]]) -> None:
+    """UsdemoError naming the first worker (address) whose usdemo or plugins differ from ``mine``."""
+    for address, theirs in sorted(workers.items()):
+        if theirs == mine:
+            continue
+        for name in sorted(set(mine) | set(theirs)):
+            a, b = mine.get(name), theirs.get(name)
+            if a != b:
+                raise UsdemoError(
+                    f"the Dask worker {address} runs {name} {b or '(not installed)'}, this machine "
+                    f"{a or '(not installed)'}; every worker needs the same usdemo and plugin versions "
+                    "(install the same ones there, or start the workers from this environment)")
 
 
 def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None,
