@@ -84,3 +84,9 @@ def test_component_shape_product_cannot_wrap(tmp_path, seed):
     # numpy's int64 product of these wraps round; the exact product does not match 88 values
     text = seed.replace("int64[] shape = [22, 4]", "int64[] shape = [22, 4611686018427387904, 4611686018427387904, 4]", 1)
     assert "holds 88 numbers with shape" in _load(tmp_path, text)
+
+
+def test_defect_component_record_key_of_4963_digits_raises_valueerror(tmp_path, seed):
+    # found by benchmarks/fuzz.py (component): a dictionary key of thousands of digits went to int()
+    text = seed.replace('dictionary "0" = {', 'dictionary "' + "7" * 4963 + '" = {', 1)
+    assert "component sources must be keyed 0, 1, ...; found keys ['1', '7777" in _load(tmp_path, text)

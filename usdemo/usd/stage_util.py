@@ -69,7 +69,10 @@ def from_usd_value(v: Any) -> Any:
     0..n-1, zero-padded or not, becomes a list in index order)."""
     if isinstance(v, Mapping):
         keys = list(v.keys())
-        if keys and all(k.isascii() and k.isdigit() for k in keys):
+        # an index key is at most as long as the count's digits (zero-padded); a longer run of
+        # digits is a plain key (and int() of over 4,300 digits would raise)
+        width = len(str(len(keys)))
+        if keys and all(k.isascii() and k.isdigit() and len(k) <= width for k in keys):
             by_index = {int(k): k for k in keys}
             if sorted(by_index) == list(range(len(keys))):
                 return [from_usd_value(v[by_index[i]]) for i in range(len(keys))]
