@@ -104,3 +104,56 @@ def test_defect_bvh_huge_values_warn_overflow_from_numpy(tmp_path):
                         str(_write(tmp_path, BASE.replace("\n1 2 3\n", "\n1e308 1e308 1e308\n")))],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "overflow" not in r.stderr, r.stderr
+
+
+def _peak_bytes(fn) -> int:
+    import tracemalloc
+    tracemalloc.start()
+    try:
+        fn()
+    except InputError:
+        pass
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    return peak
+
+
+def test_defect_polars_row_of_3e6_numbers_takes_4_8_gb(tmp_path):
+    # a row far longer than the hierarchy's channels went through fast_rows' row regex (386 MB
+    # for 3e6 numbers) and, matching, through polars (4.8 GB); now it is counted, vectorised
+    n = 1_000_000
+    p = _write(tmp_path, BASE.replace("\n1 2 3\n", "\n" + " ".join(["0.5"] * n) + "\n"))
+    with pytest.raises(InputError, match=f"expected 3 numbers on this motion row \\(one per channel\\), found {n}"):
+        read_clip(p)
+    budget = 6 * 8 * n  # 6x the float64 size of the numbers in the file
+    assert _peak_bytes(lambda: read_clip(p)) < budget
+
+
+def test_polars_is_not_used_for_thousands_of_columns(tmp_path):
+    from usdemo.bvh import fast_rows
+    p = _write(tmp_path, BASE)
+    assert fast_rows.polars_rows(p, 10, fast_rows.MAX_COLUMNS + 1, min_bytes=0) is None
+
+
+def test_defect_bvh_with_500000_joints_takes_4_6_gb(tmp_path):
+    from usdemo.bvh.hierarchy import MAX_JOINTS
+    joint = "JOINT j{}\n{{\nOFFSET 0 1 0\n}}\n"
+    text = BASE.replace("}\nMOTION", "".join(joint.format(i) for i in range(MAX_JOINTS)) + "}\nMOTION")
+    with pytest.raises(InputError, match=f"the hierarchy declares more than {MAX_JOINTS} joints") as info:
+        read_clip(_write(tmp_path, text))
+    assert info.value.line == 6 + 4 * (MAX_JOINTS - 1)
+
+
+def test_a_bad_token_in_the_last_of_many_rows_is_found_and_named(tmp_path):
+    rows = ["1 2 3"] * 20000
+    rows[-1] = "1 2 x3"
+    p = _write(tmp_path, BASE.replace("Frames: 1", "Frames: 20000").replace("\n1 2 3\n", "\n" + "\n".join(rows) + "\n"))
+    with pytest.raises(InputError, match="expected a number, found 'x3'") as info:
+        read_clip(p)
+    assert (info.value.line, info.value.column) == (10 + 19999, 5)
+    rows[-1] = "1 2 3 4"
+    p.write_text(BASE.replace("Frames: 1", "Frames: 20000").replace("\n1 2 3\n", "\n" + "\n".join(rows) + "\n"))
+    with pytest.raises(InputError, match="expected 3 numbers on this motion row .*found 4") as info:
+        read_clip(p)
+    assert (info.value.line, info.value.column) == (10 + 19999, 7)

@@ -7,7 +7,8 @@ so it is used only where its answer cannot differ from numpy's: every other layo
 malformed file, falls back to :func:`usdemo.bvh.motion.read_rows`, which also writes the errors.
 
 :func:`polars_rows` returns None ("use numpy") when polars is not installed, when
-``USDEMO_BVH_PARSER=numpy`` is set, for files under :data:`MIN_BYTES`, when the header's line
+``USDEMO_BVH_PARSER=numpy`` is set, for files under :data:`MIN_BYTES` or rows over
+:data:`MAX_COLUMNS` channels, when the header's line
 endings are ones polars would count differently (a lone CR), when the first row is not
 ``n_channels`` single-space separated numbers, or when polars reports anything but a clean
 table: a parse error, a panic, a missing value (a short row, two spaces, a blank line between
@@ -33,6 +34,10 @@ PARSER_VARIABLE = "USDEMO_BVH_PARSER"
 #: files smaller than this are left to numpy: importing polars (~0.12 s) would cost more than
 #: it saves (numpy parses about 0.2 s per 38 MB)
 MIN_BYTES = 4 << 20
+
+#: more channels than this go to numpy: polars' memory grows with the columns (a row of 3e6
+#: numbers took 4.8 GB against numpy's fraction of it), and real skeletons have a few hundred
+MAX_COLUMNS = 4096
 
 _ROW = re.compile(rb"[^ \t\r\n]+(?: [^ \t\r\n]+)*( ?)\r?\n?")
 
@@ -77,8 +82,11 @@ def _rows_start(path: Path, first_row_line: int, n_channels: int) -> tuple[int, 
             if b"\r" in line.rstrip(b"\r\n") or line.count(b"\r") > 1:
                 return None
             skipped += 1
+    spaces = line.count(b" ")
+    if not n_channels - 1 <= spaces <= n_channels:  # before the regex: a row of millions of
+        return None                                 # numbers would cost it gigabytes
     m = _ROW.fullmatch(line)
-    if m is None or line.count(b" ") + (0 if m.group(1) else 1) != n_channels:
+    if m is None or spaces + (0 if m.group(1) else 1) != n_channels:
         return None
     return skipped, bool(m.group(1))
 
@@ -95,7 +103,7 @@ def polars_rows(path: str | os.PathLike, first_row_line: int, n_channels: int, *
     path = Path(path)
     if min_bytes is None:
         min_bytes = MIN_BYTES
-    if not available() or n_channels < 1 or path.stat().st_size < min_bytes:
+    if not available() or not 1 <= n_channels <= MAX_COLUMNS or path.stat().st_size < min_bytes:
         return None
     try:
         pl = _polars()

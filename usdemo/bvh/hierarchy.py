@@ -127,8 +127,20 @@ class _Open:
     have_channels: bool = False
 
 
+#: most joints (End Sites included) a hierarchy may declare: far beyond any real skeleton
+#: (hundreds), and a bound on what a hostile file can make the parser hold
+MAX_JOINTS = 1 << 16
+
+
+def _check_count(ts: TokenStream, h: Hierarchy, keyword: Token) -> None:
+    if len(h.joints) >= MAX_JOINTS:
+        raise ts.error(f"the hierarchy declares more than {MAX_JOINTS} joints (End Sites included); "
+                       f"usdemo reads at most {MAX_JOINTS}", keyword)
+
+
 def _open_joint(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int,
                 named: dict[str, int]) -> _Open:
+    _check_count(ts, h, keyword)
     name = _joint_name(ts, keyword)
     if name in named:
         raise ts.error(f"duplicate joint name {name!r} (first declared on line {named[name]}); "
@@ -204,6 +216,7 @@ def _parse_channels(ts: TokenStream, name: str) -> tuple[str, ...]:
 
 
 def _parse_end_site(ts: TokenStream, h: Hierarchy, keyword: Token, parent: int) -> None:
+    _check_count(ts, h, keyword)
     ts.expect("{", "'{' after End Site")
     ts.expect("OFFSET", "OFFSET in End Site")
     offset = np.array([ts.number("End Site OFFSET " + axis) for axis in "XYZ"])

@@ -123,12 +123,31 @@ def read_rows(f: IO[str], n_channels: int, header: MotionHeader, path: str | Pat
                 break
         else:
             return np.empty((0, n_channels))
+        if len(first.split(None, n_channels)) != n_channels:
+            # a first row of the wrong length (one row of millions of numbers) is refused before
+            # np.loadtxt parses it whole (the split stops after n_channels + 1 tokens)
+            raise diagnose(path, header, n_channels, None)
         rows = np.loadtxt(itertools.chain([first], f), dtype=np.float64, comments=None, ndmin=2)
     except (ValueError, UnicodeDecodeError) as exc:
         raise diagnose(path, header, n_channels, exc) from None
     if rows.shape[1] != n_channels or not np.isfinite(rows).all():
         raise diagnose(path, header, n_channels, None)
     return rows
+
+
+_WHITESPACE = np.frombuffer(b" \t\n\r\v\f", dtype=np.uint8)
+
+
+def count_tokens(text: str) -> int:
+    """The number of whitespace-separated tokens in ``text`` (vectorised: no Python object per
+    token, so a row of millions of numbers costs a few bytes per character)."""
+    b = np.frombuffer(text.encode("utf-8", "replace"), dtype=np.uint8)
+    if b.size == 0:
+        return 0
+    space = np.isin(b, _WHITESPACE)
+    starts = ~space
+    starts[1:] &= space[:-1]
+    return int(np.count_nonzero(starts))
 
 
 def _token_problem(tok: str) -> str | None:
@@ -150,23 +169,36 @@ def _lines_from(path: str | Path, first_line: int):
                 yield lineno, text
 
 
+_ROW = re.compile(r"\s*(?:%s\s+)*(?:%s)?\s*" % (NUMBER.pattern, NUMBER.pattern))
+
+
 def diagnose(path: str | Path, header: MotionHeader, n_channels: int,
              cause: Exception | None) -> InputError:
-    """The InputError for the first bad motion row (slow, line by line; error path only)."""
+    """The InputError for the first bad motion row (line by line; error path only).
+
+    A row is checked at C speed (a token count, one regular expression over the row, ``float``
+    mapped over its tokens); only the row found bad is looked at token by token, and only up to
+    its ``n_channels + 1``-th token, so the scan stays within a few times np.loadtxt's time.
+    """
     for lineno, text in _lines_from(path, header.first_row_line):
-        toks = list(_SPACE.finditer(text))
-        if not toks:
+        head = text.split(None, n_channels)  # at most n_channels + 1 tokens
+        if not head:
             continue
-        for m in toks:
+        if len(head) == n_channels and _ROW.fullmatch(text) and all(map(math.isfinite, map(float, head))):
+            continue
+        n = len(head) if len(head) <= n_channels else len(text.split()) if len(text) < 1 << 20 \
+            else count_tokens(text)
+        for k, m in enumerate(_SPACE.finditer(text)):
+            if k > n_channels:
+                break
             problem = _token_problem(m.group())
             if problem is not None:
                 return InputError(problem, path=path, line=lineno, column=m.start() + 1)
-        if len(toks) != n_channels:
-            extra = toks[n_channels] if len(toks) > n_channels else None
-            return InputError(
-                f"expected {n_channels} numbers on this motion row (one per channel), found {len(toks)}"
-                + ("" if extra else " (truncated row?)"),
-                path=path, line=lineno, column=None if extra is None else extra.start() + 1)
+            if k == n_channels:
+                return InputError(f"expected {n_channels} numbers on this motion row (one per channel), "
+                                  f"found {n}", path=path, line=lineno, column=m.start() + 1)
+        return InputError(f"expected {n_channels} numbers on this motion row (one per channel), found {n} "
+                          "(truncated row?)", path=path, line=lineno)
     detail = f": {cause}" if cause is not None else ""
     return InputError(f"cannot parse the motion rows{detail}", path=path, line=header.first_row_line)
 
