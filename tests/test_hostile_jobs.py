@@ -9,7 +9,6 @@ import shutil
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
@@ -241,12 +240,13 @@ def test_defect_template_attribute_access_refused_before_any_work(tree):
     assert (info.value.line, info.value.column) == (3, 16)
 
 
-def test_defect_template_giant_width_takes_no_time(tree):
+def test_defect_template_giant_width_takes_206_s_and_19_gb(tree, monkeypatch):
+    # refused when the job file is parsed: no output path is ever formatted (that took 206 s)
+    import usdemo.batch.plan as plan
+    monkeypatch.setattr(plan, "render", lambda *a: pytest.fail("a template was formatted"))
     job = _job(tree, '"{intensity:>2000000000}.usda"')
-    t0 = time.perf_counter()
     with pytest.raises(InputError, match="is over 64"):
         _run(job, dry_run=True)
-    assert time.perf_counter() - t0 < 30  # was 206 s and 19.5 GB; generous bound for a loaded machine
 
 
 def test_over_template_is_checked_at_parse_time(tree):
