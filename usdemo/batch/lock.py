@@ -11,7 +11,8 @@ it is taken over, and the taker says so. A holder on another host (a shared file
 ``flock`` may not reach across machines) cannot be checked from here: the run refuses, naming
 the holder and the file to delete if that run is gone.
 
-The file is removed when the run ends. A waiter that locked a file since removed (its inode is
+The file is removed when the run ends (and the output directory, if the lock made it and
+nothing was written in it). A waiter that locked a file since removed (its inode is
 no longer the path's) starts over, so two runs can never both believe they hold the lock.
 """
 from __future__ import annotations
@@ -49,6 +50,7 @@ class OutputLock:
         self.path = self.dir / LOCK_NAME
         self.job = os.fspath(job)
         self._fd: int | None = None
+        self._made_dir = False  # this lock created the output directory
 
     def _read(self, fd: int) -> dict[str, Any]:
         os.lseek(fd, 0, os.SEEK_SET)
@@ -66,6 +68,7 @@ class OutputLock:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
             except FileNotFoundError:  # the output directory does not exist (yet, or any more)
                 self.dir.mkdir(parents=True, exist_ok=True)
+                self._made_dir = True
                 continue
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -109,6 +112,9 @@ class OutputLock:
             message = (f"the output directory {self.dir} is in use by another usdemo batch "
                        f"({_describe(holder) if holder else 'holder unknown'})")
             if not wait:
+                if self._made_dir:
+                    with contextlib.suppress(OSError):
+                        self.dir.rmdir()
                 hint = (f"; if that run is gone, delete {self.path}" if remote
                         else "; pass --wait to wait for it")
                 raise OutputError(message + hint)
@@ -132,6 +138,9 @@ class OutputLock:
             os.unlink(self.path)
         os.close(self._fd)  # closing drops the flock
         self._fd = None
+        if self._made_dir:  # nothing was written (a refused run): leave no empty directory
+            with contextlib.suppress(OSError):
+                self.dir.rmdir()
 
     @contextlib.contextmanager
     def held(self, *, wait: bool = False, say: Callable[[str], None] = lambda m: None) -> Iterator["OutputLock"]:

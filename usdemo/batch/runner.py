@@ -281,6 +281,8 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
 
 def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     plan = build_plan(job)
+    if opts.report:  # before the lock, which creates the output directory
+        _check_report_path(Path(opts.report), plan, Manifests(plan.items), opts.mkdir)
     if opts.dry_run:
         return _run_plan(job, plan, opts, t0, early, ctrl_c)
     stream = opts.stream or sys.stderr
@@ -292,8 +294,6 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
 def _run_plan(job: Job, plan: Plan, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     """Everything after the plan (the output directory's lock held unless a dry run)."""
     manifests = Manifests(plan.items)
-    if opts.report:
-        _check_report_path(Path(opts.report), plan, manifests, opts.mkdir)
     outcomes: dict[str, Outcome] = {}
     to_run: list[Item] = []
     for it in plan.items:
