@@ -152,3 +152,11 @@ def test_defect_usd_skel_binding_authored_as_an_attribute_raises_tf_error(tmp_pa
               '["SkelBindingAPI"])\n{\n    float skel:skeleton = 1\n')
     with pytest.raises(InputError, match=r"UsdSkel cannot bind it: .*Character.skel:skeleton> is not a relationship"):
         read_clip(p)
+
+
+def test_defect_usd_bind_transforms_of_an_unregistered_type_raise_typeerror(tmp_path):
+    # found by benchmarks/fuzz.py (usd): len() of the unreadable value; now treated as missing
+    p = _file(tmp_path, "uniform matrix4d[] bindTransforms", "uniform unifo bindTransforms")
+    with pytest.warns(UserWarning):
+        clip = read_clip(p)
+    assert clip.n_joints == 2

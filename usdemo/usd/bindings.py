@@ -263,7 +263,9 @@ def decompose_matrices(m: np.ndarray, what: str = "matrix") -> tuple[np.ndarray,
 
 
 def _as_matrices(value, n: int) -> np.ndarray | None:
-    if value is None or len(value) != n:
+    """(n, 4, 4) float64 of a matrix4d[] value; None when unauthored, of another size or of
+    another type (an unregistered one included), which the caller treats as not valid."""
+    if not isinstance(value, Vt.Matrix4dArray) or len(value) != n:
         return None
     return np.array(value, dtype=np.float64).reshape(n, 4, 4)
 
