@@ -46,7 +46,8 @@ class Farm:
         return p
 
     def start(self, n_workers: int = 2, worker_env: dict | None = None) -> str:
-        self._start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+        # a random port for its HTTP server too: --no-dashboard still binds :8787 (other runs use it)
+        self._start("scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address", "127.0.0.1:0",
                     "--scheduler-file", str(self.file))
         address = self._wait_for_file()
         for _ in range(n_workers):
