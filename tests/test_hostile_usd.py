@@ -160,3 +160,16 @@ def test_defect_usd_bind_transforms_of_an_unregistered_type_raise_typeerror(tmp_
     with pytest.warns(UserWarning):
         clip = read_clip(p)
     assert clip.n_joints == 2
+
+
+def test_defect_usd_non_finite_world_transform_raises_linalgerror(tmp_path):
+    # found by benchmarks/fuzz.py (usd): an animated xformOp:transform holding nan reached the
+    # placement's SVD ("SVD did not converge")
+    p = _file(tmp_path, 'def SkelRoot "Character"\n{\n',
+              'def SkelRoot "Character"\n{\n    matrix4d xformOp:transform.timeSamples = {\n'
+              '        0: ( (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1) ),\n'
+              '        1: ( (nan, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1) ),\n    }\n'
+              '    uniform token[] xformOpOrder = ["xformOp:transform"]\n')
+    with pytest.raises(InputError, match=r"the world transform of the Skeleton </Character/Skeleton> \(its "
+                                         r"xformOps and its ancestors'\) is not finite at time code 1"):
+        read_clip(p)

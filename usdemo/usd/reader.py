@@ -249,6 +249,11 @@ def clip_from_binding(stage: Usd.Stage, binding: SkelBinding, *, source: ClipSou
     }
     metadata.update(extra_metadata or {})
     world = skeleton_to_world(binding, grid.times)
+    if not np.all(np.isfinite(world)):
+        bad = np.argwhere(~np.isfinite(world))[0]
+        when = f" at time code {grid.times[bad[0]]:g}" if world.ndim == 3 else ""
+        raise InputError(f"the world transform of the Skeleton <{binding.path}> (its xformOps and its "
+                         f"ancestors') is not finite{when}; expected finite transforms")
     constant = world.ndim == 2
     metadata["usd_placement"] = ("identity" if constant and np.array_equal(world, np.eye(4))
                                  else "placement" if constant else "baked into the root joints")
