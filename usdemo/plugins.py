@@ -41,6 +41,7 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
     "variance-bbox": "usdemo.estimators.variance_bbox.plugin",
     "posture-amplitude": "usdemo.estimators.posture_amplitude.plugin",
+    "relation-aware": "usdemo.estimators.relation_aware.plugin",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),

@@ -30,7 +30,8 @@ from typing import Any, TextIO
 
 from ..atomic import check_output_path
 from ..errors import OutputError
-from ..output_paths import output_file
+from ..output_paths import output_dir, output_file
+from ..usd.formats import READ_EXTENSIONS
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
 from .lock import OutputLock
@@ -310,6 +311,10 @@ def _run_plan(job: Job, plan: Plan, opts: BatchOptions, t0: float, early: Any, c
             to_run.append(it)
         outcomes[it.id] = o
     _check_composed(job, to_run)
+    if to_run and not opts.dry_run:
+        # the output directory (created with its parents: the job names it) must be writable,
+        # or every item would fail the same way after its inputs were read
+        output_dir(plan.output_dir)
     stream = opts.stream or sys.stderr
     progress = Progress(len(to_run), stream, opts.tty)
     for w in manifests.warnings():
@@ -366,7 +371,7 @@ def _check_composed(job: Job, to_run: list[Item]) -> None:
     if not existing:
         return
     usd_inputs = {i.path for it in to_run for i in it.inputs
-                  if Path(i.path).suffix.lower() in (".usda", ".usdc", ".usd", ".usdz")}
+                  if Path(i.path).suffix.lower() in READ_EXTENSIONS}
     if not usd_inputs:
         return
     from ..usd.dependencies import composed_files
