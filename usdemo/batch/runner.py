@@ -287,6 +287,8 @@ def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC
     if opts.dry_run:
         return _run_plan(job, plan, opts, t0, early, ctrl_c)
     stream = opts.stream or sys.stderr
+    # the lock file goes into the output directory: it must be writable (one line naming it)
+    output_dir(plan.output_dir)
     with OutputLock(plan.output_dir, job.path).held(
             wait=opts.wait, say=lambda m: print(f"usdemo batch: {m}", file=stream, flush=True)):
         return _run_plan(job, plan, opts, t0, early, ctrl_c)
