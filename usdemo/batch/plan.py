@@ -97,6 +97,7 @@ class ApplyItem(Item):
     over: str | None = None     # absolute asset path
     min_match: float = DEFAULT_MIN_MATCH
     feet: str = "planted"       # the feet stage's mode (usdemo.postprocess)
+    carry: str | None = None    # absolute path of a carry layer (--carry)
 
 
 @dataclass
@@ -191,6 +192,19 @@ class _Planner:
             load_joint_map(inp.path)
         except UsdemoError as exc:
             raise self.job.error(f"joint map: {exc}", where) from None
+        return inp.path, inp.sha256
+
+    def carry(self, opts: Options, key: tuple) -> tuple[str | None, str | None]:
+        """The carry layer's (path, SHA-256), checked to be one, or (None, None)."""
+        if not opts.carry:
+            return None, None
+        from ..carry.layer import load_carry
+        where = self.where(key, "carry")
+        inp = self.input(opts.carry, where, "carry layer")
+        try:
+            load_carry(inp.path)
+        except UsdemoError as exc:
+            raise self.job.error(f"carry: {exc}", where) from None
         return inp.path, inp.sha256
 
     def where(self, key: tuple, *names: str) -> tuple:
@@ -292,6 +306,7 @@ class _Planner:
         writer_name = opts.writer
         min_match = DEFAULT_MIN_MATCH if opts.min_match is None else opts.min_match
         jm_path, jm_sha = self.joint_map(opts, key)
+        carry_path, carry_sha = self.carry(opts, key)
         feet = opts.feet or "planted"
         # an output is made again when the feet stage (its mode or its code) changes
         feet_id = [feet, _plugin_id(self.host, "postprocess", self.host.by_name("postprocess", "feet"))] \
@@ -339,8 +354,10 @@ class _Planner:
                           # outputs recorded before it existed stay up to date
                           **({"min_match": min_match} if min_match != DEFAULT_MIN_MATCH else {}),
                           "over": [_rel(Path(over_path), self.root.resolve()), over_sha] if over_path else None,
+                          **({"carry": carry_sha} if carry_sha else {}),
                           "output": _rel(out, self.out_root)}
                     inputs = [target] + ([self.input_at(Path(jm_path))] if jm_path else []) + \
+                        ([self.input_at(Path(carry_path))] if carry_path else []) + \
                         ([over_i] if over_i is not None and over_i.path != target.path else [])
                     if not isinstance(c, ExtractItem):
                         inputs.append(c)
@@ -352,7 +369,7 @@ class _Planner:
                         intensity=x, params=dict(opts.params), read_options=read_options(opts),
                         reader=opts.reader,
                         writer=writer_name, joint_map=jm_path, over=over_path, min_match=min_match,
-                        feet=feet))
+                        feet=feet, carry=carry_path))
         return items
 
     def _fields_fmt(self, template: str, spec: ApplySpec, tpath: Path, comp: str, x: float) -> str:
