@@ -34,6 +34,7 @@ from ..output_paths import output_dir, output_file
 from ..usd.formats import READ_EXTENSIONS
 from .executors import WorkerStopped, default_workers, make_executor, plugin_modules, prestart_local_pool
 from .jobfile import Job, load_job
+from .lock import OutputLock
 from .manifest import Manifests, stale_temporaries_of
 from .plan import ApplyItem, ExtractItem, Item, Plan, build_plan
 from .progress import Progress
@@ -48,6 +49,7 @@ class BatchOptions:
     scheduler: str | None = None
     processes: bool = True           # Dask LocalCluster of processes (False: threads)
     force: bool = False
+    wait: bool = False               # wait for another batch holding the output directory's lock
     dry_run: bool = False
     report: str | None = None
     mkdir: bool = False              # --report's missing directories are created
@@ -280,9 +282,21 @@ def run_batch(job_path: str | os.PathLike, opts: BatchOptions | None = None) -> 
 
 def _run_job(job: Job, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
     plan = build_plan(job)
+    if opts.report:  # before the lock, which creates the output directory
+        _check_report_path(Path(opts.report), plan, Manifests(plan.items), opts.mkdir)
+    if opts.dry_run:
+        return _run_plan(job, plan, opts, t0, early, ctrl_c)
+    stream = opts.stream or sys.stderr
+    # the lock file goes into the output directory: it must be writable (one line naming it)
+    output_dir(plan.output_dir)
+    with OutputLock(plan.output_dir, job.path).held(
+            wait=opts.wait, say=lambda m: print(f"usdemo batch: {m}", file=stream, flush=True)):
+        return _run_plan(job, plan, opts, t0, early, ctrl_c)
+
+
+def _run_plan(job: Job, plan: Plan, opts: BatchOptions, t0: float, early: Any, ctrl_c: _CtrlC) -> BatchResult:
+    """Everything after the plan (the output directory's lock held unless a dry run)."""
     manifests = Manifests(plan.items)
-    if opts.report:
-        _check_report_path(Path(opts.report), plan, manifests, opts.mkdir)
     outcomes: dict[str, Outcome] = {}
     to_run: list[Item] = []
     for it in plan.items:
