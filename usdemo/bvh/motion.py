@@ -25,7 +25,7 @@ from typing import IO
 import numpy as np
 
 from ..errors import InputError
-from .tokens import NUMBER, Token, TokenStream
+from .tokens import MAX_COUNT, NUMBER, Token, TokenStream, shorten, parse_count
 
 _NONFINITE = re.compile(r"[-+]?(?:nan|inf|infinity)", re.IGNORECASE)
 _GLUED = re.compile(r"[-+]?[0-9.]+(?:[eE][-+]?\d+)?(?:[-+][0-9.]+(?:[eE][-+]?\d+)?)+")
@@ -97,11 +97,16 @@ def parse_motion_header(ts: TokenStream) -> MotionHeader:
         raise ts.error(f"expected nothing after MOTION on its line, found {extra.text!r}", extra)
     value, tok = _header_line(ts, "Frames:", r"Frames")
     if not re.fullmatch(r"\+?\d+", value):
-        raise ts.error(f"expected a whole number of frames after 'Frames:', found {value!r}", tok)
-    frames, frames_line = int(value), tok.line
+        raise ts.error(f"expected a whole number of frames after 'Frames:', found {shorten(value)!r}", tok)
+    frames = parse_count(value, MAX_COUNT)
+    if frames is None:
+        raise ts.error(f"'Frames: {shorten(value)}' is too large; expected at most {MAX_COUNT}", tok)
+    frames_line = tok.line
     value, tok = _header_line(ts, "Frame Time:", r"Frame\s*Time")
-    if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0):
-        raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found {value!r}", tok)
+    if not NUMBER.fullmatch(value) or not (math.isfinite(float(value)) and float(value) > 0) \
+            or len(value.lower().partition("e")[2].lstrip("+-")) > 4:
+        raise ts.error(f"expected a positive frame time in seconds after 'Frame Time:', found "
+                       f"{shorten(value)!r}", tok)
     return MotionHeader(frames, frames_line, float(value), ts.line + 1, frame_rate_from_text(value))
 
 
@@ -118,12 +123,31 @@ def read_rows(f: IO[str], n_channels: int, header: MotionHeader, path: str | Pat
                 break
         else:
             return np.empty((0, n_channels))
+        if len(first.split(None, n_channels)) != n_channels:
+            # a first row of the wrong length (one row of millions of numbers) is refused before
+            # np.loadtxt parses it whole (the split stops after n_channels + 1 tokens)
+            raise diagnose(path, header, n_channels, None)
         rows = np.loadtxt(itertools.chain([first], f), dtype=np.float64, comments=None, ndmin=2)
     except (ValueError, UnicodeDecodeError) as exc:
         raise diagnose(path, header, n_channels, exc) from None
     if rows.shape[1] != n_channels or not np.isfinite(rows).all():
         raise diagnose(path, header, n_channels, None)
     return rows
+
+
+_WHITESPACE = np.frombuffer(b" \t\n\r\v\f", dtype=np.uint8)
+
+
+def count_tokens(text: str) -> int:
+    """The number of whitespace-separated tokens in ``text`` (vectorised: no Python object per
+    token, so a row of millions of numbers costs a few bytes per character)."""
+    b = np.frombuffer(text.encode("utf-8", "replace"), dtype=np.uint8)
+    if b.size == 0:
+        return 0
+    space = np.isin(b, _WHITESPACE)
+    starts = ~space
+    starts[1:] &= space[:-1]
+    return int(np.count_nonzero(starts))
 
 
 def _token_problem(tok: str) -> str | None:
@@ -145,23 +169,36 @@ def _lines_from(path: str | Path, first_line: int):
                 yield lineno, text
 
 
+_ROW = re.compile(r"\s*(?:%s\s+)*(?:%s)?\s*" % (NUMBER.pattern, NUMBER.pattern))
+
+
 def diagnose(path: str | Path, header: MotionHeader, n_channels: int,
              cause: Exception | None) -> InputError:
-    """The InputError for the first bad motion row (slow, line by line; error path only)."""
+    """The InputError for the first bad motion row (line by line; error path only).
+
+    A row is checked at C speed (a token count, one regular expression over the row, ``float``
+    mapped over its tokens); only the row found bad is looked at token by token, and only up to
+    its ``n_channels + 1``-th token, so the scan stays within a few times np.loadtxt's time.
+    """
     for lineno, text in _lines_from(path, header.first_row_line):
-        toks = list(_SPACE.finditer(text))
-        if not toks:
+        head = text.split(None, n_channels)  # at most n_channels + 1 tokens
+        if not head:
             continue
-        for m in toks:
+        if len(head) == n_channels and _ROW.fullmatch(text) and all(map(math.isfinite, map(float, head))):
+            continue
+        n = len(head) if len(head) <= n_channels else len(text.split()) if len(text) < 1 << 20 \
+            else count_tokens(text)
+        for k, m in enumerate(_SPACE.finditer(text)):
+            if k > n_channels:
+                break
             problem = _token_problem(m.group())
             if problem is not None:
                 return InputError(problem, path=path, line=lineno, column=m.start() + 1)
-        if len(toks) != n_channels:
-            extra = toks[n_channels] if len(toks) > n_channels else None
-            return InputError(
-                f"expected {n_channels} numbers on this motion row (one per channel), found {len(toks)}"
-                + ("" if extra else " (truncated row?)"),
-                path=path, line=lineno, column=None if extra is None else extra.start() + 1)
+            if k == n_channels:
+                return InputError(f"expected {n_channels} numbers on this motion row (one per channel), "
+                                  f"found {n}", path=path, line=lineno, column=m.start() + 1)
+        return InputError(f"expected {n_channels} numbers on this motion row (one per channel), found {n} "
+                          "(truncated row?)", path=path, line=lineno)
     detail = f": {cause}" if cause is not None else ""
     return InputError(f"cannot parse the motion rows{detail}", path=path, line=header.first_row_line)
 
