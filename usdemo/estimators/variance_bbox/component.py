@@ -20,6 +20,10 @@ Guards (each use is reported as a fallback {"joint", "quantity", "reason"}):
   - a box width below ``min_width`` radians (a hinge such as the knee has latitude and
     longitude widths ~ 0): both below -> 1; one below -> the floor stands in for it;
   - any ratio outside [1/max_ratio, max_ratio] is clamped.
+
+Eq. (9)'s n counts frames of one gait cycle (:func:`gait_period_or_nan`), where both clips have
+one, rather than of the whole clip: a take's length counts how many cycles it happens to hold
+as much as how fast they are.
 """
 from __future__ import annotations
 
@@ -30,13 +34,32 @@ import numpy as np
 from ... import parallel
 from ... import rotations as rot
 from ...clip import Clip, constant_joints
+from ...errors import UsdemoError
 from ...motion.directions import bone_directions, world_oriented
+from ...motion.gait import gait_period
 from ...motion.swing import Features, features
 from ...rotations._kernels import blocks
 from .axes import axis_frames, folded_coordinates, lat_lon, longitude_slope
 
 #: a box needs at least this many measurable axes
 MIN_AXES = 3
+#: the gait period is measured over at most this many seconds from the start of a clip (dozens
+#: of cycles: as good as the whole clip, at a bounded cost for long clips)
+PERIOD_SPAN = 60.0
+
+
+def gait_period_or_nan(clip: Clip) -> float:
+    """The gait period of ``clip`` in seconds (:func:`usdemo.motion.gait.gait_period`) over at
+    most its first ``PERIOD_SPAN`` seconds; NaN when there is none (aperiodic motion) or it
+    cannot be measured (no legs to find it from)."""
+    n = min(clip.n_frames, max(MIN_AXES, int(PERIOD_SPAN * clip.fps)))
+    if n < clip.n_frames:
+        clip = clip.replace(translations=clip.translations[:n], rotations=clip.rotations[:n],
+                            scales=None if clip.scales is None else clip.scales[:n])
+    try:
+        return gait_period(clip)
+    except UsdemoError:
+        return float("nan")
 
 
 @dataclass(frozen=True)

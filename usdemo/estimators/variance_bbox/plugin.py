@@ -29,7 +29,7 @@ from . import component as comp
 from . import synthesis
 
 NAME = "variance-bbox"
-VERSION = "1"
+VERSION = "2"
 MIN_FRAMES = 3
 
 #: the parameters estimate records and apply reads
@@ -43,13 +43,19 @@ PARAMS: dict[str, Param] = {
     "min_width": Param(math.radians(2.0), "radians: floor for box widths (hinge joints have ~0)",
                        minimum=0.0, above=True),
     "max_ratio": Param(4.0, "alpha, beta and gamma are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
-    "pose_offset": Param("initial", "'initial' = E0 B0^-1 (the paper), 'mean' = mean(E) mean(B)^-1, "
-                                    "'none' = O starts from T's first pose",
-                         choices=("initial", "mean", "none")),
-    "drift_window": Param(0.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
-                               "the posture offset (0 = the paper's plain integration)", minimum=0.0),
-    "timing": Param("eq9", "'eq9' = resample to (n_E/n_B) n_T frames, 'none' = keep n_T",
-                    choices=("eq9", "none")),
+    "pose_offset": Param("mean", "'mean' = mean(E) mean(B)^-1, 'initial' = E0 B0^-1 (the first frames), "
+                                 "'none' = no offset", choices=("mean", "initial", "none")),
+    "offset_on": Param("every-pose", "'every-pose' = the offset turns every rebuilt pose (O_f = P R_f), "
+                                     "'first-pose' = only O's initial pose, the features integrate from it",
+                       choices=("every-pose", "first-pose")),
+    "drift_window": Param(2.0, "seconds; > 0 pulls the moving average of O's deviation from T back to "
+                               "the posture offset (0 = plain integration)", minimum=0.0),
+    "speed_in_alpha": Param("removed", "'removed' = alpha of E brought to B's speed by the ratio of eq. 9 "
+                                       "(speed counted once, by eq. 9), 'kept' = alpha of E's own frames",
+                            choices=("removed", "kept")),
+    "timing": Param("period", "eq. 9's ratio: 'period' = of gait periods (else of clip durations), "
+                              "'eq9' = of clip durations n_E/n_B, 'none' = keep n_T",
+                    choices=("period", "eq9", "none")),
 }
 DEFAULT_PARAMS = defaults(PARAMS)
 _ESTIMATE_KEYS = ("axis_min_ratio", "box_trim", "static_speed", "min_width", "max_ratio")
@@ -71,12 +77,18 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
     _check_frames(emotional, "emotional")
     require_same_joints(NAME, neutral, emotional)
     values, fallbacks = comp.estimate(neutral, emotional, **{k: p[k] for k in _ESTIMATE_KEYS})
+    durations = clip_ops.duration_ratio(neutral, emotional)
+    periods = {"neutral": comp.gait_period_or_nan(neutral), "emotional": comp.gait_period_or_nan(emotional)}
+    found = all(math.isfinite(x) and x > 0 for x in periods.values())
+    ratio, ratio_from = (periods["emotional"] / periods["neutral"], "periods") if found else (durations, "durations")
+    periods = {k: (x if math.isfinite(x) else None) for k, x in periods.items()}  # JSON has no NaN
     _, how = bone_directions(neutral)
     mask, _ = world_oriented(neutral)
     return EmotionComponent(
         estimator=NAME, estimator_version=VERSION, joints=neutral.joints, values=values,
-        frame_ratio=clip_ops.duration_ratio(neutral, emotional), params=p, fallbacks=fallbacks,
-        extra={"joint_vector_rule": dict(zip(neutral.joints, how)),
+        frame_ratio=ratio, params=p, fallbacks=fallbacks,
+        extra={"eq9_ratio": durations, "timing_from": ratio_from, "periods": periods,
+               "joint_vector_rule": dict(zip(neutral.joints, how)),
                "world_oriented_joints": [n for n, m in zip(neutral.joints, mask) if m],
                "frames": {"neutral": neutral.n_frames, "emotional": emotional.n_frames},
                "fps": {"neutral": neutral.fps, "emotional": emotional.fps}})

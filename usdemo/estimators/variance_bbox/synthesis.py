@@ -55,20 +55,23 @@ from .axes import from_lat_lon
 
 def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                        offset: np.ndarray, *, axis_min_ratio: float, box_trim: float,
-                       drift_window: float, n_out: int | None = None) -> np.ndarray:
+                       drift_window: float, n_out: int | None = None, every_pose: bool = False) -> np.ndarray:
     """O's local rotations (n_out, J, 4) for the target: joints ``idx`` (K,) rebuilt, others copied.
 
     a, b, c: (K,) alpha^s, beta^s, gamma^s of those joints; offset: (K, 4) P^s. A joint with
     a = b = c = 1 and no offset (below 1e-12 rad) is copied too: the rebuild would give it
-    back up to round-off. ``n_out`` (default: the target's frame count): O is resampled to it
-    (eq. 9) group by group, right after each group is rebuilt, as
-    :func:`usdemo.clip_ops.resample_rotations` would resample the whole.
+    back up to round-off. ``every_pose``: the offset turns every rebuilt pose (O_f = P R_f, R
+    rebuilt from T_0; a joint with a = b = c = 1 is then P T_f exactly, not rebuilt), else only
+    the initial one (O_0 = P T_0, the paper's literal reading). ``n_out`` (default: the
+    target's frame count): O is resampled to it (eq. 9) group by group, right after each group
+    is rebuilt, as :func:`usdemo.clip_ops.resample_rotations` would resample the whole.
     """
     idx = np.asarray(idx, dtype=np.int64)
     a, b, c = (np.asarray(x, dtype=np.float64) for x in (a, b, c))
     offset = np.asarray(offset, dtype=np.float64)
-    active = ~((a == 1.0) & (b == 1.0) & (c == 1.0) & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
-    idx, a, b, c, offset = idx[active], a[active], b[active], c[active], offset[active]
+    unit = (a == 1.0) & (b == 1.0) & (c == 1.0)
+    active = ~(unit & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
+    idx, a, b, c, offset, unit = idx[active], a[active], b[active], c[active], offset[active], unit[active]
     n_frames = target.n_frames
     pts = None if n_out is None or n_out == n_frames else clip_ops.sample_points(n_frames, n_out)
     others = np.setdiff1d(np.arange(target.n_joints), idx)
@@ -90,22 +93,30 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     # enough for the allocator to reuse instead of mapping fresh pages each time
     dirs, _ = bone_directions(target)
 
-    def rebuild(part: slice) -> None:  # groups write disjoint joints of ``out``: thread-safe
+    def rebuild(part: np.ndarray) -> None:  # groups write disjoint joints of ``out``: thread-safe
         cols = idx[part]
         q_t = qk.gather(target.rotations, cols)
-        s_o, right = _steps(target, cols, q_t, a[part], b[part], c[part], offset[part], dirs,
-                            axis_min_ratio=axis_min_ratio, box_trim=box_trim)
-        o = right  # O_0 R_n is read frame by frame as O_n is written over it
-        qk.normalize(right[:, :1], out=o[:, :1])
-        qk.left_cumprod(s_o, right[:, 1:], out=o[:, 1:])  # normalised
-        if window:
-            o = contain_drift(o, q_t, offset[part], window)
+        if every_pose and unit[part].all():  # nothing to rebuild: O_f = P T_f
+            o = qk.normalize(qk.compose(offset[part].T[:, None], q_t))
+        else:
+            start = np.tile(rot.IDENTITY, (len(cols), 1)) if every_pose else offset[part]
+            s_o, right = _steps(target, cols, q_t, a[part], b[part], c[part], start, dirs,
+                                axis_min_ratio=axis_min_ratio, box_trim=box_trim)
+            o = right  # O_0 R_n is read frame by frame as O_n is written over it
+            qk.normalize(right[:, :1], out=o[:, :1])
+            qk.left_cumprod(s_o, right[:, 1:], out=o[:, 1:])  # normalised
+            if window:
+                o = contain_drift(o, q_t, start, window, then=offset[part] if every_pose else None)
+            elif every_pose:
+                o = qk.normalize(qk.compose(offset[part].T[:, None], o))
         qk.make_continuous(o)
         if pts is not None:
             o = clip_ops.slerp_into(np.empty((4, pts.n_frames, len(cols))), o, pts)
         qk.scatter(out, cols, o)
 
-    parts = [slice(start, start + CHUNK) for start in range(0, len(idx), CHUNK)]
+    # joints to rebuild and joints only turned by the offset go in separate groups
+    kinds = [np.flatnonzero(~unit), np.flatnonzero(unit)] if every_pose else [np.arange(len(idx))]
+    parts = [k[start:start + CHUNK] for k in kinds for start in range(0, len(k), CHUNK)]
     parallel.map_in_threads(rebuild, parts, n_frames=n_frames, small_ops=True)
     return out
 
@@ -179,16 +190,52 @@ def twist_half_angles(t0: np.ndarray, t1: np.ndarray, d: np.ndarray) -> np.ndarr
     return np.arctan2(along, qk.dot(t0, t1))
 
 
-def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int) -> np.ndarray:
+def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int,
+                  then: np.ndarray | None = None) -> np.ndarray:
     """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset.
 
-    o, q_t: (4, F, K) component-major; offset (K, 4). Returns (4, F, K).
+    o, q_t: (4, F, K) component-major; offset (K, 4). ``then`` (K, 4): a rotation applied on
+    the parent side afterwards (the every-pose offset), in the same pass. Returns (4, F, K),
+    normalised. The average is taken over rotation vectors (log of D_f), an approximation for
+    deviations well below pi; ``o`` is overwritten.
     """
     from scipy.ndimage import uniform_filter1d  # imported on use: it costs start-up time of every command
-    o, q_t = np.moveaxis(o, 0, -1), np.moveaxis(q_t, 0, -1)
-    low = uniform_filter1d(rot.log(rot.compose_unit(o, rot.inverse(q_t))), size=window, axis=0, mode="nearest")
-    corr = rot.compose_unit(offset, rot.inverse(rot.exp(low)))
-    return qk.gather(rot.normalize(rot.compose_unit(corr, o)))
+    n, k = o.shape[1], o.shape[2]
+    rv = np.empty((3, n, k))
+    conj = np.array([-1.0, -1.0, -1.0, 1.0])[:, None, None]
+    for s, e in blocks(n):  # rv = log(O_f T_f^-1), the shorter way round
+        dev = qk.compose(o[:, s:e], q_t[:, s:e] * conj)
+        dev *= np.where(dev[3] < 0, -1.0, 1.0)
+        sn = np.sqrt(qk.dot(dev[:3], dev[:3]))
+        np.multiply(dev[:3], np.where(sn > 1e-12, 2.0 * np.arctan2(sn, dev[3]) / np.maximum(sn, 1e-300), 2.0),
+                    out=rv[:, s:e])
+    low = uniform_filter1d(rv, size=window, axis=1, mode="nearest")
+    head = offset.T[:, None]  # (4, 1, K)
+    if then is not None:
+        head = qk.compose(then.T[:, None], head)
+    for s, e in blocks(n):  # O_f <- then P exp(-low_f) O_f
+        angle = np.sqrt(qk.dot(low[:, s:e], low[:, s:e]))
+        half_sin, half_cos = rot.sin_cos(0.5 * angle)
+        inv = np.empty((4, e - s, k))
+        np.multiply(low[:, s:e], -np.where(angle > 1e-12, half_sin / np.maximum(angle, 1e-300), 0.5), out=inv[:3])
+        inv[3] = half_cos
+        corr = qk.compose(head, inv)
+        o[:, s:e] = qk.normalize(qk.compose(corr, o[:, s:e]))
+    return o
+
+
+def timing_ratio(component: EmotionComponent, timing: str) -> tuple[float, str]:
+    """The ratio of eq. 9 that ``timing`` asks for, and what it was measured from.
+
+    ``"period"``: the gait periods' ratio (``component.frame_ratio``) when the component found
+    both periods, else the clip durations'; ``"eq9"``: the clip durations' (the paper's
+    n_E / n_B, ``extra["eq9_ratio"]``); ``"none"``: 1.
+    """
+    if timing == "none":
+        return 1.0, "none"
+    if timing == "period" and component.extra["timing_from"] == "periods":
+        return float(component.frame_ratio), "periods"
+    return float(component.extra["eq9_ratio"]), "durations"
 
 
 def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapping[str, Any]) -> Clip:
@@ -201,11 +248,14 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
     idx = np.array([j for j, n in enumerate(target.joints) if n in pos], dtype=np.int64)
     cidx = np.array([pos[target.joints[j]] for j in idx], dtype=np.int64)
     offset_name = "offset_initial" if p["pose_offset"] == "initial" else "offset_mean"
+    ratio, ratio_from = timing_ratio(component, p["timing"])
     n_o = target.n_frames
-    if p["timing"] == "eq9":
-        n_o = clip_ops.output_frames(target.n_frames, component.frame_ratio, s)
+    if p["timing"] != "none":
+        n_o = clip_ops.output_frames(target.n_frames, ratio, s)
     if len(idx):
-        a = component.value("alpha")[cidx] ** s
+        # speed removed from alpha: E's theta per frame brought to B's speed by the ratio of eq. 9
+        speed = ratio if p["speed_in_alpha"] == "removed" else 1.0
+        a = (component.value("alpha")[cidx] * speed) ** s
         b = component.value("beta")[cidx] ** s
         c = component.value("gamma")[cidx] ** s
         if p["pose_offset"] == "none":
@@ -213,8 +263,9 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
         else:
             offset = rot.power(component.value(offset_name)[cidx], s)
         q = modified_rotations(target, idx, a, b, c, offset,
-                                         axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
-                                         drift_window=p["drift_window"], n_out=n_o)
+                               axis_min_ratio=p["axis_min_ratio"], box_trim=p["box_trim"],
+                               drift_window=p["drift_window"], n_out=n_o,
+                               every_pose=p["offset_on"] == "every-pose")
     elif n_o != target.n_frames:
         q = clip_ops.resample_rotations(target.rotations, clip_ops.sample_points(target.n_frames, n_o))
     else:
@@ -231,6 +282,7 @@ def apply_component(component: EmotionComponent, target: Clip, s: float, p: Mapp
     meta = dict(target.metadata)
     meta["variance_bbox"] = {
         "intensity": s, "frames": {"target": target.n_frames, "output": n_o},
+        "timing_ratio": ratio, "timing_from": ratio_from,
         "passthrough_joints": [n for n in target.joints if n not in pos],
         "ignored_component_joints": [n for n in component.joints if n not in in_target],
         "params": dict(p)}
