@@ -63,7 +63,7 @@ def _values(component, name):
 
 def test_is_registered_as_the_default_builtin():
     spec = get_host().by_name("estimator", "variance-bbox")
-    assert spec.version == "1" and spec.default_params == vb.DEFAULT_PARAMS
+    assert spec.version == "2" and spec.default_params == vb.DEFAULT_PARAMS
 
 
 def test_emotional_equal_to_neutral_gives_ones_and_the_target_back():
@@ -71,7 +71,8 @@ def test_emotional_equal_to_neutral_gives_ones_and_the_target_back():
     comp = vb.estimate(b, b, {})
     for name in ("alpha", "beta", "gamma"):
         assert np.all(comp.value(name) == 1.0), name
-    assert comp.frame_ratio == 1.0 and comp.estimator == "variance-bbox" and comp.estimator_version == "1"
+    assert comp.frame_ratio == 1.0 and comp.estimator == "variance-bbox" and comp.estimator_version == "2"
+    assert comp.extra["eq9_ratio"] == 1.0 and comp.extra["timing_from"] == "periods"
     assert not comp.sources
     target = walker(n=90, cycles=3, speed=250.0, style=1.0)
     out = vb.apply(comp, target, 1.0, {})
@@ -101,7 +102,8 @@ def test_output_differs_from_the_target_exactly_where_the_component_says():
     e = walker(scale={"l_knee": 1.5})
     target = walker(n=100, cycles=3, speed=250.0, style=1.0)
     comp = vb.estimate(b, e, {})
-    out = vb.apply(comp, target, 1.0, {})
+    # eq. 6 alone: no posture offset, no retiming (so alpha is not multiplied by a speed ratio)
+    out = vb.apply(comp, target, 1.0, {"pose_offset": "none", "timing": "none", "drift_window": 0.0})
     diff = rot.angle_between(out.rotations, target.rotations).max(axis=0)
     changed = {n for n, d in zip(NAMES, diff) if d > 1e-3}
     assert changed == {"l_knee"}
@@ -116,10 +118,13 @@ def test_eq9_one_and_a_half_times_the_frames():
     b = walker(n=100)
     e = walker(n=150)   # the same two cycles, slower
     comp = vb.estimate(b, e, {})
-    assert comp.frame_ratio == pytest.approx(1.5)
+    assert comp.extra["eq9_ratio"] == pytest.approx(1.5)
+    assert comp.frame_ratio == pytest.approx(1.5, rel=0.01) and comp.extra["timing_from"] == "periods"
     target = walker(n=80, cycles=3)
-    out = vb.apply(comp, target, 1.0, {})
+    out = vb.apply(comp, target, 1.0, {"timing": "eq9"})
     assert out.n_frames == 120 and out.fps == target.fps
+    assert out.metadata["variance_bbox"]["timing_from"] == "durations"
+    assert vb.apply(comp, target, 1.0, {}).n_frames == round(80 * comp.frame_ratio)
     assert vb.apply(comp, target, 1.0, {"timing": "none"}).n_frames == 80
     # bone lengths: every non-root translation is the target's, bit for bit
     assert np.array_equal(out.translations[:, 1:], np.broadcast_to(target.translations[0, 1:], (120, 13, 3)))
@@ -222,7 +227,7 @@ def test_params_are_checked():
     b = walker()
     with pytest.raises(UsdemoError, match="no parameter 'alfa'"):
         vb.estimate(b, b, {"alfa": 1})
-    with pytest.raises(UsdemoError, match="pose_offset.*initial, mean, none"):
+    with pytest.raises(UsdemoError, match="pose_offset.*mean, initial, none"):
         vb.estimate(b, b, {"pose_offset": "first"})
     with pytest.raises(UsdemoError, match="max_ratio.*>= 1"):
         vb.estimate(b, b, {"max_ratio": 0.5})
@@ -257,8 +262,102 @@ def test_through_the_public_api():
     assert comp.estimator == "variance-bbox"
     out = usdemo.apply(comp, target, intensity=1.0)
     direct = vb.apply(vb.estimate(b, e, {}), target, 1.0, {})
-    assert out.n_frames == direct.n_frames == round(1.1 * 90)
+    assert out.n_frames == direct.n_frames == round(comp.frame_ratio * 90) == 99   # periods 1.98 -> 2.18 s
     assert rot.angle_between(out.rotations, direct.rotations).max() < 1e-6  # arccos resolution
+
+
+def _turned(clip: Clip, joint: str, offset: np.ndarray) -> Clip:
+    """``clip`` with ``joint``'s local rotation turned by ``offset`` on the parent side, every frame."""
+    q = np.array(clip.rotations)
+    j = NAMES.index(joint)
+    q[:, j] = rot.compose_unit(offset, q[:, j])
+    return clip.replace(rotations=rot.make_continuous(q))
+
+
+def test_offset_on_every_pose_turns_every_pose_by_the_offset():
+    """E = B turned by a constant P at the spine: every pose of O is P T (every-pose, the default);
+    turning only O's first pose and integrating T's parent-frame swings from it does not give that."""
+    b = walker()
+    p_spine = Rotation.from_rotvec([0.3, 0.0, 0.1]).as_quat()
+    e = _turned(b, "spine", p_spine)
+    comp = vb.estimate(b, e, {})
+    spine = NAMES.index("spine")
+    assert rot.angle_between(comp.value("offset_mean")[spine], p_spine) < 1e-9
+    target = walker(n=90, cycles=3, speed=250.0, style=1.0)
+    expected = rot.compose_unit(p_spine, target.rotations[:, spine])
+    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    assert rot.angle_between(out.rotations[:, spine], expected).max() < 1e-6
+    first = vb.apply(comp, target, 1.0, {"timing": "none", "offset_on": "first-pose", "drift_window": 0.0})
+    assert rot.angle_between(first.rotations[0, spine], expected[0]) < 1e-6
+    assert rot.angle_between(first.rotations[:, spine], expected).max() > 0.02
+    # the other joints are the target's (alpha, beta, gamma are 1 within round-off there)
+    others = np.delete(np.arange(len(NAMES)), spine)
+    assert rot.angle_between(out.rotations[:, others], target.rotations[:, others]).max() < 1e-5
+
+
+def test_pose_offset_mean_ignores_the_phase_of_the_first_frames():
+    """E = B started a quarter cycle later: the mean postures agree, the first frames do not."""
+    b = walker(n=160, cycles=2.0)
+    e = walker(n=200, cycles=2.5).replace(rotations=walker(n=200, cycles=2.5).rotations[40:],
+                                          translations=walker(n=200, cycles=2.5).translations[40:])
+    comp = vb.estimate(b, e, {})
+    mean_angle = rot.angle_between(comp.value("offset_mean"), rot.IDENTITY)
+    initial_angle = rot.angle_between(comp.value("offset_initial"), rot.IDENTITY)
+    knee = NAMES.index("l_knee")
+    assert initial_angle[knee] > 0.3 and mean_angle[knee] < 0.02
+    target = walker(n=90, cycles=3, speed=250.0)
+    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    literal = vb.apply(comp, target, 1.0, {"timing": "none", "pose_offset": "initial"})
+    dev = rot.angle_between(out.rotations[:, knee], target.rotations[:, knee]).mean()
+    dev_literal = rot.angle_between(literal.rotations[:, knee], target.rotations[:, knee]).mean()
+    assert dev < 0.05 < 0.3 < dev_literal
+
+
+def _rms_step_per_second(clip: Clip, joint: str) -> float:
+    j = NAMES.index(joint)
+    step = rot.angle_between(clip.rotations[1:, j], clip.rotations[:-1, j])
+    return float(np.sqrt(np.mean(step ** 2)) * clip.fps)
+
+
+def test_speed_in_alpha_removed_counts_a_slowing_once():
+    """E = B at half the speed: alpha (theta per frame, eq. 3-4) is 1/2 and eq. 9 doubles the frames.
+    Speed removed from alpha (the default), O is T at half the speed; kept, it is slowed twice."""
+    b = walker(n=120)
+    e = walker(n=240)                    # the same two cycles over twice the time
+    comp = vb.estimate(b, e, {})
+    knee = NAMES.index("l_knee")
+    assert comp.value("alpha")[knee] == pytest.approx(0.5, rel=0.01)
+    assert comp.frame_ratio == pytest.approx(2.0, rel=0.01)
+    target = walker(n=90, cycles=3, speed=250.0)
+    once = vb.apply(comp, target, 1.0, {})
+    twice = vb.apply(comp, target, 1.0, {"speed_in_alpha": "kept"})
+    assert once.n_frames == twice.n_frames == round(90 * comp.frame_ratio)
+    speed_t = _rms_step_per_second(target, "l_knee")
+    assert _rms_step_per_second(once, "l_knee") / speed_t == pytest.approx(0.5, rel=0.03)
+    assert _rms_step_per_second(twice, "l_knee") / speed_t == pytest.approx(0.25, rel=0.03)
+    # without retiming, removing the speed means multiplying by 1: alpha as measured
+    still = vb.apply(comp, target, 1.0, {"timing": "none"})
+    assert still.n_frames == 90
+    assert _rms_step_per_second(still, "l_knee") / speed_t == pytest.approx(0.5, rel=0.03)
+
+
+def test_timing_period_does_not_count_cycles():
+    """E holds three cycles where B holds two, at the same speed: the clip durations' ratio (the
+    paper's n_E / n_B) is 1.5, the gait periods' 1; timing=period keeps the target's length."""
+    b = walker(n=100, cycles=2.0)
+    e = walker(n=150, cycles=3.0)
+    comp = vb.estimate(b, e, {})
+    assert comp.extra["eq9_ratio"] == pytest.approx(1.5)
+    assert comp.frame_ratio == pytest.approx(1.0, abs=0.01) and comp.extra["timing_from"] == "periods"
+    target = walker(n=80, cycles=3)
+    assert vb.apply(comp, target, 1.0, {}).n_frames == 80
+    assert vb.apply(comp, target, 1.0, {"timing": "eq9"}).n_frames == 120
+    # a clip without a gait cycle (too short for one and a half): the durations' ratio stands in
+    short = walker(n=40, cycles=0.5)
+    comp2 = vb.estimate(short, walker(n=60, cycles=0.5), {})
+    assert comp2.extra["timing_from"] == "durations" and comp2.frame_ratio == pytest.approx(1.5)
+    assert comp2.extra["periods"]["neutral"] is None
+
 
 
 # -- real captures (Bandai Namco dataset-2; skipped without USDEMO_DATA) -----------------------
@@ -276,7 +375,8 @@ def test_bandai_walk_styles_onto_the_normal_run(data_file, style):
         v = comp.value(name)
         assert np.all(np.isfinite(v)) and np.all(v > 0), name
     assert np.all(np.isfinite(out.rotations)) and np.all(np.isfinite(out.translations))
-    n_o = round(emotional.n_frames / neutral.n_frames * target.n_frames)
+    assert comp.extra["timing_from"] == "periods"   # both walks have a gait period
+    n_o = round(comp.frame_ratio * target.n_frames)
     assert out.n_frames == n_o
     # bone lengths: non-root translations exactly the target's (the Bandai ones are constant)
     root = [j for j, p in enumerate(target.skeleton.parents) if p < 0 or target.skeleton.parents[p] < 0]
