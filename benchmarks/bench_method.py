@@ -16,7 +16,8 @@ best and median wall and CPU seconds per value. The method's joint groups use th
 USDEMO_THREADS is set (usdemo.parallel); this is the measurement behind that choice.
 
 --bandai: per-joint alpha, beta, gamma (and the fallbacks) of walk normal -> walk exhausted,
-dataset-2 take 001, and the drift of the rebuilt run with and without drift containment.
+dataset-2 take 001, and how far the rebuilt run is from T: the paper read literally, with one
+choice changed, and the defaults.
 """
 from __future__ import annotations
 
@@ -97,6 +98,8 @@ def best(fn, repeat: int) -> tuple[tuple[float, float], object]:
     return (min(wall), min(cpu)), out
 
 
+
+
 def speed(frames: int, joints: int, repeat: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         paths = {}
@@ -111,10 +114,10 @@ def speed(frames: int, joints: int, repeat: int) -> None:
         read_total = tuple(sum(t[i] for _, t in rows) for i in (0, 1))
         t_est, comp = best(lambda: vb.estimate(clips["neutral"], clips["emotional"], {}), repeat)
         t_app, out = best(lambda: vb.apply(comp, clips["target"], 1.0, {}), repeat)
-        t_drift, _ = best(lambda: vb.apply(comp, clips["target"], 1.0, {"drift_window": 2.0}), repeat)
+        t_plain, _ = best(lambda: vb.apply(comp, clips["target"], 1.0, vb.LITERAL_PARAMS), repeat)
     both = (t_est[0] + t_app[0], t_est[1] + t_app[1])
     rows += [("read total", read_total), ("estimate", t_est), (f"apply -> {out.n_frames} frames", t_app),
-             ("estimate + apply", both), ("apply, drift_window=2 s", t_drift)]
+             ("estimate + apply", both), ("apply, the paper literally (no drift window)", t_plain)]
     print(f"\nspeed: {frames} frames x {joints} joints (+ End Sites), best of {repeat}, seconds "
           f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print(f"{'step':44s} {'wall':>8s} {'cpu':>8s}")
@@ -180,9 +183,10 @@ def bandai() -> None:
         print(f"  {fb['joint']:12s} {fb['quantity']:6s} {fb['reason']}")
     print("\nrun normal + component: mean / max angle (deg) between O (resampled to n_T) and T per setting")
     print(f"{'setting':34s} {'mean':>7s} {'max':>7s} {'n_O':>5s}")
-    for label, params in (("paper (initial offset)", {}), ("pose_offset=mean", {"pose_offset": "mean"}),
-                          ("initial, drift_window=1 s", {"drift_window": 1.0}),
-                          ("mean, drift_window=1 s", {"pose_offset": "mean", "drift_window": 1.0})):
+    for label, params in (("the paper literally", vb.LITERAL_PARAMS),
+                          ("literal, pose_offset=mean", {**vb.LITERAL_PARAMS, "pose_offset": "mean"}),
+                          ("literal, drift_window=2 s", {**vb.LITERAL_PARAMS, "drift_window": 2.0}),
+                          ("defaults", {})):
         out = vb.apply(comp, t, 1.0, params)
         back = out.resample(t.n_frames)
         ang = np.degrees(rot.angle_between(back.rotations, t.rotations))

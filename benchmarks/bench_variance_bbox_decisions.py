@@ -38,16 +38,13 @@ import numpy as np
 
 from usdemo import api
 from usdemo.evaluate.cases import Case, load_cases
+from usdemo.estimators.variance_bbox import plugin as vb
 from usdemo.metrics import distance, style
 
 HERE = Path(__file__).resolve().parent
 CASE_FILES = (HERE / "cases" / "bandai-dataset-2.toml", HERE / "cases" / "bandai-dataset-1.toml")
 RELATIONS = ("same", "related", "gesture", "other")
 ESTIMATOR = "variance-bbox"
-
-#: the paper read literally: the defaults before these measurements (docs/method.md)
-LITERAL = {"pose_offset": "initial", "offset_on": "first-pose", "drift_window": 0.0,
-           "speed_in_alpha": "kept", "timing": "eq9"}
 
 
 @dataclass(frozen=True)
@@ -91,6 +88,20 @@ DECISIONS: dict[str, Decision] = {
         Option("box_trim=0: min/max (the paper's bounding box; default)", {"box_trim": 0.0}),
         Option("box_trim=0.05: 5-95 % quantiles", {"box_trim": 0.05}),
         Option("box_trim=0.1: 10-90 % quantiles", {"box_trim": 0.1}),
+        Option("beta = gamma = 1 (what unfolded axes give: boxes ~pi wide)", {"min_width": math.pi}),
+    )),
+    "twist": Decision("twist about the bone, invisible to eq. 1-2", (
+        Option("from the target: T's twist steps (default)"),
+        Option("none: O keeps T_0's twist", patch="no-twist"),
+    )),
+    "joint_vector_child": Decision("which child gives the joint vector when a joint has several", (
+        Option("mean of the children's directions, else the largest subtree (default)"),
+        Option("the largest subtree's child", patch="child-subtree"),
+        Option("the longest bone's child", patch="child-length"),
+    )),
+    "latlon_pole": Decision("the pole of the latitude/longitude of eq. 5, 7, 8", (
+        Option("the clip's mean joint vector (default)"),
+        Option("a fixed pole: the parent frame's Y axis", patch="fixed-pole"),
     )),
     "axis_min_ratio": Decision("theta near 0: which steps' axes enter the box", tuple(
         Option(f"axis_min_ratio={r:g}" + (" (default)" if r == 0.1 else ""), {"axis_min_ratio": r})
@@ -111,8 +122,69 @@ def _no_patch() -> Iterator[None]:
     yield
 
 
+@contextlib.contextmanager
+def _substituted(pairs: list[tuple[Any, str, Callable[..., Any]]]) -> Iterator[None]:
+    """Module attributes replaced for the block (the estimator's own modules only, never the metric's)."""
+    saved = [(m, a, getattr(m, a)) for m, a, _ in pairs]
+    for m, a, f in pairs:
+        setattr(m, a, f)
+    try:
+        yield
+    finally:
+        for m, a, f in saved:
+            setattr(m, a, f)
+
+
+def _no_twist() -> contextlib.AbstractContextManager[None]:
+    """O keeps T_0's twist about the bone (the twist steps W_f are the identity)."""
+    from usdemo.estimators.variance_bbox import synthesis
+    return _substituted([(synthesis, "twist_half_angles", lambda t0, t1, d: np.zeros(t0.shape[1:]))])
+
+
+def _child_rule(key: str) -> Callable[[], contextlib.AbstractContextManager[None]]:
+    """A joint with several children takes one child's offset: ``key`` "subtree" or "length"."""
+    def patch() -> contextlib.AbstractContextManager[None]:
+        from usdemo.estimators.variance_bbox import component, plugin, synthesis
+        from usdemo.motion import directions as dmod
+        original = dmod.bone_directions
+
+        def rule(clip):
+            dirs, how = original(clip)
+            offs = dmod.child_offsets(clip)
+            length = np.linalg.norm(offs, axis=-1)
+            sizes = dmod._subtree_sizes(clip.skeleton.parents)
+            for j, kids in enumerate(clip.skeleton.children()):
+                kids = [c for c in kids if length[c] > dmod.ZERO_LENGTH]
+                if len(kids) > 1:
+                    best = max(kids, key=(lambda c: (sizes[c], -c)) if key == "subtree" else (lambda c: (length[c], -c)))
+                    dirs[j] = offs[best] / length[best]
+            return dirs, how
+        return _substituted([(m, "bone_directions", rule) for m in (component, plugin, synthesis)])
+    return patch
+
+
+def _fixed_pole() -> contextlib.AbstractContextManager[None]:
+    """Latitude/longitude with a fixed pole (the parent frame's Y axis) instead of the mean joint vector."""
+    from usdemo.estimators.variance_bbox import axes, component
+    original = axes.axis_frames
+
+    def frames(v, axis, use):
+        fr = original(v, axis, use)
+        pole = np.tile([0.0, 1.0, 0.0], (fr.shape[0], 1))
+        e1 = fr[:, 0] - np.sum(fr[:, 0] * pole, axis=-1, keepdims=True) * pole
+        n = np.linalg.norm(e1, axis=-1, keepdims=True)
+        e1 = np.where(n > 1e-6, e1 / np.maximum(n, 1e-12), np.array([1.0, 0.0, 0.0]))
+        return np.stack([e1, np.cross(pole, e1), pole], axis=1)
+    return _substituted([(component, "axis_frames", frames)])
+
+
 #: choices that are code, not parameters: name -> (description, context manager substituting them)
-STRUCTURAL: dict[str, tuple[str, Callable[[], contextlib.AbstractContextManager[None]]]] = {}
+STRUCTURAL: dict[str, tuple[str, Callable[[], contextlib.AbstractContextManager[None]]]] = {
+    "no-twist": ("O keeps T_0's twist", _no_twist),
+    "child-subtree": ("several children: the largest subtree's", _child_rule("subtree")),
+    "child-length": ("several children: the longest bone's", _child_rule("length")),
+    "fixed-pole": ("lat/lon pole: the parent frame's Y axis", _fixed_pole),
+}
 
 
 class Data:
@@ -192,7 +264,7 @@ def print_decision(name: str, dec: Decision, cases: list[Case], data: Data, spli
 
 
 def summary(data: Data, all_cases: list[Case]) -> None:
-    rows = (("identity (O = T)", None), ("the paper read literally (old defaults)", LITERAL), ("defaults", {}))
+    rows = (("identity (O = T)", None), ("the paper read literally (old defaults)", vb.LITERAL_PARAMS), ("defaults", {}))
     print("\n### variance-bbox before and after (median share of the gap closed)\n")
     head = [f"{sp} {r}" for sp in ("tune", "held-out") for r in RELATIONS]
     print("| | " + " | ".join(head) + " |")

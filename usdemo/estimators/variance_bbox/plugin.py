@@ -58,6 +58,9 @@ PARAMS: dict[str, Param] = {
                     choices=("period", "eq9", "none")),
 }
 DEFAULT_PARAMS = defaults(PARAMS)
+#: the paper read literally, where a default reads it otherwise (docs/method.md, "Decisions, measured")
+LITERAL_PARAMS = {"pose_offset": "initial", "offset_on": "first-pose", "drift_window": 0.0,
+                  "speed_in_alpha": "kept", "timing": "eq9"}
 _ESTIMATE_KEYS = ("axis_min_ratio", "box_trim", "static_speed", "min_width", "max_ratio")
 
 
