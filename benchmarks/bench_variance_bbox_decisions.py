@@ -14,8 +14,10 @@ style gap closed (``usdemo.metrics.distance.gap_closed``: 0 = no better than T, 
 capture G), then the medians of the distance terms over all cases of the split. The timing
 decision adds the median |ln(P_O / P_G)| (gait periods, ``usdemo.motion.gait``) per relation.
 
-``--summary``: the paper read literally (the defaults before these measurements) against the
-defaults, on tune and held-out: the table of the closing note.
+``--summary``: the paper read literally (``LITERAL_PARAMS``, the defaults before these
+measurements) against the defaults, on tune and held-out. ``--why-other``: why the other-action
+relation stays below zero (each part of the component alone, the component measured on the
+target action itself, lower intensities).
 
 The evaluation is the same as ``usdemo evaluate`` (same cases, same distance, same medians)
 without the baselines, plausibility and plots, so a decision's options take seconds each.
@@ -219,7 +221,8 @@ def _median(xs: list[float]) -> float:
     return float(np.median(xs)) if xs else float("nan")
 
 
-def run_option(option: Option, cases: list[Case], data: Data, periods: bool) -> dict[str, Any]:
+def run_option(option: Option, cases: list[Case], data: Data, periods: bool,
+               intensity: float = 1.0) -> dict[str, Any]:
     """Per-relation medians of the gap (and of |ln P_O/P_G| with ``periods``), term medians."""
     from usdemo.motion.gait import gait_period
     rows = []
@@ -229,7 +232,7 @@ def run_option(option: Option, cases: list[Case], data: Data, periods: bool) -> 
             b, e, t = data.clip(case.B), data.clip(case.E), data.clip(case.T)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                o, _ = api.transfer(b, e, t, estimator=ESTIMATOR, params=dict(option.params))
+                o, _ = api.transfer(b, e, t, estimator=ESTIMATOR, params=dict(option.params), intensity=intensity)
             gap, d = data.gap(case, o)
             row = {"relation": case.relation, "gap": gap, **d.as_dict()}
             if periods:
@@ -281,11 +284,58 @@ def summary(data: Data, all_cases: list[Case]) -> None:
         print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
 
 
+#: one part of the component at a time (the others neutralised: alpha 1 by a static floor above every
+#: joint's speed, beta = gamma = 1 by a width floor of pi, no offset)
+PARTS = (("defaults (all parts)", {}),
+         ("posture offset only", {"static_speed": 1e6, "min_width": math.pi}),
+         ("alpha only", {"pose_offset": "none", "min_width": math.pi}),
+         ("beta, gamma only", {"pose_offset": "none", "static_speed": 1e6}),
+         ("eq. 9 retiming only", {"pose_offset": "none", "static_speed": 1e6, "min_width": math.pi,
+                                  "speed_in_alpha": "kept"}))
+
+
+def why_other(data: Data, all_cases: list[Case], split: str) -> None:
+    """Why the other-action relation stays below 0: each part alone, the component measured on the
+    target action itself, and lower intensities."""
+    cases = [c for c in all_cases if c.relation == "other" and (split == "all" or c.split == split)]
+    print(f"\n### other action, one part of the component at a time ({split}, {len(cases)} cases)\n")
+    print("| part | other | " + " | ".join(distance.TERMS) + " |")
+    print("|---|---:|" + "---:|" * len(distance.TERMS))
+    for label, params in PARTS:
+        res = run_option(Option(label, params), cases, data, False)
+        print(f"| {label} | {res['other']:+.2f} | " + " | ".join(f"{res[k]:.2f}" for k in distance.TERMS) + " |",
+              flush=True)
+    multi = [c for c in cases if len(c.G) > 1]
+    src, own = [], []
+    for c in multi:  # judged on G's other takes, so that the target action's own pair is not its own ruler
+        rest = [data.style(g) for g in c.G[1:]]
+        d_tg = distance.mean_distance(data.style(c.T), rest).d
+        t = data.clip(c.T)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            o_src, _ = api.transfer(data.clip(c.B), data.clip(c.E), t, estimator=ESTIMATOR)
+            o_own, _ = api.transfer(t, data.clip(c.G[0]), t, estimator=ESTIMATOR)
+        for out, o in ((src, o_src), (own, o_own)):
+            out.append(distance.gap_closed(distance.mean_distance(style.style_stats(o), rest).d, d_tg))
+    print(f"\n### other action: the same equations, the component from the source action or from the target "
+          f"action itself ({split}, {len(multi)} cases with several takes of G; judged on G's takes 2-4)\n")
+    print("| component from | other |\n|---|---:|")
+    print(f"| B, E: the source action (the case) | {_median(src):+.2f} |")
+    print(f"| T, G's first take: the target action | {_median(own):+.2f} |")
+    sub = [c for c in all_cases if split == "all" or c.split == split]
+    print(f"\n### intensity ({split}, {len(sub)} cases)\n")
+    print("| intensity | " + " | ".join(RELATIONS) + " |\n|---|" + "---:|" * len(RELATIONS))
+    for s in (1.0, 0.75, 0.5):
+        res = run_option(Option(f"intensity {s:g}", {}), sub, data, False, intensity=s)
+        print(f"| {s:g} | " + " | ".join(f"{res[r]:+.2f}" for r in RELATIONS) + " |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--decision", action="append", choices=sorted(DECISIONS), help="repeatable; default: all")
     ap.add_argument("--split", choices=("tune", "held-out", "all"), default="tune")
     ap.add_argument("--summary", action="store_true", help="the before/after table on tune and held-out")
+    ap.add_argument("--why-other", action="store_true", help="why the other-action relation stays below 0")
     ap.add_argument("--list", action="store_true", help="list the decisions and exit")
     args = ap.parse_args(argv)
     if args.list:
@@ -299,6 +349,9 @@ def main(argv: list[str] | None = None) -> int:
     data = Data()
     if args.summary:
         summary(data, all_cases)
+        return 0
+    if args.why_other:
+        why_other(data, all_cases, args.split)
         return 0
     cases = [c for c in all_cases if args.split == "all" or c.split == args.split]
     for name in args.decision or list(DECISIONS):

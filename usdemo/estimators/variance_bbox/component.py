@@ -45,7 +45,7 @@ from .axes import axis_frames, folded_coordinates, lat_lon, longitude_slope
 MIN_AXES = 3
 #: the gait period is measured over at most this many seconds from the start of a clip (dozens
 #: of cycles: as good as the whole clip, at a bounded cost for long clips)
-PERIOD_SPAN = 60.0
+PERIOD_SPAN = 20.0
 
 
 def gait_period_or_nan(clip: Clip) -> float:

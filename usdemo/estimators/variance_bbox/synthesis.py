@@ -31,9 +31,13 @@ No loop over frames x joints: joints go 16 at a time (in threads only when ``USD
 is set, :mod:`usdemo.parallel`), elementwise work runs over blocks of 2048 frames (arrays in
 cache), and the arrays are component-major, (4, F, K) (:mod:`usdemo.rotations._kernels`).
 
-Drift (``drift_window`` seconds, 0 = off = the paper): the deviation D_f = O_f T_f^-1 is
-supposed to oscillate about the posture offset D_0; its moving average over the window (in
-rotation-vector space, an approximation for deviations well below pi) is pulled back to D_0.
+With ``every_pose`` (``offset_on="every-pose"``) O_0 = T_0 here, and the offset turns every
+pose of the result: O_f = P^s R_f (a joint with nothing to rebuild is P^s T_f exactly).
+
+Drift (``drift_window`` seconds, 0 = off = the paper's plain integration): the deviation
+D_f = O_f T_f^-1 is supposed to oscillate about the posture offset D_0 (the identity with
+``every_pose``); its moving average over the window (a chordal mean, :func:`contain_drift`) is
+pulled back there.
 """
 from __future__ import annotations
 
@@ -72,6 +76,8 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     unit = (a == 1.0) & (b == 1.0) & (c == 1.0)
     active = ~(unit & (np.linalg.norm(offset[:, :3], axis=-1) < 5e-13))
     idx, a, b, c, offset, unit = idx[active], a[active], b[active], c[active], offset[active], unit[active]
+    # a joint whose rotation never changes has no features to scale: O_f = P T_0 in both readings
+    turned_only = constant_joints(target.rotations)[idx] | (unit if every_pose else False)
     n_frames = target.n_frames
     pts = None if n_out is None or n_out == n_frames else clip_ops.sample_points(n_frames, n_out)
     others = np.setdiff1d(np.arange(target.n_joints), idx)
@@ -96,7 +102,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
     def rebuild(part: np.ndarray) -> None:  # groups write disjoint joints of ``out``: thread-safe
         cols = idx[part]
         q_t = qk.gather(target.rotations, cols)
-        if every_pose and unit[part].all():  # nothing to rebuild: O_f = P T_f
+        if turned_only[part].all():  # nothing to rebuild: O_f = P T_f
             o = qk.normalize(qk.compose(offset[part].T[:, None], q_t))
         else:
             start = np.tile(rot.IDENTITY, (len(cols), 1)) if every_pose else offset[part]
@@ -115,7 +121,7 @@ def modified_rotations(target: Clip, idx: np.ndarray, a: np.ndarray, b: np.ndarr
         qk.scatter(out, cols, o)
 
     # joints to rebuild and joints only turned by the offset go in separate groups
-    kinds = [np.flatnonzero(~unit), np.flatnonzero(unit)] if every_pose else [np.arange(len(idx))]
+    kinds = [np.flatnonzero(~turned_only), np.flatnonzero(turned_only)]
     parts = [k[start:start + CHUNK] for k in kinds for start in range(0, len(k), CHUNK)]
     parallel.map_in_threads(rebuild, parts, n_frames=n_frames, small_ops=True)
     return out
@@ -190,37 +196,48 @@ def twist_half_angles(t0: np.ndarray, t1: np.ndarray, d: np.ndarray) -> np.ndarr
     return np.arctan2(along, qk.dot(t0, t1))
 
 
+#: the drift correction is computed this many times per window and normalised-lerped between
+#: (the moving average varies over the window, not from frame to frame)
+DRIFT_SAMPLES = 8
+
+
 def contain_drift(o: np.ndarray, q_t: np.ndarray, offset: np.ndarray, window: int,
                   then: np.ndarray | None = None) -> np.ndarray:
     """Pull the moving average of D_f = O_f T_f^-1 (over ``window`` frames) back to the offset.
 
     o, q_t: (4, F, K) component-major; offset (K, 4). ``then`` (K, 4): a rotation applied on
     the parent side afterwards (the every-pose offset), in the same pass. Returns (4, F, K),
-    normalised. The average is taken over rotation vectors (log of D_f), an approximation for
-    deviations well below pi; ``o`` is overwritten.
+    normalised; ``o`` is overwritten. The average M is the chordal mean of every frame's D_f in
+    a window centred on the frame (truncated at the ends; the normalised sum of the
+    quaternions, signs aligned with w >= 0: the L2 mean for deviations well below pi); the
+    correction C = then P M^-1 is computed every ``window / DRIFT_SAMPLES`` frames and
+    normalised-lerped between, and O_f becomes C_f O_f.
     """
-    from scipy.ndimage import uniform_filter1d  # imported on use: it costs start-up time of every command
     n, k = o.shape[1], o.shape[2]
-    rv = np.empty((3, n, k))
+    total = np.zeros((4, n + 1, k))  # total[:, f] = sum of D over frames < f
     conj = np.array([-1.0, -1.0, -1.0, 1.0])[:, None, None]
-    for s, e in blocks(n):  # rv = log(O_f T_f^-1), the shorter way round
+    for s, e in blocks(n):
         dev = qk.compose(o[:, s:e], q_t[:, s:e] * conj)
         dev *= np.where(dev[3] < 0, -1.0, 1.0)
-        sn = np.sqrt(qk.dot(dev[:3], dev[:3]))
-        np.multiply(dev[:3], np.where(sn > 1e-12, 2.0 * np.arctan2(sn, dev[3]) / np.maximum(sn, 1e-300), 2.0),
-                    out=rv[:, s:e])
-    low = uniform_filter1d(rv, size=window, axis=1, mode="nearest")
+        np.cumsum(dev, axis=1, out=total[:, s + 1:e + 1])
+        total[:, s + 1:e + 1] += total[:, s:s + 1]
+    step = max(1, window // DRIFT_SAMPLES)
+    at = np.unique(np.append(np.arange(0, n, step), n - 1))  # sample frames, the last one included
+    lo, hi = np.maximum(at - window // 2, 0), np.minimum(at + (window - window // 2), n)
+    mean = qk.normalize(total[:, hi] - total[:, lo])  # (4, samples, K)
+    inv = mean * conj
     head = offset.T[:, None]  # (4, 1, K)
     if then is not None:
         head = qk.compose(then.T[:, None], head)
-    for s, e in blocks(n):  # O_f <- then P exp(-low_f) O_f
-        angle = np.sqrt(qk.dot(low[:, s:e], low[:, s:e]))
-        half_sin, half_cos = rot.sin_cos(0.5 * angle)
-        inv = np.empty((4, e - s, k))
-        np.multiply(low[:, s:e], -np.where(angle > 1e-12, half_sin / np.maximum(angle, 1e-300), 0.5), out=inv[:3])
-        inv[3] = half_cos
-        corr = qk.compose(head, inv)
-        o[:, s:e] = qk.normalize(qk.compose(corr, o[:, s:e]))
+    corr = qk.make_continuous(qk.compose(head, inv))  # (4, samples, K), continuous: lerped below
+    for s, e in blocks(n):
+        f = np.arange(s, e)
+        i1 = np.minimum(np.searchsorted(at, f, side="right"), len(at) - 1)
+        i0 = np.maximum(i1 - 1, 0)
+        span = at[i1] - at[i0]
+        w = np.where(span > 0, (f - at[i0]) / np.maximum(span, 1), 0.0)[:, None]
+        c = corr[:, i0] * (1.0 - w) + corr[:, i1] * w
+        o[:, s:e] = qk.normalize(qk.compose(c, o[:, s:e]))
     return o
 
 
