@@ -9,7 +9,7 @@ import usdemo
 from usdemo import rotations as rot
 from usdemo.estimators.variance_bbox import plugin as vb
 from usdemo.clip import Clip, Skeleton
-from usdemo.errors import PluginError, UsdemoError
+from usdemo.errors import UsdemoError
 from usdemo.plugins import get_host
 
 # name, parent, offset (cm, Y up; legs and forearms hang along -Y)
@@ -57,25 +57,29 @@ def walker(n: int = 120, cycles: float = 2.0, scale: dict[str, float] | None = N
     return Clip(sk, t, rot.make_continuous(q), fps)
 
 
+P = vb.SPEC.resolve  # the params the host hands the estimator: every one, typed
+
+
 def _values(component, name):
     return dict(zip(component.joints, component.value(name)))
 
 
 def test_is_registered_as_the_default_builtin():
     spec = get_host().by_name("estimator", "variance-bbox")
-    assert spec.version == "2" and spec.default_params == vb.DEFAULT_PARAMS
+    assert spec is vb.SPEC and spec.version == "2" and spec.default_params == {k: p.default for k, p in vb.PARAMS.items()}
+    assert spec.min_frames == 3 and "consecutive frames" in spec.min_frames_reason
 
 
 def test_emotional_equal_to_neutral_gives_ones_and_the_target_back():
     b = walker()
-    comp = vb.estimate(b, b, {})
+    comp = vb.estimate(b, b, P({}))
     for name in ("alpha", "beta", "gamma"):
         assert np.all(comp.value(name) == 1.0), name
     assert comp.frame_ratio == 1.0 and comp.estimator == "variance-bbox" and comp.estimator_version == "2"
     assert comp.extra["eq9_ratio"] == 1.0 and comp.extra["timing_from"] == "periods"
     assert not comp.sources
     target = walker(n=90, cycles=3, speed=250.0, style=1.0)
-    out = vb.apply(comp, target, 1.0, {})
+    out = vb.apply(comp, target, 1.0, P({}))
     assert out.n_frames == target.n_frames
     assert rot.angle_between(out.rotations, target.rotations).max() < 1e-5
     assert np.array_equal(out.translations, target.translations)
@@ -85,7 +89,7 @@ def test_one_joint_swing_scaled_by_k_gives_alpha_k_there_and_one_elsewhere():
     k = 1.6
     b = walker()
     e = walker(scale={"l_knee": k, "l_upleg": k})
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     alpha = _values(comp, "alpha")
     assert alpha["l_knee"] == pytest.approx(k, rel=1e-9)     # a hinge: theta scales exactly
     assert alpha["l_upleg"] == pytest.approx(k, rel=0.03)    # two-axis swing: nearly
@@ -101,9 +105,9 @@ def test_output_differs_from_the_target_exactly_where_the_component_says():
     b = walker()
     e = walker(scale={"l_knee": 1.5})
     target = walker(n=100, cycles=3, speed=250.0, style=1.0)
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     # eq. 6 alone: no posture offset, no retiming (so alpha is not multiplied by a speed ratio)
-    out = vb.apply(comp, target, 1.0, {"pose_offset": "none", "timing": "none", "drift_window": 0.0})
+    out = vb.apply(comp, target, 1.0, P({"pose_offset": "none", "timing": "none", "drift_window": 0.0}))
     diff = rot.angle_between(out.rotations, target.rotations).max(axis=0)
     changed = {n for n, d in zip(NAMES, diff) if d > 1e-3}
     assert changed == {"l_knee"}
@@ -117,15 +121,15 @@ def test_output_differs_from_the_target_exactly_where_the_component_says():
 def test_eq9_one_and_a_half_times_the_frames():
     b = walker(n=100)
     e = walker(n=150)   # the same two cycles, slower
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     assert comp.extra["eq9_ratio"] == pytest.approx(1.5)
     assert comp.frame_ratio == pytest.approx(1.5, rel=0.01) and comp.extra["timing_from"] == "periods"
     target = walker(n=80, cycles=3)
-    out = vb.apply(comp, target, 1.0, {"timing": "eq9"})
+    out = vb.apply(comp, target, 1.0, P({"timing": "eq9"}))
     assert out.n_frames == 120 and out.fps == target.fps
     assert out.metadata["variance_bbox"]["timing_from"] == "durations"
-    assert vb.apply(comp, target, 1.0, {}).n_frames == round(80 * comp.frame_ratio)
-    assert vb.apply(comp, target, 1.0, {"timing": "none"}).n_frames == 80
+    assert vb.apply(comp, target, 1.0, P({})).n_frames == round(80 * comp.frame_ratio)
+    assert vb.apply(comp, target, 1.0, P({"timing": "none"})).n_frames == 80
     # bone lengths: every non-root translation is the target's, bit for bit
     assert np.array_equal(out.translations[:, 1:], np.broadcast_to(target.translations[0, 1:], (120, 13, 3)))
     np.testing.assert_allclose(out.translations[[0, -1], 0], target.translations[[0, -1], 0])
@@ -135,18 +139,20 @@ def test_intensity_zero_is_the_target_and_intensity_is_continuous():
     b = walker()
     e = walker(n=140, scale={"l_knee": 1.5, "chest": 0.5, "l_arm": 0.7}, style=1.0)
     target = walker(n=90, cycles=3, speed=250.0)
-    comp = vb.estimate(b, e, {})
-    assert vb.apply(comp, target, 0.0, {}) is target
-    tiny = vb.apply(comp, target, 1e-7, {})
+    comp = vb.estimate(b, e, P({}))
+    assert usdemo.apply(comp, target, intensity=0.0) is target     # the host's rule
+    zero = vb.apply(comp, target, 0.0, P({}))                        # the method's own s = 0
+    assert zero.n_frames == target.n_frames and rot.angle_between(zero.rotations, target.rotations).max() < 1e-7
+    tiny = vb.apply(comp, target, 1e-7, P({}))
     assert tiny.n_frames == target.n_frames
     assert rot.angle_between(tiny.rotations, target.rotations).max() < 1e-5
     # s and s + 1e-6 agree (same frame count away from a rounding boundary)
     for s in (0.5, 1.0, 1.7):
-        a = vb.apply(comp, target, s, {"timing": "none"})
-        c = vb.apply(comp, target, s + 1e-6, {"timing": "none"})
+        a = vb.apply(comp, target, s, P({"timing": "none"}))
+        c = vb.apply(comp, target, s + 1e-6, P({"timing": "none"}))
         assert rot.angle_between(a.rotations, c.rotations).max() < 1e-4
-    full = vb.apply(comp, target, 1.0, {"timing": "none"})
-    more = vb.apply(comp, target, 2.0, {"timing": "none"})
+    full = vb.apply(comp, target, 1.0, P({"timing": "none"}))
+    more = vb.apply(comp, target, 2.0, P({"timing": "none"}))
     knee = NAMES.index("l_knee")
     d1 = rot.angle_between(full.rotations[:, knee], target.rotations[:, knee]).max()
     d2 = rot.angle_between(more.rotations[:, knee], target.rotations[:, knee]).max()
@@ -156,7 +162,7 @@ def test_intensity_zero_is_the_target_and_intensity_is_continuous():
 def test_posture_offsets_from_initial_or_mean_pose():
     b = walker()
     e = walker(style=2.0)      # the spine leans 0.1 rad further forward, nothing else
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     spine = NAMES.index("spine")
     for name in ("offset_initial", "offset_mean"):
         off = comp.value(name)
@@ -164,10 +170,10 @@ def test_posture_offsets_from_initial_or_mean_pose():
         others = np.delete(np.arange(len(NAMES)), spine)
         assert np.all(rot.angle_between(off[others], rot.IDENTITY) < 1e-9), name
     target = walker(n=90, cycles=3, speed=250.0)
-    out = vb.apply(comp, target, 1.0, {"pose_offset": "mean"})
+    out = vb.apply(comp, target, 1.0, P({"pose_offset": "mean"}))
     lean = rot.angle_between(out.rotations[:, spine], target.rotations[:, spine])
     assert np.all(lean > 0.08)
-    same = vb.apply(comp, target, 1.0, {"pose_offset": "none", "timing": "none"})
+    same = vb.apply(comp, target, 1.0, P({"pose_offset": "none", "timing": "none"}))
     # only the posture differed (a leaning spine's swing axes sit a little differently: ~2e-5 rad)
     assert rot.angle_between(same.rotations, target.rotations).max() < 1e-3
 
@@ -178,7 +184,7 @@ def test_world_orientation_heading_is_not_part_of_the_posture_offset():
     q = np.array(b.rotations)
     q[:, 0] = (turn * Rotation.from_quat(q[:, 0])).as_quat()
     e = b.replace(rotations=rot.make_continuous(q))     # the same walk, facing elsewhere
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     assert rot.angle_between(comp.value("offset_initial")[0], rot.IDENTITY) < 1e-9
     assert rot.angle_between(comp.value("offset_mean")[0], rot.IDENTITY) < 1e-6
 
@@ -187,28 +193,28 @@ def test_joint_subsets_pass_through_or_are_ignored():
     b, e = walker(), walker(scale={"l_arm": 1.5, "l_knee": 1.3})
     target = walker(n=90, cycles=3, speed=250.0)
     legs = [n for n in NAMES if not n.startswith("l_") or "arm" not in n and "hand" not in n]
-    comp = vb.estimate(b.with_joints(legs), e.with_joints(legs), {})
-    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    comp = vb.estimate(b.with_joints(legs), e.with_joints(legs), P({}))
+    out = vb.apply(comp, target, 1.0, P({"timing": "none"}))
     for name in ("l_arm", "l_forearm", "l_hand"):
         j = NAMES.index(name)
         assert np.array_equal(out.rotations[:, j], target.rotations[:, j]), name
     assert set(out.metadata["variance_bbox"]["passthrough_joints"]) == {"l_arm", "l_forearm", "l_hand"}
-    full = vb.estimate(b, e, {})
+    full = vb.estimate(b, e, P({}))
     small_target = target.with_joints(legs)
-    out2 = vb.apply(full, small_target, 1.0, {})
+    out2 = vb.apply(full, small_target, 1.0, P({}))
     assert out2.joints == small_target.joints
     assert set(out2.metadata["variance_bbox"]["ignored_component_joints"]) == {"l_arm", "l_forearm", "l_hand"}
 
 
 def test_static_clips_and_end_sites_give_no_nan():
     still = walker(scale={n: 0.0 for n in NAMES}, speed=0.0)
-    comp = vb.estimate(still, still, {})
+    comp = vb.estimate(still, still, P({}))
     assert np.all(comp.value("alpha") == 1.0)
-    out = vb.apply(comp, walker(), 1.0, {})
+    out = vb.apply(comp, walker(), 1.0, P({}))
     assert np.all(np.isfinite(out.rotations))
-    comp2 = vb.estimate(still, walker(), {})         # moving only in the emotional clip
-    assert np.all(np.isfinite(comp2.value("alpha"))) and comp2.value("alpha").max() <= vb.DEFAULT_PARAMS["max_ratio"]
-    out2 = vb.apply(comp2, still, 1.0, {})
+    comp2 = vb.estimate(still, walker(), P({}))         # moving only in the emotional clip
+    assert np.all(np.isfinite(comp2.value("alpha"))) and comp2.value("alpha").max() <= vb.PARAMS["max_ratio"].default
+    out2 = vb.apply(comp2, still, 1.0, P({}))
     assert np.all(np.isfinite(out2.rotations))
 
 
@@ -216,37 +222,38 @@ def test_static_clips_and_end_sites_give_no_nan():
 def test_fewer_than_three_frames_is_a_clear_error(role):
     short = walker(n=2, cycles=0.1)
     b, e = walker(), walker()
-    with pytest.raises(UsdemoError, match=f"{role} clip has 2 frame.*at least 3"):
+    with pytest.raises(UsdemoError, match=f"{role} clip has 2 frames; variance-bbox needs at least 3 "
+                                          r"\(eq. 1 measures motion between consecutive frames\)"):
         if role == "target":
-            vb.apply(vb.estimate(b, e, {}), short, 1.0, {})
+            usdemo.apply(usdemo.extract(b, e), short)
         else:
-            vb.estimate(short if role == "neutral" else b, short if role == "emotional" else e, {})
+            usdemo.extract(short if role == "neutral" else b, short if role == "emotional" else e)
 
 
 def test_params_are_checked():
     b = walker()
     with pytest.raises(UsdemoError, match="no parameter 'alfa'"):
-        vb.estimate(b, b, {"alfa": 1})
+        usdemo.extract(b, b, params={"alfa": 1})
     with pytest.raises(UsdemoError, match="pose_offset.*mean, initial, none"):
-        vb.estimate(b, b, {"pose_offset": "first"})
+        usdemo.extract(b, b, params={"pose_offset": "first"})
     with pytest.raises(UsdemoError, match="max_ratio.*>= 1"):
-        vb.estimate(b, b, {"max_ratio": 0.5})
-    comp = vb.estimate(b, b, {"box_trim": "0.05"})          # CLI strings are coerced
+        usdemo.extract(b, b, params={"max_ratio": 0.5})
+    comp = usdemo.extract(b, b, params={"box_trim": "0.05"})          # CLI strings are typed
     assert comp.params["box_trim"] == 0.05
     other = comp.__class__(estimator="fourier", estimator_version="1", joints=comp.joints, values={})
-    with pytest.raises(PluginError, match="fourier"):
-        vb.apply(other, b, 1.0, {})
+    with pytest.raises(UsdemoError, match="fourier"):
+        usdemo.apply(other, b, estimator="variance-bbox")
 
 
 def test_drift_containment_keeps_identity_and_pulls_the_mean_back():
     b = walker()
     target = walker(n=300, cycles=10, speed=250.0)
-    same = vb.apply(vb.estimate(b, b, {}), target, 1.0, {"drift_window": 1.0})
+    same = vb.apply(vb.estimate(b, b, P({})), target, 1.0, P({"drift_window": 1.0}))
     assert rot.angle_between(same.rotations, target.rotations).max() < 1e-5
     e = walker(scale={"l_upleg": 1.5, "l_foot": 0.6, "chest": 1.8})
-    comp = vb.estimate(b, e, {})
-    plain = vb.apply(comp, target, 1.0, {"timing": "none"})
-    held = vb.apply(comp, target, 1.0, {"timing": "none", "drift_window": 1.0})
+    comp = vb.estimate(b, e, P({}))
+    plain = vb.apply(comp, target, 1.0, P({"timing": "none"}))
+    held = vb.apply(comp, target, 1.0, P({"timing": "none", "drift_window": 1.0}))
     assert np.all(np.isfinite(held.rotations))
     for name in ("l_upleg", "l_foot", "chest"):
         j = NAMES.index(name)
@@ -261,7 +268,7 @@ def test_through_the_public_api():
     comp = usdemo.extract(b, e)
     assert comp.estimator == "variance-bbox"
     out = usdemo.apply(comp, target, intensity=1.0)
-    direct = vb.apply(vb.estimate(b, e, {}), target, 1.0, {})
+    direct = vb.apply(vb.estimate(b, e, P({})), target, 1.0, P({}))
     assert out.n_frames == direct.n_frames == round(comp.frame_ratio * 90) == 99   # periods 1.98 -> 2.18 s
     assert rot.angle_between(out.rotations, direct.rotations).max() < 1e-6  # arccos resolution
 
@@ -280,14 +287,14 @@ def test_offset_on_every_pose_turns_every_pose_by_the_offset():
     b = walker()
     p_spine = Rotation.from_rotvec([0.3, 0.0, 0.1]).as_quat()
     e = _turned(b, "spine", p_spine)
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     spine = NAMES.index("spine")
     assert rot.angle_between(comp.value("offset_mean")[spine], p_spine) < 1e-9
     target = walker(n=90, cycles=3, speed=250.0, style=1.0)
     expected = rot.compose_unit(p_spine, target.rotations[:, spine])
-    out = vb.apply(comp, target, 1.0, {"timing": "none"})
+    out = vb.apply(comp, target, 1.0, P({"timing": "none"}))
     assert rot.angle_between(out.rotations[:, spine], expected).max() < 1e-6
-    first = vb.apply(comp, target, 1.0, {"timing": "none", "offset_on": "first-pose", "drift_window": 0.0})
+    first = vb.apply(comp, target, 1.0, P({"timing": "none", "offset_on": "first-pose", "drift_window": 0.0}))
     assert rot.angle_between(first.rotations[0, spine], expected[0]) < 1e-6
     assert rot.angle_between(first.rotations[:, spine], expected).max() > 0.02
     # the other joints are the target's (alpha, beta, gamma are 1 within round-off there)
@@ -300,14 +307,14 @@ def test_pose_offset_mean_ignores_the_phase_of_the_first_frames():
     b = walker(n=160, cycles=2.0)
     e = walker(n=200, cycles=2.5).replace(rotations=walker(n=200, cycles=2.5).rotations[40:],
                                           translations=walker(n=200, cycles=2.5).translations[40:])
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     mean_angle = rot.angle_between(comp.value("offset_mean"), rot.IDENTITY)
     initial_angle = rot.angle_between(comp.value("offset_initial"), rot.IDENTITY)
     knee = NAMES.index("l_knee")
     assert initial_angle[knee] > 0.3 and mean_angle[knee] < 0.02
     target = walker(n=90, cycles=3, speed=250.0)
-    out = vb.apply(comp, target, 1.0, {"timing": "none"})
-    literal = vb.apply(comp, target, 1.0, {"timing": "none", "pose_offset": "initial"})
+    out = vb.apply(comp, target, 1.0, P({"timing": "none"}))
+    literal = vb.apply(comp, target, 1.0, P({"timing": "none", "pose_offset": "initial"}))
     dev = rot.angle_between(out.rotations[:, knee], target.rotations[:, knee]).mean()
     dev_literal = rot.angle_between(literal.rotations[:, knee], target.rotations[:, knee]).mean()
     assert dev < 0.05 < 0.3 < dev_literal
@@ -324,19 +331,19 @@ def test_speed_in_alpha_removed_counts_a_slowing_once():
     Speed removed from alpha (the default), O is T at half the speed; kept, it is slowed twice."""
     b = walker(n=120)
     e = walker(n=240)                    # the same two cycles over twice the time
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     knee = NAMES.index("l_knee")
     assert comp.value("alpha")[knee] == pytest.approx(0.5, rel=0.01)
     assert comp.frame_ratio == pytest.approx(2.0, rel=0.01)
     target = walker(n=90, cycles=3, speed=250.0)
-    once = vb.apply(comp, target, 1.0, {})
-    twice = vb.apply(comp, target, 1.0, {"speed_in_alpha": "kept"})
+    once = vb.apply(comp, target, 1.0, P({}))
+    twice = vb.apply(comp, target, 1.0, P({"speed_in_alpha": "kept"}))
     assert once.n_frames == twice.n_frames == round(90 * comp.frame_ratio)
     speed_t = _rms_step_per_second(target, "l_knee")
     assert _rms_step_per_second(once, "l_knee") / speed_t == pytest.approx(0.5, rel=0.03)
     assert _rms_step_per_second(twice, "l_knee") / speed_t == pytest.approx(0.25, rel=0.03)
     # without retiming, removing the speed means multiplying by 1: alpha as measured
-    still = vb.apply(comp, target, 1.0, {"timing": "none"})
+    still = vb.apply(comp, target, 1.0, P({"timing": "none"}))
     assert still.n_frames == 90
     assert _rms_step_per_second(still, "l_knee") / speed_t == pytest.approx(0.5, rel=0.03)
 
@@ -346,15 +353,15 @@ def test_timing_period_does_not_count_cycles():
     paper's n_E / n_B) is 1.5, the gait periods' 1; timing=period keeps the target's length."""
     b = walker(n=100, cycles=2.0)
     e = walker(n=150, cycles=3.0)
-    comp = vb.estimate(b, e, {})
+    comp = vb.estimate(b, e, P({}))
     assert comp.extra["eq9_ratio"] == pytest.approx(1.5)
     assert comp.frame_ratio == pytest.approx(1.0, abs=0.01) and comp.extra["timing_from"] == "periods"
     target = walker(n=80, cycles=3)
-    assert vb.apply(comp, target, 1.0, {}).n_frames == 80
-    assert vb.apply(comp, target, 1.0, {"timing": "eq9"}).n_frames == 120
+    assert vb.apply(comp, target, 1.0, P({})).n_frames == 80
+    assert vb.apply(comp, target, 1.0, P({"timing": "eq9"})).n_frames == 120
     # a clip without a gait cycle (too short for one and a half): the durations' ratio stands in
     short = walker(n=40, cycles=0.5)
-    comp2 = vb.estimate(short, walker(n=60, cycles=0.5), {})
+    comp2 = vb.estimate(short, walker(n=60, cycles=0.5), P({}))
     assert comp2.extra["timing_from"] == "durations" and comp2.frame_ratio == pytest.approx(1.5)
     assert comp2.extra["periods"]["neutral"] is None
 
@@ -369,8 +376,8 @@ def test_bandai_walk_styles_onto_the_normal_run(data_file, style):
     neutral = usdemo.read_clip(data_file(_D2.format("walk", "normal")))
     emotional = usdemo.read_clip(data_file(_D2.format("walk", style)))
     target = usdemo.read_clip(data_file(_D2.format("run", "normal")))
-    comp = vb.estimate(neutral, emotional, {})
-    out = vb.apply(comp, target, 1.0, {})
+    comp = vb.estimate(neutral, emotional, P({}))
+    out = vb.apply(comp, target, 1.0, P({}))
     for name in ("alpha", "beta", "gamma"):
         v = comp.value(name)
         assert np.all(np.isfinite(v)) and np.all(v > 0), name

@@ -35,10 +35,9 @@ from .. import api
 from ..clip import Clip
 from ..component.file import USD_SUFFIXES, check_component_name, is_component_file
 from ..component.model import EmotionComponent
-from ..emotion_transfer import DEFAULT_ESTIMATOR
+from ..emotion_transfer import DEFAULT_ESTIMATOR, check_intensity
 from ..errors import InputError, OutputError, UsdemoError
 from ..joint_map import JointMap, load_joint_map
-from ..params import check_intensity, parse_params
 from ..provenance import make_provenance, source_entry
 from ..units import METERS_PER_UNIT
 from .. import output_paths as paths
@@ -155,6 +154,26 @@ def provenance(args: argparse.Namespace, inputs: Sequence[tuple[str | os.PathLik
     return make_provenance(sources, argv=getattr(args, "argv", None), **extra)
 
 
+def with_start_frame(args: argparse.Namespace, clip: Clip) -> Clip:
+    """``clip`` starting at ``--start-frame`` when given (the clip the command writes)."""
+    start = getattr(args, "start_frame", None)
+    if start is None:
+        return clip
+    if not math.isfinite(start):
+        raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
+    return clip.replace(start_time_code=start)
+
+
+def wrote_line(args: argparse.Namespace, clip: Clip, out: str | os.PathLike, *,
+               target: Clip | None = None, details: str = "") -> str:
+    """What a command prints for the clip it wrote to ``out`` (:mod:`usdemo.cli.lines`)."""
+    from ..plugins import get_host
+    from .lines import wrote_clip
+    writer = get_host().by_extension("writer", Path(out), getattr(args, "writer", None)).name
+    return wrote_clip(out, with_start_frame(args, clip), writer=writer,
+                      over=bool(getattr(args, "over", False)), target=target, details=details)
+
+
 def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike | None = None, *,
                  inputs: Sequence[tuple[str | os.PathLike, str | None]] = (),
                  over_asset: str | os.PathLike | None = None,
@@ -168,11 +187,7 @@ def write_output(args: argparse.Namespace, clip: Clip, output: str | os.PathLike
     ``options`` go to the writer as they are.
     """
     out = Path(output if output is not None else args.output)
-    start = getattr(args, "start_frame", None)
-    if start is not None:
-        if not math.isfinite(start):
-            raise UsdemoError(f"--start-frame must be a finite number, got {start:g}")
-        clip = clip.replace(start_time_code=start)
+    clip = with_start_frame(args, clip)
     opts: dict[str, Any] = {"warn": warn, **options}
     opts["provenance"] = provenance(args, inputs, clips=[clip, *source_clips], **(provenance_extra or {}))
     if getattr(args, "over", False):
@@ -197,8 +212,8 @@ def add_estimator_options(p: argparse.ArgumentParser, *, estimator: bool = True,
         g.add_argument("--estimator", metavar="NAME", default=None,
                        help=estimator_help or f"estimator plugin (default {DEFAULT_ESTIMATOR}; see 'usdemo plugins')")
     g.add_argument("--param", metavar="KEY=VALUE", action="append", default=[],
-                   help="estimator parameter (repeatable); numbers and true/false are parsed; "
-                        "unknown keys are refused with the list of known ones")
+                   help="estimator parameter (repeatable), parsed by the estimator's declaration "
+                        "('usdemo plugins' lists them); unknown keys are refused with the known ones")
     if joint_map:
         g.add_argument("--joint-map", metavar="MAP.json",
                        help='JSON joint mapping: {"neutral name": "target name"} or '
@@ -211,7 +226,22 @@ def add_intensity_option(p: argparse.ArgumentParser) -> None:
                         "component, > 1 exaggerates (default 1)")
 
 
-def params_of(args: argparse.Namespace) -> dict[str, Any]:
+def parse_params(items: Iterable[str] | None) -> dict[str, str]:
+    """``["KEY=VALUE", ...]`` (from ``--param``) -> ``{KEY: "VALUE"}``; the estimator's
+    :class:`~usdemo.params.Param` declarations type the values (:mod:`usdemo.params`)."""
+    out: dict[str, str] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UsdemoError(f"--param {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise UsdemoError(f"--param {key} is given twice")
+        out[key] = value
+    return out
+
+
+def params_of(args: argparse.Namespace) -> dict[str, str]:
     return parse_params(getattr(args, "param", None))
 
 

@@ -1,7 +1,9 @@
 """The Fourier emotion component of Unuma, Anjyo and Takeuchi (SIGGRAPH 1995), on UsdSkel clips.
 
 estimate(neutral B, emotional E):
-  1. find each clip's cycle (:mod:`.period`); a clip that does not repeat is refused;
+  1. find each clip's cycle (:mod:`.period`): the whole clip's, or that of its longest stretch
+     that repeats (a wave between raising and lowering the arms); a clip no stretch of which
+     repeats (one-shot motion) is refused;
   2. fit per joint a Fourier series of K harmonics over whole cycles (:mod:`.series`) to the
      rotation (as a rotation vector about the joint's mean rotation) and to the translation
      (plus a linear travel term);
@@ -12,7 +14,10 @@ apply(component, target T, intensity s):
   T's own series are fitted the same way and the scaled difference added to them; the result
   is resynthesised for T's frame count with T's period divided by ratio**s, and T's residual
   (what its series do not explain: the start and end of a take, a turn) is kept, so that
-  s = 0 gives T back to float precision.
+  s = 0 gives T back to float precision. Where only a stretch of T repeats (a wave between
+  raising and lowering the arms, :mod:`.period`), the change (posture, series, travel) is added
+  over that stretch and fades out over one cycle on either side (:func:`envelope`), and the
+  retiming starts at the stretch.
 
 Component values (first axis J, the component's joints):
   ``delta_posture`` (J, 3)           rotation vector of mean_E * mean_B^-1 (parent frame), rad;
@@ -41,6 +46,7 @@ from usdemo import rotations as rot
 from usdemo.clip import Clip
 from usdemo.component import EmotionComponent
 from usdemo.errors import UsdemoError
+from usdemo.params import Param
 
 from . import series
 from .period import Cycle, detect_cycle
@@ -48,12 +54,15 @@ from .period import Cycle, detect_cycle
 NAME = "fourier"
 VERSION = "1"
 
-DEFAULT_PARAMS: dict[str, Any] = {
-    "harmonics": 3,          # K; the constant term is extra (3: see README, Evaluation)
-    "cycles": 0,             # cycles fitted, centred in the clip; 0 = every whole cycle
-    "min_periodicity": 0.6,  # lowest autocorrelation peak accepted as a repeating cycle
-    "min_period": 0.25,      # seconds, the cycle search range
-    "max_period": 4.0,
+#: the parameters (``--param KEY=VALUE``); the host parses and checks them before estimate/apply
+PARAMS: dict[str, Param] = {
+    "harmonics": Param(3, "K, harmonics per joint (the constant term is extra; below half the period in "
+                          "frames)", minimum=1),
+    "cycles": Param(0, "cycles fitted, centred in the clip; 0 = every whole cycle", minimum=0),
+    "min_periodicity": Param(0.6, "the lowest autocorrelation peak accepted as a repeating cycle",
+                             minimum=-1.0, maximum=1.0),
+    "min_period": Param(0.25, "seconds: the shortest cycle searched", minimum=0.0, above=True),
+    "max_period": Param(4.0, "seconds: the longest cycle searched (above min_period)", minimum=0.0, above=True),
 }
 
 # a translation that moves less than this fraction of the skeleton's height is not animated
@@ -62,33 +71,11 @@ _STILL = 1e-6
 _SLOW = 1e-2
 
 
-def _params(params: Mapping[str, Any] | None) -> dict[str, Any]:
-    out = dict(DEFAULT_PARAMS)
-    for key, value in (params or {}).items():
-        if key not in DEFAULT_PARAMS:
-            continue  # other estimators' keys are ignored, as the records module says
-        default = DEFAULT_PARAMS[key]
-        try:
-            if isinstance(value, bool):
-                raise ValueError
-            conv = int(value) if isinstance(default, int) else float(value)
-            if isinstance(default, int) and float(value) != conv:
-                raise ValueError
-        except (TypeError, ValueError):
-            kind = "an integer" if isinstance(default, int) else "a number"
-            raise UsdemoError(f"fourier parameter {key}={value!r} must be {kind}") from None
-        out[key] = conv
-    if out["harmonics"] < 1:
-        raise UsdemoError(f"fourier parameter harmonics={out['harmonics']} must be at least 1")
-    if out["cycles"] < 0:
-        raise UsdemoError(f"fourier parameter cycles={out['cycles']} must be 0 (all) or more")
-    if not 0 < out["min_period"] < out["max_period"]:
-        raise UsdemoError("fourier parameters need 0 < min_period < max_period (seconds), got "
-                          f"{out['min_period']:g} and {out['max_period']:g}")
-    if not -1 <= out["min_periodicity"] <= 1:
-        raise UsdemoError("fourier parameter min_periodicity must lie in [-1, 1], got "
-                          f"{out['min_periodicity']:g}")
-    return out
+def _check_periods(p: Mapping[str, Any]) -> None:
+    """The one check a single parameter's range cannot make: min_period < max_period."""
+    if not p["min_period"] < p["max_period"]:
+        raise UsdemoError("fourier parameters need min_period < max_period (seconds), got "
+                          f"{p['min_period']:g} and {p['max_period']:g}")
 
 
 def _fit(clip: Clip, p: Mapping[str, Any], harmonics: int) -> series.SeriesFit:
@@ -115,11 +102,10 @@ def _posture_delta(mean_from: np.ndarray, mean_to: np.ndarray) -> np.ndarray:
 
 
 def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
-    """The Fourier emotion component of the pair (see the module docstring)."""
-    p = _params(params)
-    if neutral.joints != emotional.joints:
-        raise UsdemoError("the fourier estimator needs the neutral and emotional clips to have the "
-                          "same joints in the same order (match them first)")
+    """The Fourier emotion component of the pair (see the module docstring); ``params``: every
+    parameter of :data:`PARAMS`, typed (the host resolves them)."""
+    p = dict(params)
+    _check_periods(p)
     k = p["harmonics"]
     fb = _fit(neutral, p, k)
     fe = _fit(emotional, p, k)
@@ -159,6 +145,8 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
         "periodicity_neutral": fb.cycle.score, "periodicity_emotional": fe.cycle.score,
         "cycles_neutral": (fb.window[1] - 1 - fb.window[0]) / fb.cycle.period,
         "cycles_emotional": (fe.window[1] - 1 - fe.window[0]) / fe.cycle.period,
+        "periodic_span_neutral_s": [x / neutral.fps for x in fb.cycle.span(neutral.n_frames)],
+        "periodic_span_emotional_s": [x / emotional.fps for x in fe.cycle.span(emotional.n_frames)],
         "phase_joint": neutral.joints[ref[0]], "phase_axis": ref[1],
         "harmonics": k, "meters_per_unit": neutral.meters_per_unit,
     }
@@ -180,10 +168,8 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
     Joints of the component missing from the target are ignored; target joints the component
     does not name are left as they are. The output has the target's frame count and fps.
     """
-    if component.estimator != NAME:
-        raise UsdemoError(f"a {component.estimator!r} component cannot be applied by the fourier "
-                          "estimator; use --estimator " + component.estimator)
-    p = _params({**component.params, **dict(params or {})})
+    p = dict(params)
+    _check_periods(p)
     s = float(intensity)
     dc = component.value("delta_coeffs")
     k = dc.shape[1] - 1
@@ -204,15 +190,24 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
                           "to add the component at", path=target.source.path)
     ratio = float(component.extra.get("frequency_ratio", 1.0)) ** s
     frames = np.arange(target.n_frames, dtype=np.float64)
+    start, stop = ft.cycle.span(target.n_frames)
     u_t = ft.omega * frames - phi
-    u_o = ft.omega * ratio * frames - phi
+    # retimed from where T starts to repeat
+    u_o = u_t if ratio == 1.0 else ft.omega * ratio * (frames - start) + ft.omega * start - phi
+    weight = envelope(target.n_frames, start, stop, ft.cycle.period)
 
     at = series.aligned(ft.rot_coeffs, phi)[ti]
     ao = at + s * dc[ci]
-    tangent_o = ft.rot_tangent[:, ti] + series.synthesize(ao, u_o) - series.synthesize(at, u_t)
-    mean_o = rot.compose_unit(rot.exp(s * component.value("delta_posture")[ci]), ft.mean[ti])
+    change = series.synthesize(ao, u_o) - series.synthesize(at, u_t)
+    delta_posture = s * component.value("delta_posture")[ci]
     q = np.array(target.rotations)
-    q[:, ti] = rot.compose_unit(mean_o[None], rot.exp(tangent_o))
+    if weight is None:  # the whole target repeats
+        tangent_o = ft.rot_tangent[:, ti] + change
+        mean_o = rot.compose_unit(rot.exp(delta_posture), ft.mean[ti])[None]
+    else:  # only a stretch of it: the change fades out over a cycle on either side
+        tangent_o = ft.rot_tangent[:, ti] + weight[:, None, None] * change
+        mean_o = rot.compose_unit(rot.exp(weight[:, None, None] * delta_posture[None]), ft.mean[ti][None])
+    q[:, ti] = rot.compose_unit(mean_o, rot.exp(tangent_o))
     q = rot.make_continuous(rot.normalize(q), axis=0)
 
     t = np.array(target.translations)
@@ -223,6 +218,17 @@ def apply(component: EmotionComponent, target: Clip, intensity: float,
         tt = series.aligned(ft.trans_coeffs, phi)[tm]
         to = tt + s * unit * component.value("delta_translation_coeffs")[cm]
         to[:, 0, 1] = tt[:, 0, 1] * component.value("speed_ratio")[cm, None] ** s
-        t[:, tm] += series.synthesize(to, u_o, frames) - series.synthesize(tt, u_t, frames)
+        moved_change = series.synthesize(to, u_o, frames) - series.synthesize(tt, u_t, frames)
+        t[:, tm] += moved_change if weight is None else weight[:, None, None] * moved_change
     return target.replace(rotations=q, translations=t)
+
+
+def envelope(n_frames: int, start: int, stop: int, period: float) -> np.ndarray | None:
+    """(F,) weight of the periodic change: 1 over the frames [start, stop) that repeat, falling to 0
+    by a raised cosine over one period on either side; None when the stretch is the whole clip."""
+    if start <= 0 and stop >= n_frames:
+        return None
+    i = np.arange(n_frames, dtype=np.float64)
+    outside = np.maximum(start - i, i - (stop - 1)).clip(min=0.0) / max(period, 1.0)
+    return np.where(outside < 1.0, 0.5 * (1.0 + np.cos(np.pi * np.minimum(outside, 1.0))), 0.0)
 

@@ -2,9 +2,11 @@
 
 estimate(neutral, emotional, params): per joint, alpha from the RMS of the per-frame rotation
 amounts (eq. 3-4), beta and gamma from the latitude/longitude widths of the rotation-axis box
-(eq. 5), the posture offsets of section 2.5 (:mod:`.component`) and the duration ratio of eq. 9.
-apply(component, target, intensity, params): eq. 6-8 on the target's features, the paper's
-frame-by-frame rebuild with the target's twist, then the retiming of eq. 9 (:mod:`.synthesis`).
+(eq. 5), the posture offsets of section 2.5 (:mod:`.component`) and the ratios of eq. 9 (gait
+periods and clip durations). apply(component, target, intensity, params): eq. 6-8 on the
+target's features, the frame-by-frame rebuild with the target's twist, the posture offset, then
+the retiming of eq. 9 (:mod:`.synthesis`). Where the paper leaves a choice open, the defaults are
+the measured ones and ``LITERAL_PARAMS`` the literal reading (docs/method.md).
 
 Intensity s scales every factor multiplicatively: alpha^s, beta^s, gamma^s, ratio^s and the
 posture offset P^s (slerp from identity). s = 0 returns the target itself, s = 1 the paper's
@@ -21,16 +23,13 @@ from ...clip import Clip
 from ...component.model import EmotionComponent
 from ...hookspecs import hookimpl
 from ...motion.directions import bone_directions, world_oriented
-from ...params import (Param, check_component, check_intensity, defaults, require_frames, require_same_joints,
-                       stored_params)
-from ...params import resolve_params as _resolve
+from ...params import Param
 from ...records import EstimatorSpec
 from . import component as comp
 from . import synthesis
 
 NAME = "variance-bbox"
 VERSION = "2"
-MIN_FRAMES = 3
 
 #: the parameters estimate records and apply reads
 PARAMS: dict[str, Param] = {
@@ -57,28 +56,16 @@ PARAMS: dict[str, Param] = {
                               "'eq9' = of clip durations n_E/n_B, 'none' = keep n_T",
                     choices=("period", "eq9", "none")),
 }
-DEFAULT_PARAMS = defaults(PARAMS)
 #: the paper read literally, where a default reads it otherwise (docs/method.md, "Decisions, measured")
 LITERAL_PARAMS = {"pose_offset": "initial", "offset_on": "first-pose", "drift_window": 0.0,
                   "speed_in_alpha": "kept", "timing": "eq9"}
 _ESTIMATE_KEYS = ("axis_min_ratio", "box_trim", "static_speed", "min_width", "max_ratio")
 
 
-def resolve_params(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Defaults overridden by each layer in turn, coerced (CLI strings are fine) and checked."""
-    return _resolve(NAME, PARAMS, *layers)
-
-
-def _check_frames(clip: Clip, role: str) -> None:
-    require_frames(NAME, clip, role, MIN_FRAMES, "eq. 1 measures motion between consecutive frames")
-
-
-def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = None) -> EmotionComponent:
-    """The emotion component of ``emotional`` relative to ``neutral`` (same joint names and order)."""
-    p = resolve_params(params)
-    _check_frames(neutral, "neutral")
-    _check_frames(emotional, "emotional")
-    require_same_joints(NAME, neutral, emotional)
+def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> EmotionComponent:
+    """The emotion component of ``emotional`` relative to ``neutral`` (same joint names and order);
+    ``params``: every parameter, typed (the host's, or ``SPEC.resolve(...)``)."""
+    p = dict(params)
     values, fallbacks = comp.estimate(neutral, emotional, **{k: p[k] for k in _ESTIMATE_KEYS})
     durations = clip_ops.duration_ratio(neutral, emotional)
     periods = {"neutral": comp.gait_period_or_nan(neutral), "emotional": comp.gait_period_or_nan(emotional)}
@@ -97,23 +84,19 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any] | None = 
                "fps": {"neutral": neutral.fps, "emotional": emotional.fps}})
 
 
-def apply(component: EmotionComponent, target: Clip, intensity: float = 1.0,
-          params: Mapping[str, Any] | None = None) -> Clip:
-    """``target`` with ``component`` added at ``intensity`` (0: the target itself)."""
-    check_component(NAME, component, VERSION)
-    s = check_intensity(intensity)
-    if s == 0.0:
-        return target
-    p = resolve_params(stored_params(PARAMS, component.params), params)
-    _check_frames(target, "target")
-    return synthesis.apply_component(component, target, s, p)
+def apply(component: EmotionComponent, target: Clip, intensity: float, params: Mapping[str, Any]) -> Clip:
+    """``target`` with ``component`` added at ``intensity``; ``params`` as for :func:`estimate`."""
+    return synthesis.apply_component(component, target, float(intensity), params)
+
+
+SPEC = EstimatorSpec(
+    name=NAME,
+    description="Higashi et al.: per-joint rotation-amount RMS ratio and rotation-axis "
+                "latitude/longitude box ratios, rebuilt frame by frame, retimed by eq. 9 (gait periods)",
+    estimate=estimate, apply=apply, version=VERSION, params=PARAMS,
+    min_frames=3, min_frames_reason="eq. 1 measures motion between consecutive frames")
 
 
 @hookimpl
 def usdemo_estimators():
-    return [EstimatorSpec(
-        name=NAME,
-        description="Higashi et al.: per-joint rotation-amount RMS ratio and rotation-axis "
-                    "latitude/longitude box ratios, rebuilt frame by frame, retimed by n_E/n_B",
-        estimate=estimate, apply=apply, version=VERSION, default_params=DEFAULT_PARAMS,
-        check_params=resolve_params)]
+    return [SPEC]
