@@ -32,11 +32,12 @@ def test_one_version_rule_for_every_estimator(name):
     """Same major number: applied (1.7 by an installed 1); another major: refused, one message."""
     b, e, t = _pair()
     component = usdemo.extract(b, e, estimator=name)
-    assert component.estimator_version == "1"
-    newer_minor = dataclasses.replace(component, estimator_version="1.7")
+    major = int(usdemo.plugins.get_host().by_name("estimator", name).version.split(".")[0])
+    assert component.estimator_version == str(major)
+    newer_minor = dataclasses.replace(component, estimator_version=f"{major}.7")
     assert usdemo.apply(newer_minor, t).joints == t.joints
-    for other in ("2", "0.9"):
-        with pytest.raises(UsdemoError, match=rf"made by {name} version {other}, but version 1 is installed; "
+    for other in (str(major + 1), f"{major - 1}.9"):
+        with pytest.raises(UsdemoError, match=rf"made by {name} version {other}, but version {major} is installed; "
                                               "extract it again"):
             usdemo.apply(dataclasses.replace(component, estimator_version=other), t)
 
