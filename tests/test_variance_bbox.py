@@ -364,6 +364,15 @@ def test_timing_period_does_not_count_cycles():
     comp2 = vb.estimate(short, walker(n=60, cycles=0.5), P({}))
     assert comp2.extra["timing_from"] == "durations" and comp2.frame_ratio == pytest.approx(1.5)
     assert comp2.extra["periods"]["neutral"] is None
+    # a one-cycle loop's "period" is its length: not a cadence, so the durations stand in
+    loop = walker(n=41, cycles=1.0)
+    assert vb.estimate(loop, walker(n=100, cycles=2.0), P({})).extra["periods"]["neutral"] is None
+    # periods further apart than max_ratio are two different cycles, not a speed change
+    fast = walker(n=100, cycles=6.0)                  # cycles 3x shorter, the same clip length
+    near = vb.estimate(b, fast, P({}))
+    assert near.extra["timing_from"] == "periods" and near.frame_ratio == pytest.approx(1 / 3, rel=0.02)
+    far = vb.estimate(b, fast, P({"max_ratio": 2.0}))
+    assert far.extra["timing_from"] == "durations" and far.frame_ratio == 1.0
 
 
 

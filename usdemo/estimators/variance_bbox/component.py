@@ -50,16 +50,18 @@ PERIOD_SPAN = 20.0
 
 def gait_period_or_nan(clip: Clip) -> float:
     """The gait period of ``clip`` in seconds (:func:`usdemo.motion.gait.gait_period`) over at
-    most its first ``PERIOD_SPAN`` seconds; NaN when there is none (aperiodic motion) or it
-    cannot be measured (no legs to find it from)."""
+    most its first ``PERIOD_SPAN`` seconds; NaN when there is none (aperiodic motion), when it
+    cannot be measured (no legs to find it from), or when the clip is a single cycle (a loop:
+    its period is its length, which says nothing the clip durations do not)."""
     n = min(clip.n_frames, max(MIN_AXES, int(PERIOD_SPAN * clip.fps)))
     if n < clip.n_frames:
         clip = clip.replace(translations=clip.translations[:n], rotations=clip.rotations[:n],
                             scales=None if clip.scales is None else clip.scales[:n])
     try:
-        return gait_period(clip)
+        period = gait_period(clip)
     except UsdemoError:
         return float("nan")
+    return float("nan") if period >= clip.n_frames / clip.fps * (1 - 1e-9) else period
 
 
 @dataclass(frozen=True)

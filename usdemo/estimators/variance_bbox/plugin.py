@@ -70,7 +70,10 @@ def estimate(neutral: Clip, emotional: Clip, params: Mapping[str, Any]) -> Emoti
     durations = clip_ops.duration_ratio(neutral, emotional)
     periods = {"neutral": comp.gait_period_or_nan(neutral), "emotional": comp.gait_period_or_nan(emotional)}
     found = all(math.isfinite(x) and x > 0 for x in periods.values())
-    ratio, ratio_from = (periods["emotional"] / periods["neutral"], "periods") if found else (durations, "durations")
+    ratio = periods["emotional"] / periods["neutral"] if found else durations
+    # periods of two different cycles (a harmonic found in one clip only) are not a speed change
+    found = found and 1.0 / p["max_ratio"] <= ratio <= p["max_ratio"]
+    ratio, ratio_from = (ratio, "periods") if found else (durations, "durations")
     periods = {k: (x if math.isfinite(x) else None) for k, x in periods.items()}  # JSON has no NaN
     _, how = bone_directions(neutral)
     mask, _ = world_oriented(neutral)
