@@ -41,6 +41,7 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "usdskel-reader": "usdemo.builtin.usdskel_reader",
     "variance-bbox": "usdemo.estimators.variance_bbox.plugin",
     "posture-amplitude": "usdemo.estimators.posture_amplitude.plugin",
+    "relation-aware": "usdemo.estimators.relation_aware.plugin",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),
@@ -228,6 +229,7 @@ class PluginHost:
                 if kind == "estimator":
                     row["estimator_version"] = rec.version
                     row["min_frames"] = rec.min_frames
+                    row["intensity_range"] = list(rec.intensity_range)
                     row["params"] = {k: {"kind": p.kind, "default": p.default, "expected": p.expected(),
                                          "description": p.description} for k, p in rec.params.items()}
                 out.append(row)
