@@ -239,7 +239,7 @@ def test_9_descriptions_say_what_the_defaults_do():
     assert pa.default_params["timing"] == "none"
     assert "timing kept unless timing=period or eq9" in pa.description
     vb = get_host().by_name("estimator", "variance-bbox")
-    assert vb.default_params["timing"] == "eq9" and "retimed by n_E/n_B" in vb.description
+    assert vb.default_params["timing"] == "period" and "retimed by eq. 9 (gait periods)" in vb.description
 
 
 # -- 11. docs -------------------------------------------------------------------------------
