@@ -20,7 +20,9 @@ relation stays below zero (each part of the component alone, the component measu
 target action itself, lower intensities).
 
 The evaluation is the same as ``usdemo evaluate`` (same cases, same distance, same medians)
-without the baselines, plausibility and plots, so a decision's options take seconds each.
+without the baselines, plausibility and plots, so a decision's options take seconds each. It
+judges the estimator's own output: the host's feet stage, which ``usdemo evaluate`` runs after
+every estimator by default, is off unless ``--feet planted``.
 """
 from __future__ import annotations
 
@@ -47,6 +49,8 @@ HERE = Path(__file__).resolve().parent
 CASE_FILES = (HERE / "cases" / "bandai-dataset-2.toml", HERE / "cases" / "bandai-dataset-1.toml")
 RELATIONS = ("same", "related", "gesture", "other")
 ESTIMATOR = "variance-bbox"
+#: the host's feet stage after the estimator (``--feet``); "off": the estimator's own output
+FEET = {"mode": "off"}
 
 
 @dataclass(frozen=True)
@@ -232,7 +236,8 @@ def run_option(option: Option, cases: list[Case], data: Data, periods: bool,
             b, e, t = data.clip(case.B), data.clip(case.E), data.clip(case.T)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                o, _ = api.transfer(b, e, t, estimator=ESTIMATOR, params=dict(option.params), intensity=intensity)
+                o, _ = api.transfer(b, e, t, estimator=ESTIMATOR, params=dict(option.params), intensity=intensity,
+                                   feet=FEET["mode"])
             gap, d = data.gap(case, o)
             row = {"relation": case.relation, "gap": gap, **d.as_dict()}
             if periods:
@@ -313,8 +318,8 @@ def why_other(data: Data, all_cases: list[Case], split: str) -> None:
         t = data.clip(c.T)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            o_src, _ = api.transfer(data.clip(c.B), data.clip(c.E), t, estimator=ESTIMATOR)
-            o_own, _ = api.transfer(t, data.clip(c.G[0]), t, estimator=ESTIMATOR)
+            o_src, _ = api.transfer(data.clip(c.B), data.clip(c.E), t, estimator=ESTIMATOR, feet=FEET["mode"])
+            o_own, _ = api.transfer(t, data.clip(c.G[0]), t, estimator=ESTIMATOR, feet=FEET["mode"])
         for out, o in ((src, o_src), (own, o_own)):
             out.append(distance.gap_closed(distance.mean_distance(style.style_stats(o), rest).d, d_tg))
     print(f"\n### other action: the same equations, the component from the source action or from the target "
@@ -337,11 +342,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--summary", action="store_true", help="the before/after table on tune and held-out")
     ap.add_argument("--why-other", action="store_true", help="why the other-action relation stays below 0")
     ap.add_argument("--list", action="store_true", help="list the decisions and exit")
+    ap.add_argument("--feet", choices=("off", "planted", "target"), default="off",
+                    help="the host's feet stage after the estimator (default off: the estimator's own output)")
     args = ap.parse_args(argv)
     if args.list:
         for name, dec in DECISIONS.items():
             print(f"{name}: {dec.what}")
         return 0
+    FEET["mode"] = args.feet
     if not os.environ.get("USDEMO_DATA"):
         print("set USDEMO_DATA to the shared data directory (the case paths are relative to it)", file=sys.stderr)
         return 2

@@ -32,7 +32,7 @@ import pluggy
 
 from . import __version__, hookspecs
 from .errors import PluginError, UsdemoWarning
-from .records import EstimatorSpec, ReaderSpec, WriterSpec
+from .records import EstimatorSpec, PostProcessSpec, ReaderSpec, WriterSpec
 
 #: Built-in plugins, registered before any entry point under these names.
 BUILTIN_PLUGINS: dict[str, str] = {
@@ -42,10 +42,12 @@ BUILTIN_PLUGINS: dict[str, str] = {
     "variance-bbox": "usdemo.estimators.variance_bbox.plugin",
     "posture-amplitude": "usdemo.estimators.posture_amplitude.plugin",
     "relation-aware": "usdemo.estimators.relation_aware.plugin",
+    "feet": "usdemo.builtin.feet",
 }
 
 KINDS = {"reader": ("usdemo_readers", ReaderSpec), "writer": ("usdemo_writers", WriterSpec),
-         "estimator": ("usdemo_estimators", EstimatorSpec)}
+         "estimator": ("usdemo_estimators", EstimatorSpec),
+         "postprocess": ("usdemo_postprocesses", PostProcessSpec)}
 
 
 @dataclass(frozen=True)

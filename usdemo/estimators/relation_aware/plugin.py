@@ -44,13 +44,6 @@ PARAMS: dict[str, Param] = {
                    choices=("hilbert", "plane")),
     "harmonics": Param(4, "harmonics of a cycle's profile", minimum=1),
     "progress_harmonics": Param(6, "cosine terms of a one-off motion's profile", minimum=1),
-    "foot_lock": Param("planted", "'planted' = feet O plants stay put, 'target' = feet move as in T while "
-                                  "T plants them, 'off' = the root keeps T's path",
-                       choices=("planted", "target", "off")),
-    "foot_smoothing": Param(0.5, "frames^2: weight of the root correction's smoothness against its contacts",
-                            minimum=0.0),
-    "foot_ik": Param(True, "after the root correction, two-bone leg IK holds each planted ankle in place"),
-    "foot_ik_max": Param(1.0, "metres: the IK moves an ankle at most this far (1 = uncapped)", minimum=0.0),
     "min_amplitude": Param(0.02, "radians: a principal direction B moves less than this (RMS) keeps gain 1",
                            minimum=0.0, above=True),
     "max_ratio": Param(3.0, "gains and the timing ratio are clamped to [1/max_ratio, max_ratio]", minimum=1.0),
@@ -78,7 +71,7 @@ SPEC = EstimatorSpec(
     name=NAME,
     description="posture, lean, amplitude, period and the phase-aligned profile of each joint's swing, "
                 "each carried as far as the target's action is related to the neutral's (measured from "
-                "the clips); planted feet kept planted",
+                "the clips)",
     estimate=estimate, apply=apply, version=VERSION, params=PARAMS, min_frames=3,
     min_frames_reason="the deviations, the phase and the speed ratio need frame-to-frame motion")
 
