@@ -311,7 +311,10 @@ def test_ik_stops_at_the_targets_skating(data_file):
     """Default: IK passes until O skates no more than T (the evaluation's measure); ik_until=0: all
     of them, planting harder at the price of re-posing the legs more."""
     b, e, t = (api.read_clip(data_file(D2.format(n))) for n in REAL["related"])
-    raw = api.transfer(b, e, t, estimator="variance-bbox", feet="off")[0]
+    # the paper read literally: legs re-posed enough that the root lock alone cannot hold them
+    # (variance-bbox's defaults re-pose them less: the lock alone gets under T's skating there)
+    from usdemo.estimators.variance_bbox.plugin import LITERAL_PARAMS
+    raw = api.transfer(b, e, t, estimator="variance-bbox", params=LITERAL_PARAMS, feet="off")[0]
     s_t = plausibility.foot_skating(t)
     lock_only = plant(t, raw, ik=False)
     assert plausibility.foot_skating(lock_only) > s_t          # the root alone cannot hold two feet here
