@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -21,7 +22,7 @@ import numpy as np
 from pxr import Sdf, Tf, Vt
 
 from .. import rotations as rot
-from ..errors import InputError, OutputError
+from ..errors import InputError, OutputError, UsdemoWarning, one_line
 
 
 def _is_int(v: Any) -> bool:
@@ -68,7 +69,10 @@ def from_usd_value(v: Any) -> Any:
     0..n-1, zero-padded or not, becomes a list in index order)."""
     if isinstance(v, Mapping):
         keys = list(v.keys())
-        if keys and all(k.isascii() and k.isdigit() for k in keys):
+        # an index key is at most as long as the count's digits (zero-padded); a longer run of
+        # digits is a plain key (and int() of over 4,300 digits would raise)
+        width = len(str(len(keys)))
+        if keys and all(k.isascii() and k.isdigit() and len(k) <= width for k in keys):
             by_index = {int(k): k for k in keys}
             if sorted(by_index) == list(range(len(keys))):
                 return [from_usd_value(v[by_index[i]]) for i in range(len(keys))]
@@ -114,13 +118,40 @@ _LOCATION = re.compile(r"^(?P<path>.*?):(?P<line>\d+):(?P<col>\d+):\s*(?P<msg>.*
 def tf_error_text(exc: BaseException) -> tuple[str, int | None, int | None]:
     """(message, line, column) of a ``Tf.ErrorException``: the first USD error, without the
     C++ function names; line and column when the text parser reported them."""
-    raw = str(exc)
+    try:
+        raw = str(exc)
+    except UnicodeDecodeError:  # USD quotes the offending bytes, which need not be UTF-8
+        raw = _commentary(exc)
     parts = [m.group(1).strip() for m in _TF_ERROR.finditer(raw)]
-    msg = parts[0] if parts else raw.strip()
+    msg = usd_message(parts[0] if parts else raw.strip())
     loc = _LOCATION.match(msg)
     if loc:
         return _NAMESPACE.sub("", loc.group("msg")), int(loc.group("line")), int(loc.group("col"))
     return _NAMESPACE.sub("", msg), None, None
+
+
+_ANON = re.compile(r"anon:0x[0-9a-fA-F]+:")
+_POINTER = re.compile(r"\s*<0x[0-9a-fA-F]+>")
+
+
+def usd_message(text: str) -> str:
+    """A USD diagnostic as one stable line: its lines joined by spaces, the addresses of
+    anonymous layers and objects (which change from run to run) removed."""
+    text = " ".join(part.strip() for part in text.splitlines() if part.strip())
+    return _POINTER.sub("", _ANON.sub("anon:", text))
+
+
+def _commentary(exc: BaseException) -> str:
+    """The first Tf error's text, its bytes that are not UTF-8 replaced (U+FFFD)."""
+    for err in getattr(exc, "args", ()):
+        try:
+            text = str(getattr(err, "commentary", err))
+        except UnicodeDecodeError as bad:
+            raw = bad.object if isinstance(bad.object, bytes) else b""
+            text = raw.decode("utf-8", "replace")
+        if text.strip():
+            return _NAMESPACE.sub("", usd_message(text))
+    return "USD reported an error it could not describe"
 
 
 def export_layer(layer: Sdf.Layer, path: str | os.PathLike, what: str = "the layer") -> None:
@@ -141,11 +172,16 @@ def read_layer(path: str | os.PathLike) -> Sdf.Layer:
     """The layer in the file ``path``, read afresh as an anonymous layer (not composed, not
     shared with Sdf's registry of open layers); InputError naming ``path``, with the text
     parser's line and column, when USD cannot read it."""
+    from .opening import captured_stderr, usd_diagnostics  # opening imports this module
+
     try:
-        layer = Sdf.Layer.OpenAsAnonymous(os.fspath(path))
+        with captured_stderr() as noise:  # the text parser's warnings (an integer out of range)
+            layer = Sdf.Layer.OpenAsAnonymous(os.fspath(path))
     except Tf.ErrorException as exc:
         msg, line, col = tf_error_text(exc)
         raise InputError(f"not a readable USD layer: {msg}", path=path, line=line, column=col) from None
+    for msg in usd_diagnostics(noise):
+        warnings.warn(f"{path}: USD: {one_line(msg)}", UsdemoWarning, stacklevel=2)
     if layer is None:
         raise InputError("not a readable USD layer", path=path)
     return layer
