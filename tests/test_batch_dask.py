@@ -76,7 +76,7 @@ def test_synthetic_tree_local_and_dask_scheduler_byte_identical(tmp_path):
         targets = ["data/run_*"]
         intensities = [0.25, 1.0]
         """))
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=40) as cluster:
         _local_then_dask(tmp_path, job, 1 + 6, scheduler=cluster.scheduler_address)
 
@@ -88,3 +88,25 @@ def test_a_malformed_scheduler_address_is_a_usage_error(address):
     from usdemo.errors import UsdemoError
     with pytest.raises(UsdemoError, match=f"--scheduler '{address}' is not a Dask scheduler address"):
         make_executor("dask", 1, address)
+
+
+def test_local_cluster_starts_while_port_8787_is_taken():
+    # distributed binds its HTTP server to 8787 unless told otherwise (even for
+    # dashboard_address=None) and warns when another cluster holds it; the warning is an error here
+    import socket
+
+    from usdemo.batch.executors import make_executor
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:
+        pass  # something else holds it already: the same situation
+    try:
+        executor = make_executor("dask", 1)
+        try:
+            assert executor.client.scheduler_info()["workers"]
+        finally:
+            executor.close()
+    finally:
+        holder.close()

@@ -231,8 +231,10 @@ class Dask:
             if scheduler:
                 self.client = Client(scheduler, timeout=30)
             else:
+                # ":0": distributed binds port 8787 even for None, and warns (or, under
+                # warnings-as-errors, fails) when another cluster holds it
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
-                                            dashboard_address=None, silence_logs=40)
+                                            dashboard_address=":0", silence_logs=40)
                 self.client = Client(self.cluster)
         except OSError as exc:
             raise UsdemoError(f"cannot reach the Dask scheduler {scheduler or '(local cluster)'}: {exc}") from None
