@@ -203,3 +203,17 @@ def test_real_files(data_file):
     # ... an Apple export without framesPerSecond does not
     issues = validate_file(data_file("usdskel/usd-wg/CesiumMan.usdz"))
     assert [i.code for i in issues if i.fails] == ["usdemo:FramesPerSecond"]
+
+
+def test_usd_validators_report_in_one_order_every_run(tmp_path):
+    # OpenUSD runs its validators in parallel: their findings arrive in a changing order
+    from usdemo.usd.validate import SEVERITIES, usd_validators
+    from usdemo.usd.opening import open_stage
+    (tmp_path / "a.usda").write_text('#usda 1.0\n(defaultPrim="A")\ndef "A" (prepend references = @./b.usda@) {}\n')
+    (tmp_path / "b.usda").write_text('#usda 1.0\n(defaultPrim="B")\ndef "B" (prepend references = @./a.usda@) {}\n')
+    runs = [[i.line() for i in usd_validators(open_stage(tmp_path / "a.usda"))] for _ in range(8)]
+    assert len(runs[0]) >= 3  # the cycle, metersPerUnit, upAxis
+    assert all(r == runs[0] for r in runs)
+    issues = usd_validators(open_stage(tmp_path / "a.usda"))
+    keys = [(SEVERITIES.index(i.severity), i.code, i.site, i.message) for i in issues]
+    assert keys == sorted(keys)

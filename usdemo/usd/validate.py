@@ -77,7 +77,11 @@ def _site_text(site: Any) -> str:
 
 
 def usd_validators(stage: Usd.Stage) -> list[Issue]:
-    """The issues OpenUSD's own validators (:data:`KEYWORDS`) find on ``stage``."""
+    """The issues OpenUSD's own validators (:data:`KEYWORDS`) find on ``stage``.
+
+    Sorted by severity, code, site and message: the validators run in parallel, so the order
+    they report in changes from run to run.
+    """
     ctx = UsdValidation.ValidationContext(keywords=list(KEYWORDS))
     out = []
     for err in ctx.Validate(stage):
@@ -89,7 +93,7 @@ def usd_validators(stage: Usd.Stage) -> list[Issue]:
         sites = [_site_text(s) for s in err.GetSites()]
         out.append(Issue(severity, f"{name}.{err.GetName()}", usd_message(err.GetMessage()),
                          ", ".join(s for s in sites if s)))
-    return out
+    return sorted(out, key=lambda i: (SEVERITIES.index(i.severity), i.code, i.site, i.message))
 
 
 # -- our checks -----------------------------------------------------------------------------
