@@ -27,19 +27,13 @@ from pathlib import Path
 from usdemo import api, samples
 from usdemo.carry import layer, learn, library
 from usdemo.carry import transfer as carry_transfer
+from best_time import best
 
 HERE = Path(__file__).resolve().parent
 STYLES = {"flip": ({"amplitude": 2.0}, {"amplitude": 0.5}), "big": ({"amplitude": 1.5}, {"amplitude": 1.5}),
           "small": ({"amplitude": 0.7}, {"amplitude": 0.7}), "bent": ({"lean": 14.0}, {"lean": 2.0})}
 
 
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def bench_learn() -> None:

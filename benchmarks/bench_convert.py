@@ -22,10 +22,10 @@ import io
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from best_time import best
 
 
 def generate_bvh(path: Path, frames: int, joints: int, seed: int = 0) -> None:
@@ -68,13 +68,6 @@ def generate_bvh(path: Path, frames: int, joints: int, seed: int = 0) -> None:
         np.savetxt(f, motion, fmt="%.6f")
 
 
-def best(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> int:

@@ -14,18 +14,12 @@ import os
 import sys
 import time
 from pathlib import Path
+from best_time import best
 
 REPO = Path(__file__).resolve().parents[1]
 CASE_FILES = sorted((REPO / "benchmarks" / "cases").glob("*.toml"))
 
 
-def best_of(fn, n: int = 5) -> float:
-    best = float("inf")
-    for _ in range(n):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def table(headers, rows) -> str:
@@ -61,7 +55,7 @@ def one_case(estimator: str) -> None:
 
     rows = [["read B, E, T, G (bvh)", "4 clips", f"{read * 1000:.0f}"]]
     rows.append([f"transfer ({estimator})", f"{b.n_frames}/{e.n_frames}/{t.n_frames} frames",
-                 f"{best_of(lambda: api.transfer(b, e, t, estimator=estimator)) * 1000:.0f}"])
+                 f"{best(lambda: api.transfer(b, e, t, estimator=estimator)) * 1000:.0f}"])
     for name, fn in [
         ("style stats (sigma, box, posture, lean)", lambda: [style.style_stats(c) for c in clips.values()]),
         ("gait period", lambda: [timing.gait_period(c) for c in clips.values()]),
@@ -70,7 +64,7 @@ def one_case(estimator: str) -> None:
         ("style distance d(O,G), d(T,G)", lambda: (distance.style_distance(o, g), distance.style_distance(t, g))),
     ]:
         rows.append([name, "5 clips" if "DTW" not in name and "distance" not in name else "",
-                     f"{best_of(fresh(fn)) * 1000:.0f}"])
+                     f"{best(fresh(fn)) * 1000:.0f}"])
 
     def all_metrics():
         common._world_cached.cache_clear()
@@ -82,7 +76,7 @@ def one_case(estimator: str) -> None:
             timing.gait_period(c)
             plausibility.measure(c, reference=t)
         alignment.align(o, g)
-    rows.append(["ALL metrics of one case (cold caches)", "", f"{best_of(all_metrics) * 1000:.0f}"])
+    rows.append(["ALL metrics of one case (cold caches)", "", f"{best(all_metrics) * 1000:.0f}"])
     print(f"Table 1: one case ({case.name}), best of 5\n")
     print(table(["step", "size", "ms"], rows))
 

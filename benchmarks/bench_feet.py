@@ -28,6 +28,7 @@ import numpy as np
 
 from usdemo import api
 from usdemo.feet import IK_MAX, plant
+from best_time import best
 
 ESTIMATORS = ("variance-bbox", "posture-amplitude", "relation-aware", "fourier")
 
@@ -48,13 +49,6 @@ ABLATION: dict[str, dict] = {
 }
 
 
-def best(fn, repeat: int) -> float:
-    out = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - start)
-    return out
 
 
 def speed(frames: list[int], repeat: int) -> None:

@@ -25,12 +25,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
 from pathlib import Path
 
 from usdemo import api
 from usdemo.testing import humanoid_clips
+from best_time import best
 
 
 #: row label -> params changed from the defaults (one choice at a time)
@@ -91,13 +91,6 @@ def ablation(subset: int) -> int:
     return 0
 
 
-def best(fn, repeat: int) -> float:
-    out = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - start)
-    return out
 
 
 def measure(label: str, b, e, t, repeat: int) -> list[str]:
